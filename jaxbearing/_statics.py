@@ -9,7 +9,7 @@ from ._operating import OperatingConditions
 from ._slip import SlipTable
 
 
-_MICRON = 1e-6  # unknowns are solved in microns so that tolerances are meaningful
+_MICRON = 1e-6  # unknowns and residuals are in microns so that tolerances are meaningful
 
 
 def static_equilibrium(
@@ -23,7 +23,8 @@ def static_equilibrium(
     """Displacements `(xs, ys, xp, yp, yb)` in m where all forces balance at time `t`.
 
     Solves the model's equations with zero velocity and acceleration by
-    `optimistix.Newton` (rtol = atol = 1e-12 in microns). Differentiable with respect to
+    `optimistix.Newton` (rtol = atol = 1e-12 in microns, unknowns and residuals alike:
+    each force balance is divided by its stiffness). Differentiable with respect to
     the parameters through the implicit function theorem.
 
     **Returns:** the displacements and the optimistix `RESULTS` of the solve.
@@ -35,7 +36,7 @@ def static_equilibrium(
         q = u * _MICRON
         fx, fy = model.contact_forces(t, q, operating, slip)
         load = operating.load_n(t)
-        return jnp.stack(
+        forces = jnp.stack(
             [
                 p.ks * q[0] + fx,
                 p.ks * q[1] + fy + load,
@@ -44,6 +45,11 @@ def static_equilibrium(
                 p.kr * (q[4] - q[3]),
             ]
         )
+        # Each force balance over its own stiffness: a residual in microns of displacement.
+        # In newtons, the rounding floor of kr * q (~1e-11 N) sits above any useful atol,
+        # and Newton could stop on max_steps at an exact root.
+        stiffness = jnp.stack([p.ks, p.ks, p.kp, p.kp + p.kr, p.kr])
+        return forces / (stiffness * _MICRON)
 
     sol = optx.root_find(
         residual,

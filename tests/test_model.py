@@ -5,6 +5,7 @@ import dataclasses
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 import pytest
 from helpers import CWRU, tone_frequency
 
@@ -104,3 +105,21 @@ def test_with_resonance_places_the_upper_mode_exactly():
     assert float(p.cr) == pytest.approx(0.1 * np.sqrt(float(p.kr) * float(p.mr)), rel=1e-12)
     with pytest.raises(ValueError, match="below the pedestal mode"):
         jb.ModelParameters().with_resonance(50.0)
+
+
+def test_static_equilibrium_converges_for_every_slip_draw(getkey):
+    # Regression: residuals in newtons had a rounding floor (kr q ~ 4e4 N, so ~1e-11 N)
+    # above the solver's atol, and Newton reported max_steps at an exact root for about
+    # half of the slip draws. Residuals are now in microns of displacement.
+    model = jb.BearingModel.default(CWRU)
+    operating = jb.OperatingConditions.from_rpm(1797.0)
+
+    def solve(key):
+        slip = jb.SlipTable.draw(CWRU.n_balls, key=key)
+        q, result = jb.static_equilibrium(model, operating, 0.0, slip, throw=False)
+        fx, fy = model.contact_forces(0.0, q, operating, slip)
+        return result == optx.RESULTS.successful, model.params.ks * q[1] + fy
+
+    ok, balance = jax.vmap(solve)(jax.random.split(getkey(), 32))
+    assert bool(jnp.all(ok))
+    assert np.allclose(np.asarray(balance), -1000.0, rtol=1e-9)
