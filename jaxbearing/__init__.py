@@ -1,6 +1,12 @@
 """jaxbearing: differentiable physics of rolling element bearings in JAX."""
 
 from ._cepstrum import prewhiten as prewhiten, real_cepstrum as real_cepstrum
+from ._degradation import (
+    Degradation as Degradation,
+    make_spall as make_spall,
+    simulate_degradation as simulate_degradation,
+    spall_angle as spall_angle,
+)
 from ._diagnose import (
     Diagnosis as Diagnosis,
     DiagnosisSettings as DiagnosisSettings,
@@ -32,6 +38,16 @@ from ._features import (
 )
 from ._filters import band_gain as band_gain, bandpass as bandpass, decimate as decimate
 from ._geometry import BearingGeometry as BearingGeometry
+from ._health import (
+    block_average as block_average,
+    monotonicity as monotonicity,
+    moving_average as moving_average,
+    normalise_to_healthy as normalise_to_healthy,
+    prognosability as prognosability,
+    rank_indicators as rank_indicators,
+    robustness as robustness,
+    trendability as trendability,
+)
 from ._identify import (
     IdentificationProblem as IdentificationProblem,
     IdentificationResult as IdentificationResult,
@@ -45,6 +61,10 @@ from ._loaders.auto import load_recording as load_recording
 from ._loaders.cwru import load_cwru as load_cwru, parse_cwru_name as parse_cwru_name
 from ._loaders.download import fetch_cwru as fetch_cwru
 from ._loaders.femto import (
+    FEMTO_FS as FEMTO_FS,
+    FEMTO_LEARNING as FEMTO_LEARNING,
+    FEMTO_TEST_RUL_S as FEMTO_TEST_RUL_S,
+    femto_split as femto_split,
     load_femto_features as load_femto_features,
     load_femto_snapshot as load_femto_snapshot,
 )
@@ -61,6 +81,7 @@ from ._loss import (
 from ._metrics import frequency_accuracy as frequency_accuracy
 from ._mh import paris_mh as paris_mh, random_walk_metropolis as random_walk_metropolis
 from ._model import BearingModel as BearingModel
+from ._monotone import MonotoneInterpolant as MonotoneInterpolant, isotonic as isotonic
 from ._operating import (
     OperatingConditions as OperatingConditions,
     PiecewiseLinear as PiecewiseLinear,
@@ -84,16 +105,19 @@ from ._paris import (
     paris_integrate as paris_integrate,
 )
 from ._paris_bayes import (
+    ParisPriors as ParisPriors,
     Posterior as Posterior,
     paris_model as paris_model,
     run_nuts as run_nuts,
     validate_measurements as validate_measurements,
 )
+from ._physics_hi import PhysicsLinkedIndicator as PhysicsLinkedIndicator
 from ._presets import BEARINGS as BEARINGS, get_bearing as get_bearing
 from ._pso import ParticleSwarm as ParticleSwarm, SwarmSolution as SwarmSolution, run_pso as run_pso
 from ._rul import (
     alpha_lambda as alpha_lambda,
     percentiles as percentiles,
+    phm2012_score as phm2012_score,
     relative_accuracy as relative_accuracy,
     rul_samples as rul_samples,
 )

@@ -80,21 +80,29 @@ def paris_integrate(cycles: Float[ArrayLike, " k"], m, c, load: PiecewiseLinear,
     return sol.ys, sol.result
 
 
-def fit_paris(cycles, crack, dsigma, *, a0=None, m0=4.0, log_c0=-23.0):
+def fit_paris(cycles, crack, dsigma, *, a0=None, m0=4.0, log_c0=-23.0, observe=None):
     """Non-linear least squares (optimistix Levenberg-Marquardt) of the closed form to
     measurements, on log crack size. Fits `m`, `log C` and, when `a0` is None, `a0`.
+    With `observe` (damage size -> measured indicator, e.g. a `PhysicsLinkedIndicator`),
+    the measurements are indicator values and the residual is on log `observe(a)`.
 
     **Returns:** `{"m", "log_c", "a0", "result"}`.
     """
     cycles = jnp.asarray(cycles, float)
     crack = jnp.asarray(crack, float)
     fixed = a0 is not None
+    if observe is not None and not fixed:
+        raise ValueError("fit_paris with observe needs a fixed a0 (the measurement is "
+                         "not the damage size)")
     y0 = jnp.array([m0, log_c0] if fixed else [m0, log_c0, jnp.log(crack[0])])
 
     def residuals(y, _):
         a_init = a0 if fixed else jnp.exp(y[2])
         pred = paris_crack(cycles, y[0], jnp.exp(y[1]), dsigma, a_init)
-        return jnp.log(jnp.where(jnp.isfinite(pred), pred, 1e3)) - jnp.log(crack)
+        pred = jnp.where(jnp.isfinite(pred), pred, 1e3)
+        if observe is not None:
+            pred = observe(pred)
+        return jnp.log(pred) - jnp.log(crack)
 
     sol = optx.least_squares(residuals, optx.LevenbergMarquardt(rtol=1e-10, atol=1e-12), y0,
                              max_steps=500, throw=False)

@@ -1,10 +1,13 @@
 r"""Bayesian Paris-law model (NumPyro) and its NUTS posterior.
 
-Priors (the tutorial's, `method.md` section 6): $m \sim \mathcal N(4, 0.2^2)$,
+Priors (by default the tutorial's, `method.md` section 6): $m \sim \mathcal N(4, 0.2^2)$,
 $\ln C \sim \mathcal N(-23, 1.1^2)$, noise $s \sim \mathcal N(0.001, (10^{-5})^2)$
 truncated at 0; optionally $a_0 \sim \mathrm{LogNormal}$ (else fixed). Likelihood:
-lognormal with $\zeta = \sqrt{\ln(1 + (s/a)^2)}$, $\eta = \ln a - \zeta^2/2$, so the
-measurement has mean $a$ and standard deviation $s$.
+lognormal with $\zeta = \sqrt{\ln(1 + (s/h)^2)}$, $\eta = \ln h - \zeta^2/2$, so the
+measurement has mean $h$ and standard deviation $s$. Here $h = a$ (the tutorial: the
+measurement is the crack size), or $h = g(a)$ with `observe = g`, a map from damage size to
+the measured indicator: the physics-linked health indicator, where $g$ is the simulated
+RMS against spall size (`MonotoneInterpolant`).
 """
 
 import dataclasses
@@ -16,27 +19,91 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 from numpyro.diagnostics import summary
-from numpyro.infer import MCMC, NUTS
+from numpyro.infer import MCMC, NUTS, init_to_value
 
 from ._custom_types import Key
 from ._paris import paris_crack
 
 
-def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, a0_prior=(np.log(0.01), 0.25),
-                noise_prior=(1e-3, 1e-5)):
-    """NumPyro model of crack measurements `crack_obs` (m) at `cycles`.
+@dataclasses.dataclass(frozen=True)
+class ParisPriors:
+    r"""Priors of the Paris-law model, each `(loc, scale)`.
 
-    `a0`: a fixed initial crack (m), or None to infer it with a lognormal prior
-    `a0_prior = (loc, scale)` of its log."""
-    m = numpyro.sample("m", dist.Normal(4.0, 0.2))
-    log_c = numpyro.sample("log_c", dist.Normal(-23.0, 1.1))
-    s = numpyro.sample("s", dist.TruncatedNormal(noise_prior[0], noise_prior[1], low=0.0))
+    - `m`: Normal of the exponent; `log_c`: Normal of $\ln C$;
+    - `noise`: Normal of the measurement standard deviation $s$, truncated at 0 (units of
+      the measurement);
+    - `a0`: Normal of $\ln a_0$, used when $a_0$ is inferred.
+    - `rate_at`: None, or a damage size $a_r$: then `log_c` is the prior of the log growth
+      rate there, $\ln(da/dN)|_{a_r} = \ln C + m \ln(\Delta\sigma\sqrt{\pi a_r})$,
+      instead of $\ln C$. Across units, $m$ and $\ln C$ are strongly correlated while the
+      rate near the initial size is not; this parametrisation gives NUTS a rounder
+      posterior and a prior that independent Normals describe.
+    - `background`: None, or a Normal of $\ln b$, the healthy level of the indicator,
+      inferred when the `observe` map has a background (`PhysicsLinkedIndicator`).
+
+    The defaults are the tutorial's (crack in m, `dsigma` in MPa)."""
+
+    m: tuple[float, float] = (4.0, 0.2)
+    log_c: tuple[float, float] = (-23.0, 1.1)
+    noise: tuple[float, float] = (1e-3, 1e-5)
+    a0: tuple[float, float] = (float(np.log(0.01)), 0.25)
+    rate_at: float | None = None
+    background: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        for name in ("m", "log_c", "noise", "a0"):
+            loc, scale = getattr(self, name)
+            if not (np.isfinite(loc) and np.isfinite(scale) and scale > 0):
+                raise ValueError(f"prior {name} = {(loc, scale)!r}: loc must be finite and "
+                                 f"scale > 0")
+        if self.background is not None:
+            loc, scale = self.background
+            if not (np.isfinite(loc) and np.isfinite(scale) and scale > 0):
+                raise ValueError(f"prior background = {self.background!r}: loc must be "
+                                 f"finite and scale > 0")
+        if self.rate_at is not None and not (np.isfinite(self.rate_at) and self.rate_at > 0):
+            raise ValueError(f"rate_at must be a positive damage size, got {self.rate_at!r}")
+
+    def log_c_of(self, m, log_rate, dsigma):
+        r"""$\ln C$ from $m$ and the log rate at `rate_at`."""
+        return log_rate - m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+
+    def log_rate_of(self, m, log_c, dsigma):
+        r"""The log growth rate at `rate_at` from $m$ and $\ln C$."""
+        return log_c + m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+
+
+def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors(),
+                observe=None):
+    """NumPyro model of measurements `crack_obs` at `cycles`.
+
+    `a0`: a fixed initial damage size, or None to infer it (prior `priors.a0`).
+    `observe`: None (the measurement is the damage size itself) or a JAX callable mapping
+    damage size to the expected measurement (e.g. a `MonotoneInterpolant` of simulated
+    RMS against spall size)."""
+    m = numpyro.sample("m", dist.Normal(*priors.m))
+    if priors.rate_at is None:
+        log_c = numpyro.sample("log_c", dist.Normal(*priors.log_c))
+    else:
+        log_rate = numpyro.sample("log_rate", dist.Normal(*priors.log_c))
+        log_c = numpyro.deterministic("log_c", priors.log_c_of(m, log_rate, dsigma))
+    s = numpyro.sample("s", dist.TruncatedNormal(*priors.noise, low=0.0))
     if a0 is None:
-        a0 = numpyro.sample("a0", dist.LogNormal(a0_prior[0], a0_prior[1]))
+        a0 = numpyro.sample("a0", dist.LogNormal(*priors.a0))
     a = numpyro.deterministic("a", paris_crack(cycles, m, jnp.exp(log_c), dsigma, a0))
     a_safe = jnp.where(jnp.isfinite(a) & (a > 0), a, 1e3)  # past blow-up: a huge crack
-    zeta = jnp.sqrt(jnp.log1p((s / a_safe) ** 2))
-    eta = jnp.log(a_safe) - zeta**2 / 2
+    if priors.background is not None:
+        if observe is None or not hasattr(observe, "with_background"):
+            raise ValueError("a background prior needs an observe map with a background "
+                             "(PhysicsLinkedIndicator)")
+        b = numpyro.sample("background", dist.LogNormal(*priors.background))
+        observe = observe.with_background(b)
+    h = a_safe if observe is None else observe(a_safe)
+    h = jnp.maximum(h, 1e-300)
+    # zeta >= 1e-9: at s -> 0 the lognormal degenerates (NaN density), which a leapfrog
+    # step can reach; kept finite, that region is merely improbable.
+    zeta = jnp.maximum(jnp.sqrt(jnp.log1p((s / h) ** 2)), 1e-9)
+    eta = jnp.log(h) - zeta**2 / 2
     numpyro.sample("obs", dist.LogNormal(eta, zeta), obs=crack_obs)
 
 
@@ -81,25 +148,57 @@ def validate_measurements(cycles, crack):
     return cycles, crack
 
 
+def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0) -> dict:
+    """Where the chains start: the prior centre, with ln C lowered if needed so that the
+    path has not blown up before twice the last measured cycle.
+
+    NumPyro's default start (uniform in (-2, 2) of the unconstrained space) puts ln C
+    (prior mean -23) absurdly far from any mode. And a start whose path blows up among
+    the measurements sits on a plateau (every later prediction "infinite") where only a
+    huge noise s explains the data; chains started there run off to it."""
+    m = priors.m[0]
+    a_init = float(np.exp(priors.a0[0])) if a0 is None else float(a0)
+    log_c = priors.log_c[0] if priors.rate_at is None else float(
+        priors.log_c_of(m, priors.log_c[0], dsigma))
+    p = 1.0 - m / 2.0
+    if p < 0:  # finite blow-up at N_b = a0^p / (-p K), K = C (dsigma sqrt(pi))^m
+        log_c_max = (p * np.log(a_init) - np.log(-p * 2.0 * float(cycles[-1]))
+                     - m * np.log(dsigma * np.sqrt(np.pi)))
+        log_c = min(log_c, log_c_max)
+    centre = {"m": m, "s": priors.noise[0], "a0": a_init}
+    if priors.rate_at is None:
+        centre["log_c"] = log_c
+    else:
+        centre["log_rate"] = float(priors.log_rate_of(m, log_c, dsigma))
+    if priors.background is not None:
+        centre["background"] = float(np.exp(priors.background[0]))
+    return centre
+
+
 def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
              num_samples: int = 1000, num_warmup: int = 1000, num_chains: int = 4,
-             a0_prior=(np.log(0.01), 0.25), progress: bool = False,
-             time_compiled: bool = False) -> Posterior:
-    """NUTS posterior of the Paris-law model; warns when r-hat > 1.01, effective samples
-    < 100 per parameter, or any divergence. `time_compiled` samples a second time, once
-    compiled, to measure the sampling alone (for benchmarks; it doubles the cost)."""
+             priors: ParisPriors = ParisPriors(), observe=None, progress: bool = False,
+             time_compiled: bool = False, target_accept: float = 0.9) -> Posterior:
+    """NUTS posterior of the Paris-law model (`paris_model`) given measurements `crack`
+    at `cycles`; warns when r-hat > 1.01, effective samples < 100 per parameter, or any
+    divergence. `time_compiled` samples a second time, once compiled, to measure the
+    sampling alone (for benchmarks; it doubles the cost)."""
     import time
 
     cycles, crack = validate_measurements(cycles, crack)
     if not dsigma > 0:
         raise ValueError(f"dsigma must be > 0, got {dsigma}")
-    if a0 is not None and not (a0 > 0 and a0 < crack.max() * 10):
+    if not isinstance(priors, ParisPriors):
+        raise ValueError(f"priors must be ParisPriors, got {type(priors).__name__}")
+    if a0 is not None and not (a0 > 0 and (observe is not None or a0 < crack.max() * 10)):
         raise ValueError(f"a0 must be a positive crack size, got {a0}")
-    kernel = NUTS(paris_model, target_accept_prob=0.9)
+    centre = _initial_point(priors, cycles, float(dsigma), a0)
+    kernel = NUTS(paris_model, target_accept_prob=target_accept,
+                  init_strategy=init_to_value(values=centre))
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
                 num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
     args = (jnp.asarray(cycles), float(dsigma))
-    kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "a0_prior": a0_prior}
+    kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "priors": priors, "observe": observe}
     t0 = time.perf_counter()
     mcmc.run(key, *args, extra_fields=("diverging",), **kw)
     jax.block_until_ready(mcmc.get_samples())
@@ -111,7 +210,7 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
         jax.block_until_ready(mcmc.get_samples())
         seconds = time.perf_counter() - t0
     grouped = mcmc.get_samples(group_by_chain=True)
-    names = [n for n in ("m", "log_c", "s", "a0") if n in grouped]
+    names = [n for n in ("m", "log_c", "log_rate", "s", "a0", "background") if n in grouped]
     stats = summary({n: np.asarray(grouped[n]) for n in names}, group_by_chain=True)
     stats = {n: {k: float(v) for k, v in stats[n].items()} for n in names}
     divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()["diverging"])))

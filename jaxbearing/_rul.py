@@ -10,15 +10,17 @@ from ._paris import paris_crack, paris_cycles_to
 
 def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: float, *,
                 key: Key | None = None, noise: bool = True, horizon: float | None = None,
-                step: float = 1.0):
-    """RUL (cycles) per posterior sample: $N_{EOL} - N_{now}$.
+                step: float = 1.0, observe=None):
+    """RUL (cycles) per posterior sample: $N_{EOL} - N_{now}$, with `threshold` the
+    damage size at failure.
 
     Without `noise`, $N_{EOL}$ is the exact threshold crossing of the noise-free path
     (`paris_cycles_to`). With `noise` (the tutorial's choice), each sample's predicted
     path on a grid of `step` cycles is perturbed by its own lognormal measurement noise
     and $N_{EOL}$ is its first crossing (linear interpolation); `horizon` bounds the grid
     (default: 3x the noise-free RUL's 99th percentile). Paths that never cross within it
-    return `inf`.
+    return `inf`. With `observe` (the model's damage -> indicator map $g$), the noisy
+    indicator path $g(a)$ is compared with $g$(`threshold`).
     """
     m, log_c, s, a0 = (jnp.asarray(samples[k]) for k in ("m", "log_c", "s", "a0"))
     c = jnp.exp(log_c)
@@ -35,15 +37,18 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
         span = 3.0 * float(np.percentile(finite, 99)) if finite.size else 1e4
     grid = current_cycle + jnp.arange(0.0, span + step, step)
 
+    level = threshold if observe is None else observe(jnp.asarray(threshold))
+
     def one(mi, ci, si, ai, k):
         a = paris_crack(grid, mi, ci, dsigma, ai)
         a = jnp.where(jnp.isfinite(a), a, 1e3)
-        zeta = jnp.sqrt(jnp.log1p((si / a) ** 2))
-        noisy = jnp.exp(jnp.log(a) - zeta**2 / 2 + zeta * jax.random.normal(k, a.shape))
-        above = noisy >= threshold
+        h = a if observe is None else jnp.maximum(observe(a), 1e-300)
+        zeta = jnp.sqrt(jnp.log1p((si / h) ** 2))
+        noisy = jnp.exp(jnp.log(h) - zeta**2 / 2 + zeta * jax.random.normal(k, h.shape))
+        above = noisy >= level
         i = jnp.argmax(above)
         prev = jnp.maximum(i - 1, 0)
-        frac = jnp.clip((threshold - noisy[prev]) / (noisy[i] - noisy[prev] + 1e-300), 0, 1)
+        frac = jnp.clip((level - noisy[prev]) / (noisy[i] - noisy[prev] + 1e-300), 0, 1)
         crossing = jnp.where(i == 0, grid[0], grid[prev] + frac * step)
         return jnp.where(jnp.any(above), crossing - current_cycle, jnp.inf)
 
@@ -69,3 +74,35 @@ def alpha_lambda(true_rul: float, rul_distribution, alpha: float = 0.2,
     r = np.asarray(rul_distribution)
     mass = float(np.mean((r >= (1 - alpha) * true_rul) & (r <= (1 + alpha) * true_rul)))
     return {"alpha": alpha, "beta": beta, "probability_mass": mass, "passed": mass >= beta}
+
+
+def phm2012_score(actual_rul, predicted_rul) -> dict:
+    """The IEEE PHM 2012 challenge score (`method.md` section 7; higher is better, 1 is
+    perfect). Per unit, $E_r = 100 (r^* - \\hat r) / r^*$ and
+    $A = \\exp(-\\ln(0.5) E_r / 5)$ when $E_r \\le 0$ (late: predicted life too long,
+    punished harder), $A = \\exp(\\ln(0.5) E_r / 20)$ when $E_r > 0$; the score is the mean
+    of $A$. Arrays, or dicts keyed by unit name (the same keys)."""
+    if isinstance(actual_rul, dict):
+        if not isinstance(predicted_rul, dict) or set(actual_rul) != set(predicted_rul):
+            raise ValueError("actual and predicted RUL must have the same unit names")
+        names = sorted(actual_rul)
+        actual = np.array([actual_rul[n] for n in names], dtype=float)
+        predicted = np.array([predicted_rul[n] for n in names], dtype=float)
+    else:
+        names = None
+        actual = np.asarray(actual_rul, dtype=float)
+        predicted = np.asarray(predicted_rul, dtype=float)
+        if actual.shape != predicted.shape or actual.ndim != 1:
+            raise ValueError(f"actual and predicted RUL must be 1-D of one length, got "
+                             f"{actual.shape} and {predicted.shape}")
+    if not (np.all(np.isfinite(actual)) and np.all(np.isfinite(predicted))):
+        raise ValueError("RUL values contain NaN or inf")
+    if np.any(actual <= 0):
+        raise ValueError("actual RUL must be > 0 (the percent error divides by it)")
+    er = 100.0 * (actual - predicted) / actual
+    a = np.where(er <= 0, np.exp(-np.log(0.5) * er / 5.0), np.exp(np.log(0.5) * er / 20.0))
+    out = {"percent_error": er, "accuracy": a, "score": float(np.mean(a))}
+    if names is not None:
+        out["percent_error"] = dict(zip(names, er.tolist()))
+        out["accuracy"] = dict(zip(names, a.tolist()))
+    return out

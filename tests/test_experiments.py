@@ -82,3 +82,41 @@ def test_paris_rul_smoke(tmp_path, monkeypatch, data_dir):
     assert set(result["nuts"]["rul_percentiles"]) == {"5", "50", "95"}
     assert result["sequential"][-1]["cycle"] == 1500.0
     assert (tmp_path / "paris_rul.png").exists()
+
+
+@pytest.mark.slow
+def test_degradation_hi_smoke(tmp_path, monkeypatch):
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    import warnings
+
+    module = _load("degradation_hi")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # tiny chains: poor diagnostics
+        result = module.main(out=tmp_path, plot=True)
+    assert result["all_ok"]
+    assert {r["indicator"] for r in result["ranking"]} == {
+        "rms", "kurtosis", "skewness", "crest_factor", "peak_to_peak"}
+    assert all("prognosability" in r for r in result["ranking"])
+    row = result["synthetic"]["sequential"][0]
+    assert set(row["physics_linked"]["rul_percentiles"]) == {"5", "50", "95"}
+    for name in ("degradation_hi.json", "degradation_hi.md", "health_indicators.png",
+                 "physics_linked_rul.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
+    import json
+
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    module = _load("femto_rul")
+    out = tmp_path / "results.json"
+    features = data_dir / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
+    result = module.main(features=features, out=out, plot=True)
+    written = json.loads(out.read_text())
+    assert set(written) == {"Bearing1_4", "Bearing3_3"}
+    for r in written.values():
+        assert set(r) == {"rul_s", "rul_5_s", "rul_95_s"}
+        assert 0 <= r["rul_5_s"] <= r["rul_s"] <= r["rul_95_s"]
+    assert 0 <= result["score"] <= 1
+    assert (tmp_path / "summary.md").exists() and (tmp_path / "Bearing1_4.png").exists()

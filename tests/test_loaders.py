@@ -158,3 +158,26 @@ def test_load_recording_dispatch(tmp_path):
     scipy.io.savemat(tmp_path / "weird.mat", {"a": np.ones(3), "b": np.ones(3)})
     with pytest.raises(ValueError, match="unknown .mat layout"):
         jb.load_recording(tmp_path / "weird.mat")
+
+
+def test_femto_split_keeps_test_bearings_to_their_truncation(data_dir):
+    table = jb.load_femto_features(
+        data_dir / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv")
+    learning, test = jb.femto_split(table)
+    assert set(learning) == set(jb.FEMTO_LEARNING) and set(test) == set(jb.FEMTO_TEST_RUL_S)
+    assert all(np.all(c["in_truncated_test_set"] == 1) for c in test.values())
+    # Bearing1_3 was truncated at 18 010 s (1802 snapshots).
+    assert test["Bearing1_3"]["t_elapsed_nominal_s"][-1] == 18010.0
+    # Rows past the truncation (not flagged) never reach a prognosis.
+    name = "Bearing2_7"
+    extra = {k: np.concatenate([v, v[-1:]]) for k, v in table[name].items()}
+    extra["in_truncated_test_set"][-1] = np.nan
+    extra["t_elapsed_nominal_s"][-1] += 10.0
+    _, cut = jb.femto_split({**table, name: extra})
+    assert cut[name]["t_elapsed_nominal_s"][-1] == table[name]["t_elapsed_nominal_s"][-1]
+    gap = {k: v.copy() for k, v in table[name].items()}
+    gap["in_truncated_test_set"][5] = np.nan
+    with pytest.raises(ValueError, match="leading block"):
+        jb.femto_split({**table, name: gap})
+    with pytest.raises(ValueError, match="lacks bearing"):
+        jb.femto_split({k: v for k, v in table.items() if k != "Bearing1_3"})

@@ -2,6 +2,7 @@
 NUTS posterior and the RUL, against exact solutions and the tutorial's known truth."""
 
 import json
+import warnings
 
 import diffrax
 import jax
@@ -137,3 +138,69 @@ def test_rul_cli_contract(data_dir, capsys):
     assert out["current_cycle"] == 1500.0
     assert {"m", "log_c", "s"} <= set(out["posterior"])
     assert "divergences" in out["diagnostics"] and "max_r_hat" in out["diagnostics"]
+
+
+def test_rate_parametrisation_is_the_same_law():
+    priors = jb.ParisPriors(rate_at=1e-5)
+    m, log_c, dsigma = 4.3, -7.0, 4.2
+    rate = priors.log_rate_of(m, log_c, dsigma)
+    # ln(da/dN) at a_r from the law itself.
+    expect = log_c + m * np.log(dsigma * np.sqrt(np.pi * 1e-5))
+    assert float(rate) == pytest.approx(expect, rel=1e-14)
+    assert float(priors.log_c_of(m, rate, dsigma)) == pytest.approx(log_c, rel=1e-14)
+    with pytest.raises(ValueError, match="scale > 0"):
+        jb.ParisPriors(m=(4.0, 0.0))
+    with pytest.raises(ValueError, match="rate_at"):
+        jb.ParisPriors(rate_at=-1.0)
+
+
+def test_nuts_through_an_observation_map_recovers_a_synthetic_run():
+    # Damage grows by the Paris law; the sensor reads h(a) = sqrt(1 + (g a / a_f)^2)-like
+    # through a monotone map, with 2 % noise. The posterior must bracket the true m and
+    # the RUL, with the failure defined on the damage.
+    a_grid = np.linspace(0.0, 2e-3, 30)
+    g = 0.3 * np.sqrt(a_grid / 2e-3)
+    deg = jb.Degradation("outer", a_grid, a_grid, a_grid, {"rms": g}, None,
+                         np.ones(30, bool))
+    ind = jb.PhysicsLinkedIndicator.from_degradation(deg).calibrated(4.0)
+    m_true, a0, n_fail = 4.0, 1e-5, 1e6
+    c_true = float(jb.paris_cycles_to(2e-3, m_true, 1.0, 1.0, a0)) / n_fail
+    n = np.linspace(0, n_fail, 41)[1:33]  # up to 80 % of life
+    a = np.asarray(jb.paris_crack(n, m_true, c_true, 1.0, a0))
+    h = np.asarray(ind(a)) * np.exp(0.02 * np.random.default_rng(0).normal(size=n.size))
+    # A prior 0.5 off in the log rate at a0 (failure 1.65x sooner than the truth): the
+    # chains then start where the path blows up before the data end, unless run_nuts
+    # lowers the start (a regression: one chain used to run off to a noise s ~ 500).
+    rate = jb.ParisPriors(rate_at=a0).log_rate_of(m_true, np.log(c_true), 1.0)
+    priors = jb.ParisPriors(m=(4.0, 0.5), log_c=(float(rate) + 0.5, 1.0), noise=(0.02, 0.01),
+                            rate_at=a0)
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        post = jb.run_nuts(n, h, 1.0, key=jax.random.key(0), a0=a0, priors=priors,
+                           observe=ind, num_samples=400, num_warmup=400, num_chains=2)
+    assert post.divergences == 0
+    assert all(st["r_hat"] < 1.05 for st in post.summary.values())
+    assert post.summary["s"]["mean"] < 0.05
+    assert post.summary["m"]["5.0%"] < m_true < post.summary["m"]["95.0%"]
+    rul = jb.rul_samples(post.samples, float(n[-1]), 2e-3, 1.0, noise=False)
+    true_rul = n_fail - float(n[-1])
+    p = jb.percentiles(rul)
+    assert p["5"] < true_rul < p["95"]
+    assert jb.relative_accuracy(true_rul, p["50"]) > 0.7
+    # The noisy-path RUL through the map crosses h(a_f), near the exact one.
+    noisy = jb.rul_samples(post.samples, float(n[-1]), 2e-3, 1.0, key=jax.random.key(1),
+                           observe=ind, step=1e3)
+    assert abs(np.median(noisy) - p["50"]) < 0.2 * p["50"]
+
+
+def test_phm2012_score():
+    out = jb.phm2012_score([100.0, 100.0, 100.0, 100.0], [100.0, 105.0, 80.0, 150.0])
+    # Er = 0 -> 1; Er = -5 (late) -> 0.5; Er = +20 (early) -> 0.5; Er = -50 -> 2^-10.
+    assert np.allclose(out["accuracy"], [1.0, 0.5, 0.5, 2.0**-10], rtol=1e-12)
+    assert out["score"] == pytest.approx((2.0 + 2.0**-10) / 4, rel=1e-12)
+    named = jb.phm2012_score({"a": 10.0, "b": 20.0}, {"b": 20.0, "a": 10.0})
+    assert named["score"] == 1.0 and set(named["accuracy"]) == {"a", "b"}
+    with pytest.raises(ValueError, match="same unit names"):
+        jb.phm2012_score({"a": 1.0}, {"b": 1.0})
+    with pytest.raises(ValueError, match="> 0"):
+        jb.phm2012_score([0.0], [1.0])

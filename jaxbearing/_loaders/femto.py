@@ -16,6 +16,7 @@ from ._recording import Recording, as_signal
 
 
 FS = 25_600.0
+FEMTO_FS = FS  # the public name
 CONDITIONS = {1: (1800.0, 4000.0), 2: (1650.0, 4200.0), 3: (1500.0, 5000.0)}
 _BEARING = re.compile(r"Bearing(?P<cond>[123])_(?P<idx>\d+)")
 
@@ -80,3 +81,38 @@ def load_femto_features(path) -> dict[str, dict[str, np.ndarray]]:
         order = np.argsort(table["snapshot"], kind="stable")
         result[bearing] = {k: v[order] for k, v in table.items()}
     return result
+
+
+# Actual RUL (s) of the 11 test bearings after their truncation point, from the
+# challenge's details document (IEEE PHM 2012); used only to score predictions.
+FEMTO_TEST_RUL_S = {
+    "Bearing1_3": 5730.0, "Bearing1_4": 339.0, "Bearing1_5": 1610.0, "Bearing1_6": 1460.0,
+    "Bearing1_7": 7570.0, "Bearing2_3": 7530.0, "Bearing2_4": 1390.0, "Bearing2_5": 3090.0,
+    "Bearing2_6": 1290.0, "Bearing2_7": 580.0, "Bearing3_3": 820.0,
+}
+FEMTO_LEARNING = ("Bearing1_1", "Bearing1_2", "Bearing2_1", "Bearing2_2", "Bearing3_1",
+            "Bearing3_2")
+
+
+def femto_split(table: dict) -> tuple[dict, dict]:
+    """`(learning, test)` from a `load_femto_features` table. Test bearings keep only
+    the rows flagged `in_truncated_test_set == 1` (the data the challenge gave): a
+    prognosis never sees a test bearing beyond its truncation point. Raises when a
+    learning or test bearing is missing."""
+    missing = [b for b in (*FEMTO_LEARNING, *FEMTO_TEST_RUL_S) if b not in table]
+    if missing:
+        raise ValueError(f"FEMTO feature table lacks bearing(s) {missing}")
+    learning = {b: table[b] for b in FEMTO_LEARNING}
+    test = {}
+    for b in FEMTO_TEST_RUL_S:
+        cols = table[b]
+        if "in_truncated_test_set" not in cols:
+            raise ValueError("FEMTO feature table lacks the in_truncated_test_set column")
+        keep = cols["in_truncated_test_set"] == 1
+        if not np.any(keep):
+            raise ValueError(f"{b}: no rows flagged in_truncated_test_set = 1")
+        last = int(np.flatnonzero(keep)[-1])
+        if not np.all(keep[: last + 1]):
+            raise ValueError(f"{b}: flagged rows are not one leading block of snapshots")
+        test[b] = {k: v[keep] for k, v in cols.items()}
+    return learning, test

@@ -73,7 +73,7 @@ def run(args) -> int:
         post = jb.run_nuts(cycles, crack, args.dsigma, key=k_mcmc, a0=a0,
                            num_samples=args.samples, num_warmup=args.warmup or args.samples,
                            num_chains=args.chains,
-                           a0_prior=(float(np.log(crack[0])), 0.25))
+                           priors=jb.ParisPriors(a0=(float(np.log(crack[0])), 0.25)))
     now = float(cycles[-1])
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
                          noise=not args.no_noise)
