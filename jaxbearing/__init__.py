@@ -117,6 +117,7 @@ from ._pso import ParticleSwarm as ParticleSwarm, SwarmSolution as SwarmSolution
 from ._rul import (
     alpha_lambda as alpha_lambda,
     percentiles as percentiles,
+    phm2012_point_estimate as phm2012_point_estimate,
     phm2012_score as phm2012_score,
     relative_accuracy as relative_accuracy,
     rul_samples as rul_samples,

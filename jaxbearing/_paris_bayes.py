@@ -79,8 +79,9 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
 
     `a0`: a fixed initial damage size, or None to infer it (prior `priors.a0`).
     `observe`: None (the measurement is the damage size itself) or a JAX callable mapping
-    damage size to the expected measurement (e.g. a `MonotoneInterpolant` of simulated
-    RMS against spall size)."""
+    damage size to the expected measurement (a `PhysicsLinkedIndicator`, or any monotone
+    map such as a `MonotoneInterpolant`). With `priors.background`, the map's healthy
+    level is inferred too (`observe.with_background`)."""
     m = numpyro.sample("m", dist.Normal(*priors.m))
     if priors.rate_at is None:
         log_c = numpyro.sample("log_c", dist.Normal(*priors.log_c))
@@ -100,9 +101,7 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
         observe = observe.with_background(b)
     h = a_safe if observe is None else observe(a_safe)
     h = jnp.maximum(h, 1e-300)
-    # zeta >= 1e-9: at s -> 0 the lognormal degenerates (NaN density), which a leapfrog
-    # step can reach; kept finite, that region is merely improbable.
-    zeta = jnp.maximum(jnp.sqrt(jnp.log1p((s / h) ** 2)), 1e-9)
+    zeta = jnp.sqrt(jnp.log1p((s / h) ** 2))
     eta = jnp.log(h) - zeta**2 / 2
     numpyro.sample("obs", dist.LogNormal(eta, zeta), obs=crack_obs)
 
@@ -111,8 +110,9 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
 class Posterior:
     """NUTS samples and diagnostics.
 
-    - `samples`: name -> array `(chains * draws,)` for `m`, `log_c`, `s` and (if inferred)
-      `a0`; `a0` is always present (the fixed value repeated when not inferred).
+    - `samples`: name -> array `(chains * draws,)` for `m`, `log_c`, `s` and, when
+      present in the model, `log_rate` (`ParisPriors.rate_at`), `background` and `a0`;
+      `a0` is always present (the fixed value repeated when not inferred).
     - `summary`: name -> {mean, std, median, 5.0%, 95.0%, n_eff, r_hat}.
     - `divergences`, `warnings`: sampler health.
     - `seconds_with_compile`: wall time of the call; `seconds`: of the sampling alone, only

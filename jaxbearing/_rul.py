@@ -106,3 +106,27 @@ def phm2012_score(actual_rul, predicted_rul) -> dict:
         out["percent_error"] = dict(zip(names, er.tolist()))
         out["accuracy"] = dict(zip(names, a.tolist()))
     return out
+
+
+def phm2012_point_estimate(rul_distribution, *, horizon: float | None = None,
+                           n_candidates: int = 199) -> float:
+    """The point RUL that maximises the expected PHM 2012 accuracy $A$ under a predictive
+    RUL distribution (samples): the Bayes action for the challenge's asymmetric score.
+    Late predictions cost more than early ones, so it sits below the median when the
+    distribution is wide. Candidates are the distribution's quantiles 0.5 ... 99.5 %.
+
+    `horizon`: samples capped there mean "at least this long", not "exactly this": they
+    count in the expectation (as the horizon) but are never candidates, else a large
+    capped mass would make the cap itself the best guess."""
+    r = np.asarray(rul_distribution, dtype=float).ravel()
+    if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r < 0):
+        raise ValueError("the RUL distribution must be non-empty, finite and >= 0 "
+                         "(cap never-failing samples at a horizon first)")
+    pool = r if horizon is None else r[r < horizon]
+    if pool.size == 0:
+        return float(horizon)
+    candidates = np.quantile(pool, np.linspace(0.005, 0.995, n_candidates))
+    actual = np.maximum(r, 1e-12)[:, None]
+    er = 100.0 * (actual - candidates[None, :]) / actual
+    a = np.where(er <= 0, np.exp(-np.log(0.5) * er / 5.0), np.exp(np.log(0.5) * er / 20.0))
+    return float(candidates[np.argmax(a.mean(axis=0))])

@@ -204,3 +204,16 @@ def test_phm2012_score():
         jb.phm2012_score({"a": 1.0}, {"b": 1.0})
     with pytest.raises(ValueError, match="> 0"):
         jb.phm2012_score([0.0], [1.0])
+    # Bayes action: a sharp distribution gives its value; a wide one a point below the
+    # median (late errors cost more), which beats the median in expected score.
+    assert jb.phm2012_point_estimate(np.full(100, 500.0)) == pytest.approx(500.0)
+    r = np.random.default_rng(0).uniform(500.0, 1500.0, 4000)
+    point = jb.phm2012_point_estimate(r)
+    assert point < np.median(r)
+    expected = [jb.phm2012_score(r, np.full(r.size, p))["score"] for p in (point, 1000.0)]
+    assert expected[0] > expected[1]
+    capped = np.concatenate([r, np.full(3000, 1e5)])  # 43 % "at least 1e5"
+    assert jb.phm2012_point_estimate(capped) == 1e5
+    assert jb.phm2012_point_estimate(capped, horizon=1e5) < 1500.0
+    with pytest.raises(ValueError, match="finite"):
+        jb.phm2012_point_estimate([1.0, np.inf])
