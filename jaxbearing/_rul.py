@@ -76,6 +76,12 @@ def alpha_lambda(true_rul: float, rul_distribution, alpha: float = 0.2,
     return {"alpha": alpha, "beta": beta, "probability_mass": mass, "passed": mass >= beta}
 
 
+def _phm_accuracy(er):
+    r"""$A(E_r)$: $\exp(-\ln 2\,|E_r|/5)$ when late ($E_r \le 0$), else
+    $\exp(-\ln 2\,E_r/20)$ (written with $|E_r|$ so that neither branch overflows)."""
+    return np.exp(-np.log(2.0) * np.abs(er) / np.where(er <= 0, 5.0, 20.0))
+
+
 def phm2012_score(actual_rul, predicted_rul) -> dict:
     """The IEEE PHM 2012 challenge score (`method.md` section 7; higher is better, 1 is
     perfect). Per unit, $E_r = 100 (r^* - \\hat r) / r^*$ and
@@ -100,7 +106,7 @@ def phm2012_score(actual_rul, predicted_rul) -> dict:
     if np.any(actual <= 0):
         raise ValueError("actual RUL must be > 0 (the percent error divides by it)")
     er = 100.0 * (actual - predicted) / actual
-    a = np.where(er <= 0, np.exp(-np.log(0.5) * er / 5.0), np.exp(np.log(0.5) * er / 20.0))
+    a = _phm_accuracy(er)
     out = {"percent_error": er, "accuracy": a, "score": float(np.mean(a))}
     if names is not None:
         out["percent_error"] = dict(zip(names, er.tolist()))
@@ -128,5 +134,4 @@ def phm2012_point_estimate(rul_distribution, *, horizon: float | None = None,
     candidates = np.quantile(pool, np.linspace(0.005, 0.995, n_candidates))
     actual = np.maximum(r, 1e-12)[:, None]
     er = 100.0 * (actual - candidates[None, :]) / actual
-    a = np.where(er <= 0, np.exp(-np.log(0.5) * er / 5.0), np.exp(np.log(0.5) * er / 20.0))
-    return float(candidates[np.argmax(a.mean(axis=0))])
+    return float(candidates[np.argmax(_phm_accuracy(er).mean(axis=0))])
