@@ -58,11 +58,6 @@ def degradation_units(key, n_sizes, duration):
     return units
 
 
-def positive(name, x):
-    x = np.asarray(x)
-    return x - x.min() + 1.0 if name == "skewness" else x
-
-
 def synthetic_run(ind, n_fail, key, n_obs):
     """Inspection cycles, true spall and measured normalised RMS of a Paris-law run."""
     # Cycles to failure scale as 1 / C: this C puts the failure at n_fail.
@@ -83,7 +78,8 @@ def main(*, out=pathlib.Path("out/degradation_hi"), seed: int = 0, plot: bool = 
     names = list(units[0].features)
     size = units[0].length
     ranking = jb.rank_indicators(
-        {n: [positive(n, u.features[n]) for u in units] for n in names}, size)
+        {n: [jb.shifted_to_one(u.features[n]) if n == "skewness" else u.features[n]
+             for u in units] for n in names}, size)
 
     # Physics-linked indicator from the 900 N unit, normalised by its healthy level.
     unit = units[1]
@@ -137,14 +133,9 @@ def main(*, out=pathlib.Path("out/degradation_hi"), seed: int = 0, plot: bool = 
               "synthetic": {"m": TRUE_M, "c": c_true, "a0": A0, "n_fail": n_fail,
                             "sequential": sequential}}
     (out / "degradation_hi.json").write_text(json.dumps(result, indent=2))
-    lines = ["| indicator | monotonicity | robustness | trendability | prognosability | score |",
+    lines = [jb.ranking_table(ranking), "",
+             "| life | true RUL | physics-linked 5/50/95 % | RA | RMS-as-crack 5/50/95 % | RA |",
              "|---|---|---|---|---|---|"]
-    for r in ranking:
-        lines.append(f"| {r['indicator']} | {r['monotonicity']:.3f} | {r['robustness']:.3f} |"
-                     f" {r['trendability']:.3f} | {r['prognosability']:.3f} | "
-                     f"{r['score']:.3f} |")
-    lines += ["", "| life | true RUL | physics-linked 5/50/95 % | RA | RMS-as-crack 5/50/95 % "
-              "| RA |", "|---|---|---|---|---|---|"]
     for row in sequential:
         p, q = row["physics_linked"], row["rms_as_crack"]
         fmt = "/".join

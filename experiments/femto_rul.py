@@ -64,8 +64,7 @@ def indicator(cols, column="h_rms_g"):
     """(time s, normalised block-mean indicator) of one bearing."""
     t, x = jb.block_average(cols[column], cols["t_elapsed_nominal_s"], BLOCK)
     if column.endswith("_skewness"):
-        # Signed and near 0: robustness divides by the value, so shift it to start at 1.
-        x = x - x.min() + 1.0
+        x = jb.shifted_to_one(x)  # signed, near 0: robustness divides by it
     h, _ = jb.normalise_to_healthy(x)
     return t, h
 
@@ -229,12 +228,7 @@ def _table(path, results, details, score, score_median, ranking):
                      f"{score['percent_error'][b]:.1f} | {score['accuracy'][b]:.3f} |")
     lines.append(f"\nPHM 2012 score (mean A, higher is better): {score['score']:.3f} with the "
                  f"point estimates; {score_median['score']:.3f} with the medians\n")
-    lines += ["| indicator | monotonicity | robustness | trendability | prognosability |"
-              " score |", "|---|---|---|---|---|---|"]
-    for r in ranking:
-        lines.append(f"| {r['indicator']} | {r['monotonicity']:.3f} | {r['robustness']:.3f} |"
-                     f" {r['trendability']:.3f} | {r['prognosability']:.3f} | "
-                     f"{r['score']:.3f} |")
+    lines.append(jb.ranking_table(ranking))
     path.write_text("\n".join(lines) + "\n")
 
 

@@ -45,7 +45,9 @@ from ._health import (
     normalise_to_healthy as normalise_to_healthy,
     prognosability as prognosability,
     rank_indicators as rank_indicators,
+    ranking_table as ranking_table,
     robustness as robustness,
+    shifted_to_one as shifted_to_one,
     trendability as trendability,
 )
 from ._identify import (

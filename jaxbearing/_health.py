@@ -153,3 +153,26 @@ def normalise_to_healthy(x, healthy_fraction: float = 0.5):
     if level <= 0:
         raise ValueError("the healthy level is <= 0: cannot normalise by it")
     return x / level, level
+
+
+def shifted_to_one(x) -> np.ndarray:
+    """`x - min(x) + 1`: a signed indicator (skewness crosses 0) made positive, as
+    robustness divides by the indicator; trendability and monotonicity are unchanged."""
+    x = _check_sequence(x)
+    return x - x.min() + 1.0
+
+
+def ranking_table(rows: list[dict]) -> str:
+    """The rows of `rank_indicators` as a Markdown table (prognosability when present)."""
+    prog = all("prognosability" in r for r in rows)
+    head = "| indicator | monotonicity | robustness | trendability |"
+    head += " prognosability | score |" if prog else " score |"
+    lines = [head, "|---" * (6 if prog else 5) + "|"]
+    for r in rows:
+        cells = [r["indicator"]] + [f"{r[k]:.3f}" for k in ("monotonicity", "robustness",
+                                                             "trendability")]
+        if prog:
+            cells.append(f"{r['prognosability']:.3f}")
+        cells.append(f"{r['score']:.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

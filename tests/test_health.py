@@ -86,3 +86,10 @@ def test_block_average_and_healthy_normalisation():
         jb.block_average(x, t, 4)
     with pytest.raises(ValueError, match="NaN"):
         jb.monotonicity([1.0, np.nan, 2.0])
+
+
+def test_ranking_table_and_shift():
+    rows = jb.rank_indicators({"a": [np.arange(1.0, 9.0), np.arange(2.0, 10.0)]})
+    table = jb.ranking_table(rows).splitlines()
+    assert table[0].count("|") == 7 and table[2].startswith("| a | 1.000 |")
+    assert np.array_equal(jb.shifted_to_one([-0.5, 0.0, 1.5]), [1.0, 1.5, 3.0])
