@@ -16,6 +16,7 @@ def _load(name):
     return module
 
 
+@pytest.mark.slow
 def test_simulate_faults_smoke(tmp_path, monkeypatch):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("simulate_faults")
@@ -28,6 +29,7 @@ def test_simulate_faults_smoke(tmp_path, monkeypatch):
     assert outer["largest_line_hz"] == pytest.approx(outer["theoretical_hz"], abs=20.0)
 
 
+@pytest.mark.slow
 def test_cwru_diagnosis_smoke(tmp_path, monkeypatch, data_dir):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("cwru_diagnosis")
