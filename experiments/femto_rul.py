@@ -172,7 +172,6 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         # posterior spall is already past it has RUL 0.
         rul_cycles = jb.rul_samples(post.samples, float(cycles[-1]), ind.failure_size,
                                     dsigma, noise=False)
-        post.samples.pop("background", None)  # the plot draws paths at b = 1
         never = float(np.mean(~np.isfinite(rul_cycles)))
         beyond = float(np.mean(rul_cycles * 60.0 / rpm >= HORIZON_S))
         rul_s = np.clip(rul_cycles, 0.0, HORIZON_S * rpm / 60.0) * 60.0 / rpm
@@ -239,7 +238,9 @@ def _plot_bearing(path, name, t, h, post, ind, dsigma, rpm, level, result, detai
     idx = np.arange(0, s["m"].size, max(s["m"].size // 400, 1))
     a = jb.paris_crack(grid[None, :], s["m"][idx, None], np.exp(s["log_c"][idx, None]),
                        dsigma, s["a0"][idx, None])
-    paths = np.asarray(ind(np.where(np.isfinite(a), a, 1e3)))
+    a = np.where(np.isfinite(a), a, 1e3)
+    b = s["background"][idx, None] if "background" in s else 1.0
+    paths = np.sqrt(b**2 + (np.asarray(ind(a)) ** 2 - float(ind.background) ** 2))
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, h, ".", ms=3, label="normalised RMS (blocks of 100 s)")
     ax.fill_between(grid_s, np.percentile(paths, 5, 0), np.percentile(paths, 95, 0),

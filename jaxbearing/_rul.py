@@ -20,7 +20,8 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
     and $N_{EOL}$ is its first crossing (linear interpolation); `horizon` bounds the grid
     (default: 3x the noise-free RUL's 99th percentile). Paths that never cross within it
     return `inf`. With `observe` (the model's damage -> indicator map $g$), the noisy
-    indicator path $g(a)$ is compared with $g$(`threshold`).
+    indicator path $g(a)$ is compared with $g$(`threshold`), each sample with its own
+    inferred `background` when the samples have one.
     """
     m, log_c, s, a0 = (jnp.asarray(samples[k]) for k in ("m", "log_c", "s", "a0"))
     c = jnp.exp(log_c)
@@ -37,12 +38,19 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
         span = 3.0 * float(np.percentile(finite, 99)) if finite.size else 1e4
     grid = current_cycle + jnp.arange(0.0, span + step, step)
 
-    level = threshold if observe is None else observe(jnp.asarray(threshold))
+    background = samples.get("background")
+    if background is not None and observe is None:
+        raise ValueError("samples carry a background but no observe map was given")
+    bg = jnp.ones_like(m) if background is None else jnp.asarray(background)
 
-    def one(mi, ci, si, ai, k):
+    def one(mi, ci, si, ai, bi, k):
         a = paris_crack(grid, mi, ci, dsigma, ai)
         a = jnp.where(jnp.isfinite(a), a, 1e3)
-        h = a if observe is None else jnp.maximum(observe(a), 1e-300)
+        if observe is None:
+            h, level = a, threshold
+        else:  # a background inferred per sample (`ParisPriors.background`) applies here
+            g = observe if background is None else observe.with_background(bi)
+            h, level = jnp.maximum(g(a), 1e-300), g(jnp.asarray(threshold))
         zeta = jnp.sqrt(jnp.log1p((si / h) ** 2))
         noisy = jnp.exp(jnp.log(h) - zeta**2 / 2 + zeta * jax.random.normal(k, h.shape))
         above = noisy >= level
@@ -53,7 +61,7 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
         return jnp.where(jnp.any(above), crossing - current_cycle, jnp.inf)
 
     keys = jax.random.split(key, m.shape[0])
-    return np.asarray(jax.jit(jax.vmap(one))(m, c, s, a0, keys))
+    return np.asarray(jax.jit(jax.vmap(one))(m, c, s, a0, bg, keys))
 
 
 def percentiles(values, qs=(5, 50, 95)) -> dict[str, float]:

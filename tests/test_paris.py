@@ -191,6 +191,14 @@ def test_nuts_through_an_observation_map_recovers_a_synthetic_run():
     noisy = jb.rul_samples(post.samples, float(n[-1]), 2e-3, 1.0, key=jax.random.key(1),
                            observe=ind, step=1e3)
     assert abs(np.median(noisy) - p["50"]) < 0.2 * p["50"]
+    # A background of 1 in the samples is the map as given; a background without a map
+    # is an error.
+    with_b = {**post.samples, "background": np.ones_like(post.samples["m"])}
+    same = jb.rul_samples(with_b, float(n[-1]), 2e-3, 1.0, key=jax.random.key(1),
+                          observe=ind, step=1e3)
+    assert np.allclose(same, noisy, rtol=1e-12)
+    with pytest.raises(ValueError, match="no observe map"):
+        jb.rul_samples(with_b, float(n[-1]), 2e-3, 1.0, key=jax.random.key(1))
 
 
 def test_phm2012_score():
