@@ -107,6 +107,18 @@ def simulate_degradation(model: BearingModel, operating: OperatingConditions, le
     # Validate one concrete instance (the batch is traced, so its checks are skipped).
     _KINDS[kind](width=float(angle[-1]), depth=float(depth[-1]))
     keys = jax.random.split(key, length.size)
+    acc, feats, eff, ok = _sweep(model, operating, jnp.asarray(angle), jnp.asarray(depth),
+                                 keys, jnp.asarray(noise_std, dtype=float), kind,
+                                 float(duration), float(fs), config)
+    return Degradation(kind, length, depth, np.asarray(eff),
+                       {k: np.asarray(v) for k, v in feats.items()},
+                       np.asarray(acc) if keep_signals else None, np.asarray(ok))
+
+
+@eqx.filter_jit
+def _sweep(model, operating, angle, depth, keys, noise_std, kind, duration, fs, config):
+    """The vmapped sweep; compiled once per model structure, kind and signal length, so
+    units differing in load, speed or parameters share one compilation."""
 
     def one(width, d, k):
         fault = _KINDS[kind](width=width, depth=d)
@@ -114,10 +126,6 @@ def simulate_degradation(model: BearingModel, operating: OperatingConditions, le
         sig = simulate(m, operating, duration=duration, fs=fs, key=k, config=config,
                        noise_std=noise_std)
         return sig.acceleration, time_features(sig.acceleration_g), \
-            fault.effective_depth(geometry), sig.ok
+            fault.effective_depth(model.geometry), sig.ok
 
-    acc, feats, eff, ok = eqx.filter_jit(jax.vmap(one))(
-        jnp.asarray(angle), jnp.asarray(depth), keys)
-    return Degradation(kind, length, depth, np.asarray(eff),
-                       {k: np.asarray(v) for k, v in feats.items()},
-                       np.asarray(acc) if keep_signals else None, np.asarray(ok))
+    return jax.vmap(one)(angle, depth, keys)
