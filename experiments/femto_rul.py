@@ -87,11 +87,11 @@ def physics_indicator(key, smoke):
     return deg, jb.PhysicsLinkedIndicator.from_degradation(deg, "rms")
 
 
-def fit_learning(learning, ind):
-    """Least-squares Paris fit (m, ln C) of each learning bearing through `ind`."""
+def fit_learning(learning, series, ind):
+    """Least-squares Paris fit (m, ln C) of each learning bearing's indicator `(t, h)`
+    in `series` (same order as `learning`) through `ind`."""
     fits = {}
-    for name, cols in learning.items():
-        t, h = indicator(cols)
+    for (name, cols), (t, h) in zip(learning.items(), series):
         rpm, dsigma = operating(cols)
         cycles = t * rpm / 60.0
         best = None
@@ -144,7 +144,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     ind = ind.calibrated(level_at_failure)
 
     # 3. Priors from the learning bearings.
-    fits = fit_learning(learning, ind)
+    fits = fit_learning(learning, series["h_rms_g"], ind)
     rate = jb.ParisPriors(rate_at=A0)
     for f in fits.values():
         f["log_rate"] = float(rate.log_rate_of(f["m"], f["log_c"], f["dsigma"]))

@@ -51,26 +51,34 @@ class ParisPriors:
     background: tuple[float, float] | None = None
 
     def __post_init__(self):
-        for name in ("m", "log_c", "noise", "a0"):
+        for name in ("m", "log_c", "noise", "a0", "background"):
+            if getattr(self, name) is None:  # only background is optional
+                continue
             loc, scale = getattr(self, name)
             if not (np.isfinite(loc) and np.isfinite(scale) and scale > 0):
                 raise ValueError(f"prior {name} = {(loc, scale)!r}: loc must be finite and "
                                  f"scale > 0")
-        if self.background is not None:
-            loc, scale = self.background
-            if not (np.isfinite(loc) and np.isfinite(scale) and scale > 0):
-                raise ValueError(f"prior background = {self.background!r}: loc must be "
-                                 f"finite and scale > 0")
         if self.rate_at is not None and not (np.isfinite(self.rate_at) and self.rate_at > 0):
             raise ValueError(f"rate_at must be a positive damage size, got {self.rate_at!r}")
 
+    def _log_dk_term(self, m, dsigma):
+        """$m \\ln \\Delta K$ at `rate_at`: the gap between the log rate and $\\ln C$."""
+        return m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+
     def log_c_of(self, m, log_rate, dsigma):
         r"""$\ln C$ from $m$ and the log rate at `rate_at`."""
-        return log_rate - m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+        return log_rate - self._log_dk_term(m, dsigma)
 
     def log_rate_of(self, m, log_c, dsigma):
         r"""The log growth rate at `rate_at` from $m$ and $\ln C$."""
-        return log_c + m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+        return log_c + self._log_dk_term(m, dsigma)
+
+
+def lognormal_params(mean, sd):
+    """`(eta, zeta)`: the lognormal with this mean and standard deviation (the
+    likelihood here, and the noisy predicted paths of `rul_samples`)."""
+    zeta = jnp.sqrt(jnp.log1p((sd / mean) ** 2))
+    return jnp.log(mean) - zeta**2 / 2, zeta
 
 
 def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors(),
@@ -101,8 +109,7 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
         observe = observe.with_background(b)
     h = a_safe if observe is None else observe(a_safe)
     h = jnp.maximum(h, 1e-300)
-    zeta = jnp.sqrt(jnp.log1p((s / h) ** 2))
-    eta = jnp.log(h) - zeta**2 / 2
+    eta, zeta = lognormal_params(h, s)
     numpyro.sample("obs", dist.LogNormal(eta, zeta), obs=crack_obs)
 
 

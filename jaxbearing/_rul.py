@@ -6,6 +6,7 @@ import numpy as np
 
 from ._custom_types import Key
 from ._paris import paris_crack, paris_cycles_to
+from ._paris_bayes import lognormal_params
 
 
 def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: float, *,
@@ -51,8 +52,8 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
         else:  # a background inferred per sample (`ParisPriors.background`) applies here
             g = observe if background is None else observe.with_background(bi)
             h, level = jnp.maximum(g(a), 1e-300), g(jnp.asarray(threshold))
-        zeta = jnp.sqrt(jnp.log1p((si / h) ** 2))
-        noisy = jnp.exp(jnp.log(h) - zeta**2 / 2 + zeta * jax.random.normal(k, h.shape))
+        eta, zeta = lognormal_params(h, si)
+        noisy = jnp.exp(eta + zeta * jax.random.normal(k, h.shape))
         above = noisy >= level
         i = jnp.argmax(above)
         prev = jnp.maximum(i - 1, 0)
