@@ -96,7 +96,7 @@ def main(argv=None):
         dt = 1 / (fs * q)
         n_out = round(args.duration * fs)
         n_steps = n_out * q
-        taps = jb._filters.lowpass_taps(q)
+        taps = jb.dynamics._antialias.lowpass_taps(q)
         target = problem.target
 
         def numpy_loss(x):

@@ -16,7 +16,7 @@ def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
     p = model.params
     g = model.geometry
     (fault,) = model.faults
-    from jaxbearing._switches import CONTACT_LENGTH, EDGE_FRACTION
+    from jaxbearing.dynamics._switches import CONTACT_LENGTH, EDGE_FRACTION
 
     sharp = float(model.smoothing.sharpness)
     head = [

@@ -29,8 +29,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
-from jaxbearing._diagnose import LABELS  # noqa: E402
-from jaxbearing._plot import draw_ses_panel  # noqa: E402
+from jaxbearing.diagnosis._diagnose import LABELS  # noqa: E402
+from jaxbearing.plot import draw_ses_panel  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"

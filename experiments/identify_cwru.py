@@ -31,7 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
-from jaxbearing._identify import DEFAULT_FREE  # noqa: E402
+from jaxbearing.identification._identify import DEFAULT_FREE  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"

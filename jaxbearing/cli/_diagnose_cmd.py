@@ -9,7 +9,7 @@ HELP = "Diagnose a recording (CWRU/Paderborn/Ottawa .mat, FEMTO .csv, simulated 
 
 
 def add_arguments(p):
-    from .._presets import BEARINGS
+    from ..dynamics._presets import BEARINGS
 
     p.add_argument("file", type=pathlib.Path, help="the recording")
     p.add_argument("--channel", default=None,
@@ -45,7 +45,7 @@ def run(args) -> int:
     geometry = jb.get_bearing(bearing)
     result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry)
     if args.plot is not None:
-        from .._plot import plot_diagnosis
+        from ..plot._figures import plot_diagnosis
 
         plot_diagnosis(rec.signal, fs, geometry, result,
                        title=f"{args.file.name} ({rec.channel}), {rpm:g} rpm",

@@ -11,7 +11,7 @@ HELP = "Identify model parameters from a recording (particle swarm + gradient re
 
 
 def add_arguments(p):
-    from .._presets import BEARINGS
+    from ..dynamics._presets import BEARINGS
 
     p.add_argument("file", type=pathlib.Path,
                    help="a measured record (.mat, .csv) or a `jaxbearing simulate` .npz")
@@ -68,7 +68,7 @@ def run(args) -> int:
     ff["2bsf"] = 2 * ff["bsf"]
     template = jb.BearingModel(geometry, jb.ModelParameters.for_bearing(geometry), faults,
                                jb.Smoothing(0.05))
-    names = [n for n in jb._identify.DEFAULT_FREE if faults or n != "depth"]
+    names = [n for n in jb.identification._identify.DEFAULT_FREE if faults or n != "depth"]
     problem = jb.make_problem(template, jb.OperatingConditions.from_rpm(rpm), measured, fs,
                               band=diagnosis.band_hz, target_hz=ff[TARGET[fault]],
                               names=names, duration=args.duration,

@@ -14,7 +14,7 @@ CWRU_EDM_DEPTH = 0.011 * 0.0254  # m; capped by the ball's geometry in the model
 
 
 def add_arguments(p):
-    from .._presets import BEARINGS
+    from ..dynamics._presets import BEARINGS
 
     p.add_argument("--bearing", default="cwru-6205-de", choices=sorted(BEARINGS),
                    help="geometry preset (default: cwru-6205-de)")
@@ -114,7 +114,7 @@ def run(args) -> int:
         units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad"),
     )
     if args.plot is not None:
-        from .._plot import default_band, plot_waveform_and_envelope
+        from ..plot._figures import default_band, plot_waveform_and_envelope
 
         band = default_band(args.fs, model.linear_modes_hz()["pedestal_resonator_y"][1])
         title = (f"simulated {args.bearing}, fault: {args.fault}, {args.rpm:g} rpm, "

@@ -1,1 +1,0 @@
-"""Loaders of measured bearing data: one module per data set's published layout."""

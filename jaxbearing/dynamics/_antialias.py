@@ -1,0 +1,27 @@
+"""Anti-alias low-pass and decimation: how `simulate` turns its fine integration grid into
+samples at the sensor's rate (the signal stage re-exports `decimate` for users)."""
+
+import jax.numpy as jnp
+import numpy as np
+import scipy.signal
+from jax.scipy.signal import fftconvolve
+from jaxtyping import Array, Float
+
+
+def lowpass_taps(factor: int, taps_per_factor: int = 40) -> np.ndarray:
+    """Kaiser-window FIR taps for decimation by `factor`: cut-off 0.45 of the output rate,
+    below -80 dB from 0.51 of it (no alias reaches the band below 0.49 fs)."""
+    numtaps = taps_per_factor * factor + 1
+    return scipy.signal.firwin(numtaps, 0.9 / factor, window=("kaiser", 8.0))
+
+
+def decimate(x: Float[Array, "... n"], factor: int) -> Float[Array, "... m"]:
+    """Low-pass filter (zero phase, `lowpass_taps`) and keep every `factor`-th sample."""
+    if factor == 1:
+        return x
+    taps = jnp.asarray(lowpass_taps(factor), dtype=x.dtype)
+    if x.ndim == 1:
+        return fftconvolve(x, taps, mode="same")[::factor]
+    flat = x.reshape(-1, x.shape[-1])
+    out = jnp.stack([fftconvolve(row, taps, mode="same") for row in flat])
+    return out.reshape(*x.shape[:-1], -1)[..., ::factor]

@@ -1,0 +1,163 @@
+r"""The 5-DOF bearing-pedestal model of Sawalhi & Randall (2008) as a diffrax vector field.
+
+Degrees of freedom: shaft / inner race $(x_s, y_s)$, pedestal / outer race $(x_p, y_p)$
+and a resonator $y_b$ on the pedestal standing for a high-frequency housing resonance,
+where the accelerometer sits (`method.md` section 2, with erratum 3 corrected: the
+contact forces act with opposite signs on the two races):
+
+$$
+\begin{aligned}
+m_s \ddot x_s + c_s \dot x_s + k_s x_s + f_x &= 0 \\
+m_s \ddot y_s + c_s \dot y_s + k_s y_s + f_y &= -W(t) \\
+m_p \ddot x_p + c_p \dot x_p + k_p x_p - f_x &= 0 \\
+m_p \ddot y_p + (c_p + c_r) \dot y_p + (k_p + k_r) y_p - k_r y_b - c_r \dot y_b - f_y &= 0 \\
+m_r \ddot y_b + c_r (\dot y_b - \dot y_p) + k_r (y_b - y_p) &= 0
+\end{aligned}
+$$
+
+with $f_x = \sum_j f_j \cos\phi_j$, $f_y = \sum_j f_j \sin\phi_j$,
+$f_j = k_b\,\delta_{j+}^{3/2}$ and
+$\delta_j = (x_s - x_p)\cos\phi_j + (y_s - y_p)\sin\phi_j - c - \beta_j C_d$.
+Ball $j$ sits at $\phi_j = 2\pi j/n + \theta_c(t) + \phi_0 + \Delta\phi_j$ with the cage
+angle $\theta_c = \tfrac{1}{2}(1 - r)\,\theta_s(t)$ and $\theta_s$ the exact integral of
+the shaft speed.
+
+??? cite "Reference"
+    N. Sawalhi, R. B. Randall, "Simulating gear and bearing interactions in the presence of
+    faults: Part I. The combined gear bearing dynamic model and the simulation of localised
+    bearing faults", Mechanical Systems and Signal Processing 22 (2008) 1924-1951.
+"""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .._custom_types import State
+from ._faults import AbstractFault
+from ._geometry import BearingGeometry
+from ._operating import OperatingConditions
+from ._parameters import ModelParameters
+from ._slip import SlipTable
+from ._switches import Smoothing
+
+
+HERTZ_EXPONENT = 1.5  # ball bearings (10/9 for rollers)
+
+
+class BearingModel(eqx.Module):
+    """Geometry, physical parameters, faults and switch smoothing of one bearing.
+
+    **Arguments:**
+
+    - `geometry`: a `BearingGeometry` (see `BEARINGS` for presets).
+    - `params`: `ModelParameters` (defaults: `ModelParameters.for_bearing(geometry)`).
+    - `faults`: a tuple of faults (`OuterRaceFault`, `InnerRaceFault`, `BallFault`); empty
+      for a healthy bearing, several for simultaneous faults.
+    - `smoothing`: `Smoothing` of the contact and spall switches.
+    - `phase`: initial cage angle $\\phi_0$ in rad.
+
+    Calling the model, `model(t, y, args)` with `args = (operating, slip_table)`, is the
+    diffrax vector field of the 10-dimensional first-order state
+    `(xs, ys, xp, yp, yb, vxs, vys, vxp, vyp, vyb)`.
+    """
+
+    geometry: BearingGeometry
+    params: ModelParameters
+    faults: tuple[AbstractFault, ...] = ()
+    smoothing: Smoothing = Smoothing()
+    phase: float = 0.0
+
+    def __check_init__(self):
+        if not isinstance(self.faults, tuple):
+            raise ValueError("faults must be a tuple of fault objects (use () for none)")
+        for fault in self.faults:
+            if not isinstance(fault, AbstractFault):
+                raise ValueError(f"not a fault: {fault!r}")
+
+    @classmethod
+    def default(cls, geometry: BearingGeometry, faults=(), **param_overrides):
+        """The project's default parameters for `geometry` with `faults`."""
+        return cls(geometry, ModelParameters.for_bearing(geometry, **param_overrides), faults)
+
+    def ball_angles(self, t, operating: OperatingConditions, slip: SlipTable):
+        """Shaft angle (rad) and the angle of every ball (rad) at time `t`."""
+        n = self.geometry.n_balls
+        shaft = operating.shaft_angle(t)
+        cage = self.geometry.cage_order * shaft
+        base = 2.0 * jnp.pi * jnp.arange(n) / n + cage + self.phase
+        return shaft, base + slip.offsets(cage, self.params.slip)
+
+    def ball_deflections(self, t, q, operating, slip) -> tuple[Array, Array]:
+        """Contact deflections $\\delta_j$ (m; positive means contact) and ball angles (rad)."""
+        shaft, phi = self.ball_angles(t, operating, slip)
+        xs, ys, xp, yp = q[0], q[1], q[2], q[3]
+        depth = jnp.zeros_like(phi)
+        for fault in self.faults:
+            depth = depth + fault.depth_reduction(phi, shaft, self.geometry, self.smoothing)
+        delta = (xs - xp) * jnp.cos(phi) + (ys - yp) * jnp.sin(phi) - self.params.c - depth
+        return delta, phi
+
+    def contact_forces(self, t, q, operating, slip) -> tuple[Array, Array]:
+        """Total contact force $(f_x, f_y)$ in N that the balls exert against the shaft."""
+        delta, phi = self.ball_deflections(t, q, operating, slip)
+        force = self.params.kb * self.smoothing.positive_part(delta) ** HERTZ_EXPONENT
+        return jnp.sum(force * jnp.cos(phi)), jnp.sum(force * jnp.sin(phi))
+
+    def __call__(self, t, y: State, args) -> State:
+        operating, slip = args
+        p = self.params
+        q, v = y[:5], y[5:]
+        xs, ys, xp, yp, yb = q[0], q[1], q[2], q[3], q[4]
+        vxs, vys, vxp, vyp, vyb = v[0], v[1], v[2], v[3], v[4]
+        fx, fy = self.contact_forces(t, q, operating, slip)
+        load = operating.load_n(t)
+        a_xs = (-p.cs * vxs - p.ks * xs - fx) / p.ms
+        a_ys = (-load - p.cs * vys - p.ks * ys - fy) / p.ms
+        a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
+        a_yp = (
+            -(p.cp + p.cr) * vyp - (p.kp + p.kr) * yp + p.kr * yb + p.cr * vyb + fy
+        ) / p.mp
+        a_yb = (-p.cr * (vyb - vyp) - p.kr * (yb - yp)) / p.mr
+        return jnp.stack([vxs, vys, vxp, vyp, vyb, a_xs, a_ys, a_xp, a_yp, a_yb])
+
+    def resonator_acceleration(self, y: State) -> Float[Array, ""]:
+        """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone."""
+        p = self.params
+        return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
+
+    def mechanical_energy(self, t, y: State, operating, slip) -> Float[Array, ""]:
+        """Kinetic + elastic + contact + load potential energy (J).
+
+        Conserved when all damping is zero and the speed is zero. The contact potential is
+        $\\tfrac{2}{5} k_b \\delta_+^{5/2}$ with the hard positive part; with the default
+        smoothing it differs by less than $k_b \\ell^{5/2} \\approx 10^{-10}$ J.
+        """
+        p = self.params
+        q, v = y[:5], y[5:]
+        kinetic = 0.5 * (p.ms * (v[0] ** 2 + v[1] ** 2) + p.mp * (v[2] ** 2 + v[3] ** 2))
+        kinetic = kinetic + 0.5 * p.mr * v[4] ** 2
+        elastic = 0.5 * p.ks * (q[0] ** 2 + q[1] ** 2) + 0.5 * p.kp * (q[2] ** 2 + q[3] ** 2)
+        elastic = elastic + 0.5 * p.kr * (q[4] - q[3]) ** 2
+        delta, _ = self.ball_deflections(t, q, operating, slip)
+        contact = jnp.sum(0.4 * p.kb * jnp.maximum(delta, 0.0) ** 2.5)
+        load = operating.load_n(t) * q[1]
+        return kinetic + elastic + contact + load
+
+    def linear_modes_hz(self) -> dict[str, np.ndarray]:
+        """Undamped natural frequencies (Hz) of the subsystems without ball contact.
+
+        `"pedestal_x"`: $\\sqrt{k_p/m_p}$; `"pedestal_resonator_y"`: the two modes of the
+        pedestal-resonator pair in $y$ (the intended 174 Hz and 15 kHz); `"shaft"`:
+        $\\sqrt{k_s/m_s}$. Concrete parameters only.
+        """
+        p = self.params
+        mp, mr, kp, kr = (float(p.mp), float(p.mr), float(p.kp), float(p.kr))
+        m = np.diag([mp, mr])
+        k = np.array([[kp + kr, -kr], [-kr, kr]])
+        w2 = np.sort(np.linalg.eigvals(np.linalg.solve(m, k)).real)
+        return {
+            "pedestal_x": np.sqrt(kp / mp) / (2 * np.pi),
+            "pedestal_resonator_y": np.sqrt(w2) / (2 * np.pi),
+            "shaft": np.sqrt(float(p.ks) / float(p.ms)) / (2 * np.pi),
+        }

@@ -1,0 +1,130 @@
+r"""Operating conditions: shaft speed and radial load, constant or varying in time.
+
+A profile is piecewise linear in time between knots and constant outside them. That one
+form covers a constant value (one knot), a ramp (two), steps (steep segments) and sampled
+tacho or load records (many). The shaft angle is its exact integral, piecewise quadratic,
+so a speed change introduces no integration error in the ball and cage angles: every
+angle in the model is a fixed multiple of the shaft angle.
+"""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from .._checks import check_finite, check_nonnegative, is_concrete
+
+
+SPEED = "shaft speed (Hz)"
+LOAD = "radial load (N)"
+
+
+class PiecewiseLinear(eqx.Module):
+    """A scalar function of time, linear between knots `(times[k], values[k])`.
+
+    **Arguments:**
+
+    - `times`: knot times in s, strictly increasing, shape `(K,)`.
+    - `values`: values at the knots, shape `(K,)`.
+    """
+
+    times: Float[Array, " knots"]
+    values: Float[Array, " knots"]
+    name: str = eqx.field(static=True)
+
+    def __init__(
+        self,
+        times: Float[ArrayLike, " knots"],
+        values: Float[ArrayLike, " knots"],
+        name: str = "profile",
+    ):
+        self.times = jnp.atleast_1d(jnp.asarray(times, dtype=float))
+        self.values = jnp.atleast_1d(jnp.asarray(values, dtype=float))
+        self.name = name
+        if self.times.shape[-1:] != self.values.shape[-1:]:
+            raise ValueError(
+                f"{name}: times and values differ in length: {self.times.shape} vs "
+                f"{self.values.shape}"
+            )
+        check_finite(f"{name} times", self.times)
+        check_finite(f"{name} values", self.values)
+        if is_concrete(self.times) and np.any(np.diff(np.asarray(self.times)) <= 0):
+            raise ValueError(f"{name} times must be strictly increasing")
+
+    def __call__(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
+        """The value at time `t`."""
+        return jnp.interp(t, self.times, self.values)
+
+    def integral(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
+        """Exact integral of the profile from 0 to `t` (constant extension outside knots)."""
+        tk, vk = self.times, self.values
+        # Integral from tk[0] to each knot (trapezoids are exact for linear segments).
+        cumulative = jnp.concatenate(
+            [jnp.zeros(1), jnp.cumsum(0.5 * (vk[1:] + vk[:-1]) * jnp.diff(tk))]
+        )
+
+        def from_first_knot(s):
+            s_in = jnp.clip(s, tk[0], tk[-1])
+            k = jnp.clip(jnp.searchsorted(tk, s_in, side="right") - 1, 0, tk.shape[0] - 1)
+            tau = s_in - tk[k]
+            v_s = jnp.interp(s_in, tk, vk)
+            inside = cumulative[k] + 0.5 * (vk[k] + v_s) * tau
+            below = jnp.minimum(s - tk[0], 0.0) * vk[0]
+            above = jnp.maximum(s - tk[-1], 0.0) * vk[-1]
+            return inside + below + above
+
+        return from_first_knot(t) - from_first_knot(jnp.zeros(()))
+
+    def bounds(self) -> tuple[float, float]:
+        """(min, max) of the profile over all time (concrete profiles only)."""
+        v = np.asarray(self.values)
+        return float(v.min()), float(v.max())
+
+
+class OperatingConditions(eqx.Module):
+    """Shaft speed (Hz) and radial load (N) as functions of time.
+
+    The load acts on the shaft in $-y$ (6 o'clock), so the load zone is centred at
+    $\\phi = 3\\pi/2$. Build with `constant`, `ramp` or `sampled`, or directly from two
+    `PiecewiseLinear` profiles.
+    """
+
+    speed_hz: PiecewiseLinear
+    load_n: PiecewiseLinear
+
+    def __check_init__(self):
+        check_nonnegative(SPEED, self.speed_hz.values)
+        check_nonnegative(LOAD, self.load_n.values)
+
+    def shaft_angle(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
+        """Shaft angle in rad at time `t`: $2\\pi \\int_0^t f_r\\,dt$, exact."""
+        return 2.0 * jnp.pi * self.speed_hz.integral(t)
+
+    @classmethod
+    def constant(cls, speed_hz: float, load_n: float = 1000.0) -> "OperatingConditions":
+        """Constant shaft speed `speed_hz` (Hz) and load `load_n` (N)."""
+        return cls(PiecewiseLinear(0.0, speed_hz, SPEED), PiecewiseLinear(0.0, load_n, LOAD))
+
+    @classmethod
+    def ramp(
+        cls, f0: float, f1: float, t0: float, t1: float, load_n: float = 1000.0
+    ) -> "OperatingConditions":
+        """Speed rising (or falling) linearly from `f0` to `f1` Hz between `t0` and `t1` s."""
+        return cls(
+            PiecewiseLinear([t0, t1], [f0, f1], SPEED), PiecewiseLinear(0.0, load_n, LOAD)
+        )
+
+    @classmethod
+    def sampled(
+        cls, times, speed_hz, load_times=None, load_n=1000.0
+    ) -> "OperatingConditions":
+        """Sampled profiles (e.g. a tacho record), interpolated linearly."""
+        load_times = 0.0 if load_times is None else load_times
+        return cls(
+            PiecewiseLinear(times, speed_hz, SPEED), PiecewiseLinear(load_times, load_n, LOAD)
+        )
+
+    @classmethod
+    def from_rpm(cls, rpm: float, load_n: float = 1000.0) -> "OperatingConditions":
+        """Constant speed given in revolutions per minute."""
+        return cls.constant(rpm / 60.0, load_n)

@@ -1,0 +1,216 @@
+"""`simulate`: integrate the 5-DOF model with diffrax and sample the accelerometer."""
+
+import math
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import jax.tree_util as jtu
+import numpy as np
+import optimistix as optx
+
+from .._checks import check_finite, check_nonnegative, is_concrete
+from .._custom_types import Key
+from ._antialias import decimate
+from ._model import BearingModel
+from ._operating import OperatingConditions
+from ._signal import Signal
+from ._slip import SlipTable
+from ._statics import static_equilibrium
+
+
+class SimulationConfig(eqx.Module):
+    """How to integrate (hashable: every field is static).
+
+    - `dt_max`: the largest integration step in s (default 1 us). The step actually used is
+      `1 / (fs * q)` with the smallest integer oversampling factor `q` that keeps it under
+      `dt_max`; `q` is also the decimation factor of the anti-alias filter.
+    - `solver`: a diffrax explicit solver (default `Tsit5`, 5th order, on a fixed grid:
+      predictable cost and identical step counts across a vmapped batch, diffrax #692).
+    - `initial`: `"static"` (start at the static equilibrium under the load at t = 0, no
+      start-up transient) or `"rest"` (all states zero).
+    - `save_states`: also return the 10 states at the sample times.
+    """
+
+    dt_max: float = eqx.field(static=True, default=1e-6)
+    solver: diffrax.AbstractSolver = eqx.field(static=True, default=diffrax.Tsit5())
+    initial: str = eqx.field(static=True, default="static")
+    save_states: bool = eqx.field(static=True, default=False)
+
+    def __check_init__(self):
+        if not self.dt_max > 0:
+            raise ValueError(f"dt_max must be > 0, got {self.dt_max!r}")
+        if self.initial not in ("static", "rest"):
+            raise ValueError(f"initial must be 'static' or 'rest', got {self.initial!r}")
+
+
+def _highest_mode_hz(model: BearingModel) -> float | None:
+    """Rough highest natural frequency (resonator and loaded contacts), concrete only."""
+    p = model.params
+    leaves = [p.kr, p.mr, p.mp, p.ms, p.ks, p.kb]
+    if not all(is_concrete(v) for v in leaves):
+        return None
+    # Over a batch, the stiffest springs and the lightest masses bound the fastest mode.
+    kr, ks, kb = (np.max(np.asarray(v)) for v in (p.kr, p.ks, p.kb))
+    mr, mp, ms = (np.min(np.asarray(v)) for v in (p.mr, p.mp, p.ms))
+    w2_res = kr / mr * (1 + mr / mp)
+    # Contact stiffness 1.5 kb sqrt(delta) at a generous 50 um, all balls.
+    k_contact = 1.5 * kb * np.sqrt(50e-6) * model.geometry.n_balls
+    w2_shaft = (ks + k_contact) / ms
+    return float(np.sqrt(max(w2_res, w2_shaft)) / (2 * np.pi))
+
+
+def _validate(model, operating, duration, fs, config, band) -> None:
+    if not isinstance(model, BearingModel):
+        raise ValueError(f"model must be a BearingModel, got {type(model).__name__}")
+    if not isinstance(operating, OperatingConditions):
+        raise ValueError(
+            f"operating must be OperatingConditions, got {type(operating).__name__}"
+        )
+    for name, value in (("duration", duration), ("fs", fs)):
+        if not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+            raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    if round(duration * fs) < 16:
+        raise ValueError(f"duration * fs = {duration * fs:g} samples; need at least 16")
+    if band is not None:
+        lo, hi = band
+        if not 0 <= lo < hi:
+            raise ValueError(f"band must be (lo, hi) with 0 <= lo < hi, got {band!r}")
+        if hi > fs / 2:
+            raise ValueError(
+                f"sampling rate fs = {fs:g} Hz is too low for the requested band up to "
+                f"{hi:g} Hz (Nyquist {fs / 2:g} Hz): use fs >= {2 * hi:g} Hz"
+            )
+    f_max = _highest_mode_hz(model)
+    if f_max is not None:
+        dt = 1.0 / (fs * math.ceil(1.0 / (fs * config.dt_max)))
+        if 2 * math.pi * f_max * dt > 0.8:
+            raise ValueError(
+                f"integration step {dt:.3g} s is too coarse for the model's highest mode "
+                f"(~{f_max:.3g} Hz): lower SimulationConfig.dt_max below "
+                f"{0.8 / (2 * math.pi * f_max):.3g} s"
+            )
+    for fault in model.faults:
+        if getattr(fault, "ball", 0) >= model.geometry.n_balls:
+            raise ValueError(
+                f"BallFault.ball = {fault.ball} but the bearing has "
+                f"{model.geometry.n_balls} balls"
+            )
+
+
+def simulate(
+    model: BearingModel,
+    operating: OperatingConditions,
+    *,
+    duration: float,
+    fs: float,
+    key: Key,
+    config: SimulationConfig = SimulationConfig(),
+    noise_std=0.0,
+    band: tuple[float, float] | None = None,
+    y0=None,
+) -> Signal:
+    """Simulate the accelerometer signal of `model` under `operating` conditions.
+
+    Integrates the 10 first-order states with `config.solver` on a fixed grid of step
+    `1 / (fs q)`, records the resonator acceleration at every step, low-passes it and
+    decimates by `q` (no frequency above Nyquist folds into the band), adds Gaussian sensor
+    noise of standard deviation `noise_std` (m/s^2).
+
+    **Arguments:**
+
+    - `model`: a `BearingModel` (its array fields may carry a batch axis under `jax.vmap`).
+    - `operating`: `OperatingConditions` (speed in Hz and load in N, functions of time).
+    - `duration`: simulated time in s (static).
+    - `fs`: output sampling rate in Hz (static).
+    - `key`: PRNG key for the ball slip and the sensor noise.
+    - `config`: `SimulationConfig`.
+    - `noise_std`: sensor-noise standard deviation in m/s^2.
+    - `band`: optional (lo, hi) Hz band the caller will analyse; `fs` must cover it.
+    - `y0`: optional initial state, shape `(10,)` (m, m/s); overrides `config.initial`.
+
+    **Returns:** a `Signal`. Integration failures are reported in `Signal.result`, never
+    raised from inside a batch. Compiled once per shape; vmappable and differentiable
+    with respect to every array field of `model` and `operating`.
+    """
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
+            "call jax.config.update('jax_enable_x64', True) at start-up"
+        )
+    _validate(model, operating, duration, fs, config, band)
+    check_nonnegative("noise_std", noise_std)
+    if y0 is not None:
+        y0 = jnp.asarray(y0, dtype=float)
+        if y0.shape != (10,):
+            raise ValueError(f"y0 must have shape (10,), got {y0.shape}")
+        check_finite("y0", y0)
+    q = math.ceil(1.0 / (fs * config.dt_max) - 1e-9)
+    n_out = int(round(duration * fs))
+    model, operating = as_float_arrays((model, operating))
+    noise_std = jnp.asarray(noise_std, dtype=float)
+    return _simulate(model, operating, key, noise_std, y0, n_out, q, float(fs), config)
+
+
+def as_float_arrays(tree):
+    """Every Python number in `tree` as a float64 array, so that `filter_jit` traces it
+    instead of treating it as static (one compilation for all values)."""
+
+    def convert(leaf):
+        if isinstance(leaf, bool):
+            return leaf
+        if isinstance(leaf, int | float | np.floating | np.integer):
+            return jnp.asarray(leaf, dtype=float)
+        return leaf
+
+    return jtu.tree_map(convert, tree)
+
+
+def _all_finite(tree):
+    leaves = jtu.tree_leaves(eqx.filter(tree, eqx.is_inexact_array))
+    return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+
+
+@eqx.filter_jit
+def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Signal:
+    model = eqx.error_if(model, ~_all_finite(model), "model parameters contain NaN or inf")
+    slip_key, noise_key = jax.random.split(key)
+    slip = SlipTable.draw(model.geometry.n_balls, key=slip_key)
+    dt = 1.0 / (fs * q)
+    n_steps = n_out * q
+    t1 = n_steps * dt
+    if y0 is not None:
+        eq_ok = jnp.array(True)
+    elif config.initial == "static":
+        q0, eq_result = static_equilibrium(model, operating, 0.0, slip, throw=False)
+        eq_ok = eq_result == optx.RESULTS.successful
+        y0 = jnp.concatenate([q0, jnp.zeros(5)])
+    else:
+        eq_ok = jnp.array(True)
+        y0 = jnp.zeros(10)
+    t_out = jnp.arange(n_out) * (1.0 / fs)
+    def accelerometer(t, y, args):
+        return model.resonator_acceleration(y)
+
+    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
+    if config.save_states:
+        subs.append(diffrax.SubSaveAt(ts=t_out))
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(model),
+        config.solver,
+        t0=0.0,
+        t1=t1,
+        dt0=None,
+        y0=y0,
+        args=(operating, slip),
+        saveat=diffrax.SaveAt(subs=subs),
+        stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
+        max_steps=n_steps,
+        throw=False,
+    )
+    fine = sol.ys[0]
+    accel = decimate(fine[:n_steps], q)[:n_out]
+    accel = accel + noise_std * jax.random.normal(noise_key, accel.shape)
+    states = sol.ys[1] if config.save_states else None
+    return Signal(t_out, accel, fs, dt, states, sol.result, eq_ok)

@@ -1,0 +1,47 @@
+r"""Random ball slip, drawn from an explicit PRNG key.
+
+Real balls slip 1-2 % against the cage (Sawalhi & Randall 2008); that is what smears the
+envelope-spectrum lines of a real bearing. Here ball $j$ gets an angular offset that is
+linear between knots one ball spacing ($2\pi/n$ of cage angle) apart, with standard
+normal knot values $\xi_{jk}$ scaled by `slip` $\times 2\pi/n$. The ball's speed then
+differs from the cage's by a random fraction of order `slip`, the interval between two
+impacts varies by about that fraction, and the mean speed, hence the line centres, stay
+exact. The table is periodic with `KNOTS` knots per ball (4096 ball spacings, more than 450
+cage turns), so its shape does not depend on duration or speed and one compilation serves
+every operating condition.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from .._custom_types import Key
+
+
+KNOTS = 4096
+
+
+class SlipTable(eqx.Module):
+    """Unit random knot values `xi` of shape `(n_balls, KNOTS)`."""
+
+    xi: Float[Array, "n knots"]
+
+    @classmethod
+    def draw(cls, n_balls: int, *, key: Key) -> "SlipTable":
+        return cls(jax.random.normal(key, (n_balls, KNOTS)))
+
+    @classmethod
+    def zeros(cls, n_balls: int) -> "SlipTable":
+        return cls(jnp.zeros((n_balls, KNOTS)))
+
+    def offsets(self, cage_angle: Float[Array, ""], slip) -> Float[Array, " n"]:
+        """Angular offset (rad) of every ball at this cage angle."""
+        n = self.xi.shape[0]
+        u = cage_angle * n / (2.0 * jnp.pi)
+        k0 = jnp.floor(u)
+        frac = u - k0
+        k0 = jnp.mod(k0.astype(jnp.int32), KNOTS)
+        k1 = jnp.mod(k0 + 1, KNOTS)
+        unit = self.xi[:, k0] * (1.0 - frac) + self.xi[:, k1] * frac
+        return slip * (2.0 * jnp.pi / n) * unit

@@ -1,0 +1,102 @@
+r"""Objectives for identification: the thesis's feature matching and a richer, smooth
+spectral distance.
+
+- `feature_loss` (`method.md` section 3): mean squared error between measured and
+  simulated features, each normalised so the error means something. RMS, kurtosis and
+  the squared-envelope-spectrum peak amplitude near the fault frequency are relative
+  errors. The peak frequency error is divided by the slip tolerance times the target, or
+  by one frequency bin of the simulation where that is coarser.
+- `spectral_loss`: the mean squared difference of log10 Welch power spectra over a band
+  (the resonances and the impact energy), plus `feature_loss` without the peak frequency,
+  whose argmax has no gradient. It is differentiable through `simulate` and is used for
+  the gradient refinement.
+"""
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ..signal._envelope import envelope_spectrum
+from ..signal._features import kurtosis, rms
+
+
+def welch_log_psd(x: Float[Array, " n"], nperseg: int) -> Float[Array, " m"]:
+    """log10 of the Welch average periodogram (Hann, 50 % overlap), arbitrary scale."""
+    n = x.shape[-1]
+    step = nperseg // 2
+    count = (n - nperseg) // step + 1
+    if count < 1:
+        raise ValueError(f"signal of {n} samples is shorter than nperseg = {nperseg}")
+    idx = np.arange(count)[:, None] * step + np.arange(nperseg)[None, :]
+    window = jnp.asarray(np.hanning(nperseg))
+    seg = x[idx] - jnp.mean(x[idx], axis=-1, keepdims=True)
+    power = jnp.mean(jnp.abs(jnp.fft.rfft(seg * window, axis=-1)) ** 2, axis=0)
+    return jnp.log10(power + 1e-30)
+
+
+def signal_features(x, fs: float, band, target_hz, tol: float) -> Float[Array, "4"]:
+    """`[rms, kurtosis, SES peak amplitude, SES peak frequency]` of `x`; the peak is the
+    largest line within `tol * target_hz` of `target_hz` in the squared envelope spectrum
+    of `band`."""
+    f, ses = envelope_spectrum(x, fs, band, squared=True)
+    f = jnp.asarray(f)
+    near = jnp.abs(f - target_hz) <= jnp.maximum(tol * target_hz, 1.5 * (f[1] - f[0]))
+    k = jnp.argmax(jnp.where(near, ses, -jnp.inf))
+    return jnp.stack([rms(x), kurtosis(x), ses[k], f[k]])
+
+
+class FeatureTarget(eqx.Module):
+    """The measured side of the objectives.
+
+    **Fields:** `features` (see `signal_features`), `log_psd` (Welch, `nperseg`), the
+    envelope `band` and spectral `mask` (static), `target_hz`, `tol`, `fs`, `nperseg`.
+    """
+
+    features: Float[Array, "4"]
+    log_psd: Float[Array, " m"]
+    target_hz: Float[Array, ""]
+    band: tuple = eqx.field(static=True)
+    mask: tuple = eqx.field(static=True)
+    fs: float = eqx.field(static=True)
+    tol: float = eqx.field(static=True)
+    nperseg: int = eqx.field(static=True)
+
+    @classmethod
+    def from_signal(cls, x, fs: float, band, target_hz: float, *, tol: float = 0.01,
+                    nperseg: int = 1024, psd_band=None):
+        """Features and spectrum of the measured signal `x` (unit: as the simulation's,
+        g for the data sets). `psd_band` (Hz) defaults to (200 Hz, 0.45 fs)."""
+        x = jnp.asarray(x, dtype=float)
+        lo, hi = psd_band or (200.0, 0.45 * fs)
+        f = np.fft.rfftfreq(nperseg, 1 / fs)
+        mask = tuple(np.nonzero((f >= lo) & (f <= hi))[0].tolist())
+        band = (float(band[0]), float(band[1]))
+        return cls(signal_features(x, fs, band, target_hz, tol), welch_log_psd(x, nperseg),
+                   jnp.asarray(float(target_hz)), band, mask, float(fs), tol, nperseg)
+
+
+def _relative(sim, target, k):
+    return (sim[k] - target.features[k]) / jnp.abs(target.features[k])
+
+
+def feature_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
+    """The thesis's objective: mean squared normalised feature error. The peak frequency
+    error is in units of the larger of the slip tolerance and one bin of the simulated
+    spectrum (a short simulation cannot resolve finer)."""
+    sim = signal_features(x_sim, target.fs, target.band, target.target_hz, target.tol)
+    resolution = target.fs / x_sim.shape[-1]
+    freq = (sim[3] - target.features[3]) / jnp.maximum(target.tol * target.target_hz,
+                                                        resolution)
+    return jnp.mean(jnp.stack([_relative(sim, target, 0), _relative(sim, target, 1),
+                               _relative(sim, target, 2), freq]) ** 2)
+
+
+def spectral_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
+    """Smooth objective for gradient refinement: mean squared log10-PSD difference over the
+    mask, plus the smooth part of `feature_loss` (RMS, kurtosis, peak amplitude)."""
+    mask = jnp.asarray(np.asarray(target.mask))
+    diff = welch_log_psd(x_sim, target.nperseg)[mask] - target.log_psd[mask]
+    sim = signal_features(x_sim, target.fs, target.band, target.target_hz, target.tol)
+    smooth = jnp.stack([_relative(sim, target, k) for k in range(3)])
+    return jnp.mean(diff**2) + jnp.mean(smooth**2)

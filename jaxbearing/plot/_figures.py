@@ -1,0 +1,145 @@
+"""Figures a vibration engineer reads: waveform and envelope spectrum with the fault
+harmonic families marked."""
+
+import numpy as np
+
+from ..dynamics._geometry import BearingGeometry
+from ..signal._envelope import envelope_spectrum
+
+
+FAMILY_STYLE = {
+    "bpfo": ("BPFO", "tab:red"),
+    "bpfi": ("BPFI", "tab:blue"),
+    "2bsf": ("2xBSF", "tab:green"),
+    "fr": ("fr", "0.4"),
+}
+
+
+def default_band(fs: float, resonance_hz: float | None) -> tuple[float, float]:
+    """Envelope band: one octave around the resonance when `fs` resolves it, else the
+    upper part of the available band."""
+    nyq = fs / 2
+    if resonance_hz is not None and 1.4 * resonance_hz < nyq:
+        return (resonance_hz / 1.4, 1.4 * resonance_hz)
+    return (nyq / 4, 0.9 * nyq)
+
+
+def plot_waveform_and_envelope(
+    t, accel_g, fs: float, geometry: BearingGeometry, shaft_hz: float, *, band,
+    fault: str = "none", title: str = "", harmonics: int = 5, fmax: float | None = None,
+    path=None,
+):
+    """Two panels: the acceleration (g) and its envelope spectrum, with every harmonic of
+    the fault family of `fault` up to `fmax` marked, and the first `harmonics` of the
+    other families faintly. Saves to `path`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    accel_g = np.asarray(accel_g)
+    freqs, amp = envelope_spectrum(accel_g, fs, band)
+    amp = np.asarray(amp)
+    ff = {k: float(v) for k, v in geometry.fault_frequencies(shaft_hz).items()}
+    lines = {"bpfo": ff["bpfo"], "bpfi": ff["bpfi"], "2bsf": 2 * ff["bsf"], "fr": ff["fr"]}
+    main = {"outer": "bpfo", "inner": "bpfi", "ball": "2bsf"}.get(fault)
+    fmax = fmax or min(6 * max(lines.values()), fs / 2)
+
+    fig, (ax_t, ax_f) = plt.subplots(2, 1, figsize=(10, 6.5), constrained_layout=True)
+    span = slice(0, min(len(t), int(0.1 * fs)))
+    ax_t.plot(np.asarray(t)[span], accel_g[span], lw=0.6, color="k")
+    ax_t.set_xlabel("time (s)")
+    ax_t.set_ylabel("acceleration (g)")
+    ax_t.set_title(title or "waveform (first 0.1 s)")
+    keep = freqs <= fmax
+    ax_f.plot(freqs[keep], amp[keep], lw=0.7, color="k")
+    top = amp[keep][freqs[keep] > 5].max() if np.any(freqs[keep] > 5) else 1.0
+    for family, f0 in lines.items():
+        label, color = FAMILY_STYLE[family]
+        strong = family == main
+        n_marks = int(fmax // f0) if strong else harmonics
+        for h in range(1, n_marks + 1):
+            if h * f0 > fmax:
+                break
+            ax_f.axvline(h * f0, color=color, lw=1.2 if strong else 0.6,
+                         ls="--" if strong else ":", alpha=0.9 if strong else 0.45,
+                         label=f"{label} = {f0:.2f} Hz" if h == 1 else None)
+        if strong and family == "bpfi":
+            for side in (f0 - ff["fr"], f0 + ff["fr"]):
+                ax_f.axvline(side, color=color, lw=0.6, ls="-.", alpha=0.7)
+    ax_f.set_xlim(0, fmax)
+    ax_f.set_ylim(0, 1.15 * top)
+    ax_f.set_xlabel("frequency (Hz)")
+    ax_f.set_ylabel("envelope amplitude (g)")
+    ax_f.set_title(f"envelope spectrum, band {band[0]:.0f}-{band[1]:.0f} Hz, "
+                   f"shaft {shaft_hz:.2f} Hz")
+    ax_f.legend(loc="upper right", fontsize=8)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+FAMILY_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf"}
+
+
+def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=3,
+                   title=None):
+    """The squared envelope spectrum of `diagnosis.band_hz` on `ax`, with the first
+    `harmonics` lines of every family marked (the named family bold, its sidebands
+    dash-dotted), and the scores in the legend."""
+    from ..signal._envelope import squared_envelope_spectrum
+
+    freqs, amp = squared_envelope_spectrum(np.asarray(signal, float), fs, diagnosis.band_hz)
+    amp = np.asarray(amp)
+    fr = diagnosis.shaft_hz
+    ff = {k: float(v) for k, v in geometry.fault_frequencies(fr).items()}
+    lines = {"bpfo": ff["bpfo"], "bpfi": ff["bpfi"], "2bsf": 2 * ff["bsf"]}
+    fmax = fmax or 3.3 * lines["bpfi"]
+    keep = (freqs <= fmax) & (freqs > 2)
+    ax.plot(freqs[keep], amp[keep], lw=0.6, color="k")
+    named = FAMILY_OF.get(diagnosis.fault)
+    score_of = {"bpfo": "outer_race", "bpfi": "inner_race", "2bsf": "ball"}
+    for family, f0 in lines.items():
+        label, color = FAMILY_STYLE[family]
+        strong = family == named
+        for h in range(1, harmonics + 1):
+            ax.axvline(h * f0, color=color, lw=1.3 if strong else 0.7,
+                       ls="--" if strong else ":", alpha=0.95 if strong else 0.6,
+                       label=(f"{label} {f0:.1f} Hz: {diagnosis.scores[score_of[family]]:.1f} dB"
+                              if h == 1 else None))
+        if strong and family != "bpfo":
+            spacing = ff["fr"] if family == "bpfi" else ff["ftf"]
+            for side in (f0 - spacing, f0 + spacing):
+                ax.axvline(side, color=color, lw=0.7, ls="-.", alpha=0.8)
+    ax.set_xlim(0, fmax)
+    ax.set_ylim(0, 1.1 * amp[keep].max())
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("squared envelope")
+    band = diagnosis.band_hz
+    ax.set_title(title or f"{diagnosis.fault}; band {band[0]:.0f}-{band[1]:.0f} Hz",
+                 fontsize=9)
+    ax.legend(loc="upper right", fontsize=7, title=f"normal: {diagnosis.scores['normal']:.1f} dB",
+              title_fontsize=7)
+
+
+def plot_diagnosis(signal, fs, geometry, diagnosis, *, title="", path=None):
+    """Squared envelope spectrum with the harmonic families marked: why `diagnose` named
+    what it named."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    ff = diagnosis.fault_frequency_hz
+    verdict = (f"{diagnosis.fault} at {ff:.2f} Hz (theory {diagnosis.theoretical_frequency_hz:.2f}"
+               f" Hz, accuracy {diagnosis.accuracy_percent:.2f} %)" if ff else diagnosis.fault)
+    band = diagnosis.band_hz
+    draw_ses_panel(ax, signal, fs, geometry, diagnosis,
+                   title=f"{title}\n{verdict}; band {band[0]:.0f}-{band[1]:.0f} Hz "
+                         f"(kurtogram SK {diagnosis.spectral_kurtosis:.2f})")
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig

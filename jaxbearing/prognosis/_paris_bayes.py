@@ -1,0 +1,237 @@
+r"""Bayesian Paris-law model (NumPyro) and its NUTS posterior.
+
+Priors (by default the tutorial's, `method.md` section 6): $m \sim \mathcal N(4, 0.2^2)$,
+$\ln C \sim \mathcal N(-23, 1.1^2)$, noise $s \sim \mathcal N(0.001, (10^{-5})^2)$
+truncated at 0; optionally $a_0 \sim \mathrm{LogNormal}$ (else fixed). Likelihood:
+lognormal with $\zeta = \sqrt{\ln(1 + (s/h)^2)}$, $\eta = \ln h - \zeta^2/2$, so the
+measurement has mean $h$ and standard deviation $s$. Here $h = a$ (the tutorial: the
+measurement is the crack size), or $h = g(a)$ with `observe = g`, a map from damage size to
+the measured indicator: the physics-linked health indicator, where $g$ is the simulated
+RMS against spall size (`MonotoneInterpolant`).
+"""
+
+import dataclasses
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import numpyro
+import numpyro.distributions as dist
+from numpyro.diagnostics import summary
+from numpyro.infer import MCMC, NUTS, init_to_value
+
+from .._custom_types import Key
+from ._paris import paris_crack
+
+
+@dataclasses.dataclass(frozen=True)
+class ParisPriors:
+    r"""Priors of the Paris-law model, each `(loc, scale)`.
+
+    - `m`: Normal of the exponent; `log_c`: Normal of $\ln C$;
+    - `noise`: Normal of the measurement standard deviation $s$, truncated at 0 (units of
+      the measurement);
+    - `a0`: Normal of $\ln a_0$, used when $a_0$ is inferred.
+    - `rate_at`: None, or a damage size $a_r$: then `log_c` is the prior of the log growth
+      rate there, $\ln(da/dN)|_{a_r} = \ln C + m \ln(\Delta\sigma\sqrt{\pi a_r})$,
+      instead of $\ln C$. Across units, $m$ and $\ln C$ are strongly correlated while the
+      rate near the initial size is not; this parametrisation gives NUTS a rounder
+      posterior and a prior that independent Normals describe.
+    - `background`: None, or a Normal of $\ln b$, the healthy level of the indicator,
+      inferred when the `observe` map has a background (`PhysicsLinkedIndicator`).
+
+    The defaults are the tutorial's (crack in m, `dsigma` in MPa)."""
+
+    m: tuple[float, float] = (4.0, 0.2)
+    log_c: tuple[float, float] = (-23.0, 1.1)
+    noise: tuple[float, float] = (1e-3, 1e-5)
+    a0: tuple[float, float] = (float(np.log(0.01)), 0.25)
+    rate_at: float | None = None
+    background: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        for name in ("m", "log_c", "noise", "a0", "background"):
+            if getattr(self, name) is None:  # only background is optional
+                continue
+            loc, scale = getattr(self, name)
+            if not (np.isfinite(loc) and np.isfinite(scale) and scale > 0):
+                raise ValueError(f"prior {name} = {(loc, scale)!r}: loc must be finite and "
+                                 f"scale > 0")
+        if self.rate_at is not None and not (np.isfinite(self.rate_at) and self.rate_at > 0):
+            raise ValueError(f"rate_at must be a positive damage size, got {self.rate_at!r}")
+
+    def _log_dk_term(self, m, dsigma):
+        """$m \\ln \\Delta K$ at `rate_at`: the gap between the log rate and $\\ln C$."""
+        return m * jnp.log(dsigma * jnp.sqrt(jnp.pi * self.rate_at))
+
+    def log_c_of(self, m, log_rate, dsigma):
+        r"""$\ln C$ from $m$ and the log rate at `rate_at`."""
+        return log_rate - self._log_dk_term(m, dsigma)
+
+    def log_rate_of(self, m, log_c, dsigma):
+        r"""The log growth rate at `rate_at` from $m$ and $\ln C$."""
+        return log_c + self._log_dk_term(m, dsigma)
+
+
+def lognormal_params(mean, sd):
+    """`(eta, zeta)`: the lognormal with this mean and standard deviation (the
+    likelihood here, and the noisy predicted paths of `rul_samples`)."""
+    zeta = jnp.sqrt(jnp.log1p((sd / mean) ** 2))
+    return jnp.log(mean) - zeta**2 / 2, zeta
+
+
+def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors(),
+                observe=None):
+    """NumPyro model of measurements `crack_obs` at `cycles`.
+
+    `a0`: a fixed initial damage size, or None to infer it (prior `priors.a0`).
+    `observe`: None (the measurement is the damage size itself) or a JAX callable mapping
+    damage size to the expected measurement (a `PhysicsLinkedIndicator`, or any monotone
+    map such as a `MonotoneInterpolant`). With `priors.background`, the map's healthy
+    level is inferred too (`observe.with_background`)."""
+    m = numpyro.sample("m", dist.Normal(*priors.m))
+    if priors.rate_at is None:
+        log_c = numpyro.sample("log_c", dist.Normal(*priors.log_c))
+    else:
+        log_rate = numpyro.sample("log_rate", dist.Normal(*priors.log_c))
+        log_c = numpyro.deterministic("log_c", priors.log_c_of(m, log_rate, dsigma))
+    s = numpyro.sample("s", dist.TruncatedNormal(*priors.noise, low=0.0))
+    if a0 is None:
+        a0 = numpyro.sample("a0", dist.LogNormal(*priors.a0))
+    a = numpyro.deterministic("a", paris_crack(cycles, m, jnp.exp(log_c), dsigma, a0))
+    a_safe = jnp.where(jnp.isfinite(a) & (a > 0), a, 1e3)  # past blow-up: a huge crack
+    if priors.background is not None:
+        if observe is None or not hasattr(observe, "with_background"):
+            raise ValueError("a background prior needs an observe map with a background "
+                             "(PhysicsLinkedIndicator)")
+        b = numpyro.sample("background", dist.LogNormal(*priors.background))
+        observe = observe.with_background(b)
+    h = a_safe if observe is None else observe(a_safe)
+    h = jnp.maximum(h, 1e-300)
+    eta, zeta = lognormal_params(h, s)
+    numpyro.sample("obs", dist.LogNormal(eta, zeta), obs=crack_obs)
+
+
+@dataclasses.dataclass(frozen=True)
+class Posterior:
+    """NUTS samples and diagnostics.
+
+    - `samples`: name -> array `(chains * draws,)` for `m`, `log_c`, `s` and, when
+      present in the model, `log_rate` (`ParisPriors.rate_at`), `background` and `a0`;
+      `a0` is always present (the fixed value repeated when not inferred).
+    - `summary`: name -> {mean, std, median, 5.0%, 95.0%, n_eff, r_hat}.
+    - `divergences`, `warnings`: sampler health.
+    - `seconds_with_compile`: wall time of the call; `seconds`: of the sampling alone, only
+      measured when `run_nuts(time_compiled=True)` (else None).
+    """
+
+    samples: dict
+    summary: dict
+    divergences: int
+    warnings: list
+    seconds: float | None
+    seconds_with_compile: float
+    chains: int
+
+
+def validate_measurements(cycles, crack):
+    """Cycles strictly increasing and non-negative, cracks finite and positive."""
+    cycles = np.asarray(cycles, dtype=float)
+    crack = np.asarray(crack, dtype=float)
+    if cycles.ndim != 1 or cycles.shape != crack.shape:
+        raise ValueError(f"cycles and measurements must be 1-D of one length, got "
+                         f"{cycles.shape} and {crack.shape}")
+    if cycles.size < 3:
+        raise ValueError(f"need at least 3 measurements, got {cycles.size}")
+    if not (np.all(np.isfinite(cycles)) and np.all(np.isfinite(crack))):
+        raise ValueError("measurements contain NaN or inf")
+    if np.any(cycles < 0):
+        raise ValueError("cycles must be >= 0 (negative cycle found)")
+    if np.any(np.diff(cycles) <= 0):
+        raise ValueError("cycles must be sorted, strictly increasing")
+    if np.any(crack <= 0):
+        raise ValueError("crack (damage) sizes must be > 0 (negative or zero found)")
+    return cycles, crack
+
+
+def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0) -> dict:
+    """Where the chains start: the prior centre, with ln C lowered if needed so that the
+    path has not blown up before twice the last measured cycle.
+
+    NumPyro's default start (uniform in (-2, 2) of the unconstrained space) puts ln C
+    (prior mean -23) absurdly far from any mode. And a start whose path blows up among
+    the measurements sits on a plateau (every later prediction "infinite") where only a
+    huge noise s explains the data; chains started there run off to it."""
+    m = priors.m[0]
+    a_init = float(np.exp(priors.a0[0])) if a0 is None else float(a0)
+    log_c = priors.log_c[0] if priors.rate_at is None else float(
+        priors.log_c_of(m, priors.log_c[0], dsigma))
+    p = 1.0 - m / 2.0
+    if p < 0:  # finite blow-up at N_b = a0^p / (-p K), K = C (dsigma sqrt(pi))^m
+        log_c_max = (p * np.log(a_init) - np.log(-p * 2.0 * float(cycles[-1]))
+                     - m * np.log(dsigma * np.sqrt(np.pi)))
+        log_c = min(log_c, log_c_max)
+    centre = {"m": m, "s": priors.noise[0], "a0": a_init}
+    if priors.rate_at is None:
+        centre["log_c"] = log_c
+    else:
+        centre["log_rate"] = float(priors.log_rate_of(m, log_c, dsigma))
+    if priors.background is not None:
+        centre["background"] = float(np.exp(priors.background[0]))
+    return centre
+
+
+def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
+             num_samples: int = 1000, num_warmup: int = 1000, num_chains: int = 4,
+             priors: ParisPriors = ParisPriors(), observe=None, progress: bool = False,
+             time_compiled: bool = False, target_accept: float = 0.9) -> Posterior:
+    """NUTS posterior of the Paris-law model (`paris_model`) given measurements `crack`
+    at `cycles`; warns when r-hat > 1.01, effective samples < 100 per parameter, or any
+    divergence. `time_compiled` samples a second time, once compiled, to measure the
+    sampling alone (for benchmarks; it doubles the cost)."""
+    import time
+
+    cycles, crack = validate_measurements(cycles, crack)
+    if not dsigma > 0:
+        raise ValueError(f"dsigma must be > 0, got {dsigma}")
+    if not isinstance(priors, ParisPriors):
+        raise ValueError(f"priors must be ParisPriors, got {type(priors).__name__}")
+    if a0 is not None and not (a0 > 0 and (observe is not None or a0 < crack.max() * 10)):
+        raise ValueError(f"a0 must be a positive crack size, got {a0}")
+    centre = _initial_point(priors, cycles, float(dsigma), a0)
+    kernel = NUTS(paris_model, target_accept_prob=target_accept,
+                  init_strategy=init_to_value(values=centre))
+    mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
+                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+    args = (jnp.asarray(cycles), float(dsigma))
+    kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "priors": priors, "observe": observe}
+    t0 = time.perf_counter()
+    mcmc.run(key, *args, extra_fields=("diverging",), **kw)
+    jax.block_until_ready(mcmc.get_samples())
+    with_compile = time.perf_counter() - t0
+    seconds = None
+    if time_compiled:
+        t0 = time.perf_counter()
+        mcmc.run(key, *args, extra_fields=("diverging",), **kw)  # same key: same draws
+        jax.block_until_ready(mcmc.get_samples())
+        seconds = time.perf_counter() - t0
+    grouped = mcmc.get_samples(group_by_chain=True)
+    names = [n for n in ("m", "log_c", "log_rate", "s", "a0", "background") if n in grouped]
+    stats = summary({n: np.asarray(grouped[n]) for n in names}, group_by_chain=True)
+    stats = {n: {k: float(v) for k, v in stats[n].items()} for n in names}
+    divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()["diverging"])))
+    flat = {n: np.asarray(grouped[n]).reshape(-1) for n in names}
+    if "a0" not in flat:
+        flat["a0"] = np.full(flat["m"].shape, float(a0))
+    notes = []
+    for n, st in stats.items():
+        if st["r_hat"] > 1.01:
+            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
+        if st["n_eff"] < 100:
+            notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
+    if divergences:
+        notes.append(f"{divergences} divergent transitions")
+    for note in notes:
+        warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=2)
+    return Posterior(flat, stats, divergences, notes, seconds, with_compile, num_chains)

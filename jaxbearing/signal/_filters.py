@@ -1,0 +1,33 @@
+"""Band-pass filtering in the frequency domain (JAX, batchable).
+
+Band-pass filters here are zero-phase FFT masks with raised-cosine edges: exact unit gain
+inside the band, no phase distortion, and one FFT for any number of bands. Envelope
+analysis needs exactly that. IIR filters run as sequential scans in JAX, which is slow,
+and they distort phase unless run forwards and backwards.
+"""
+
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+
+def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
+    """Gain of the band-pass mask at `freqs` (Hz, may be negative: |f| is used); raised-cosine
+    edges of width `edge_hz` (0: brick wall). `lo` and `hi` may be traced."""
+    f = jnp.abs(jnp.asarray(freqs))
+    if edge_hz == 0.0:
+        return ((f >= lo) & (f <= hi)).astype(float)
+
+    def ramp(u):  # 0 -> 1 over u in [0, 1]
+        u = jnp.clip(u, 0.0, 1.0)
+        return 0.5 - 0.5 * jnp.cos(jnp.pi * u)
+
+    return ramp((f - lo) / edge_hz + 0.5) * ramp((hi - f) / edge_hz + 0.5)
+
+
+def bandpass(x: Float[Array, "... n"], fs: float, lo, hi, edge_hz: float = 0.0):
+    """Zero-phase band-pass of `x` (sampled at `fs` Hz) to [lo, hi] Hz."""
+    n = x.shape[-1]
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    spec = jnp.fft.rfft(x, axis=-1) * band_gain(f, lo, hi, edge_hz)
+    return jnp.fft.irfft(spec, n, axis=-1)
