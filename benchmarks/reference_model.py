@@ -1,8 +1,11 @@
 """The 5-DOF model written the way a NumPy user would, for the benchmark peers.
 
 Same physics as `jaxbearing.BearingModel` at constant speed and load with one outer-race
-spall: smoothed contact and edges, slip table, effective depth. `tests/test_reference_model.py`
-checks that this vector field equals the JAX one, so the peers integrate the same model.
+spall: smoothed contact and edges, slip table, effective depth, the shaft support about its
+loaded static position. It is a transcription (it takes the constants from jaxbearing), for
+speed comparisons: `tests/dynamics/test_reference_model.py` checks that this vector field
+equals the JAX one, so the peers integrate the same model. The independent check of the
+physics is `tests/independent_model.py`, which shares no code with jaxbearing.
 The RHS body is plain Python on NumPy scalars/arrays, so Numba compiles the same source.
 """
 
@@ -16,15 +19,23 @@ def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
     p = model.params
     g = model.geometry
     (fault,) = model.faults
-    from jaxbearing.dynamics._switches import CONTACT_LENGTH, EDGE_FRACTION
+    import jax
+
+    import jaxbearing as jb
+    from jaxbearing.dynamics._switches import CONTACT_LENGTH, EDGE_LENGTH
 
     sharp = float(model.smoothing.sharpness)
+    operating = jb.OperatingConditions.constant(speed_hz, load_n)
+    slip = jb.SlipTable(jax.numpy.asarray(xi, dtype=float))
+    q0, _ = jb.static_equilibrium(model, operating, 0.0, slip)
+    race_radius = (float(g.pitch_diameter) + float(g.ball_diameter)) / 2
     head = [
         float(p.ms), float(p.mp), float(p.mr), float(p.ks), float(p.kp), float(p.kr),
         float(p.kb), float(p.cs), float(p.cp), float(p.cr), float(p.c), float(p.slip),
         float(g.n_balls), float(g.cage_order), float(model.phase), speed_hz, load_n,
         float(fault.position), float(fault.width), float(fault.effective_depth(g)),
-        CONTACT_LENGTH / sharp, EDGE_FRACTION * float(fault.width) / sharp, float(xi.shape[1]),
+        CONTACT_LENGTH / sharp, EDGE_LENGTH / (sharp * race_radius), float(xi.shape[1]),
+        float(q0[0]), float(q0[1]),  # the shaft support's rest position (xs0, ys0)
     ]
     return np.concatenate([np.asarray(head), np.asarray(xi, dtype=float).ravel()])
 
@@ -47,6 +58,7 @@ def rhs(t, y, k, out):
     cage_order, phase, speed, load = k[13], k[14], k[15], k[16]
     position, width, depth, length, edge = k[17], k[18], k[19], k[20], k[21]
     knots = int(k[22])
+    xs0, ys0 = k[23], k[24]
     xs, ys, xp, yp, yb = y[0], y[1], y[2], y[3], y[4]
     shaft = 2.0 * math.pi * speed * t
     cage = cage_order * shaft
@@ -58,7 +70,7 @@ def rhs(t, y, k, out):
     fx = 0.0
     fy = 0.0
     for j in range(n):
-        xi = k[23 + j * knots + k0] * (1.0 - frac) + k[23 + j * knots + k1] * frac
+        xi = k[25 + j * knots + k0] * (1.0 - frac) + k[25 + j * knots + k1] * frac
         phi = 2.0 * math.pi * j / n + cage + phase + slip * (2.0 * math.pi / n) * xi
         rel = (phi - position + math.pi) % (2.0 * math.pi) - math.pi
         over = _sigmoid((rel + width / 2) / edge) * _sigmoid((width / 2 - rel) / edge)
@@ -74,8 +86,8 @@ def rhs(t, y, k, out):
     out[2] = y[7]
     out[3] = y[8]
     out[4] = y[9]
-    out[5] = (-cs * y[5] - ks * xs - fx) / ms
-    out[6] = (-load - cs * y[6] - ks * ys - fy) / ms
+    out[5] = (-cs * y[5] - ks * (xs - xs0) - fx) / ms
+    out[6] = (-load - cs * y[6] - ks * (ys - ys0) - fy) / ms
     out[7] = (-cp * y[7] - kp * xp + fx) / mp
     out[8] = (-(cp + cr) * y[8] - (kp + kr) * yp + kr * yb + cr * y[9] + fy) / mp
     out[9] = (-cr * (y[9] - y[8]) - kr * (yb - yp)) / mr
@@ -132,7 +144,8 @@ def rhs_numpy(t, y, k):
     cage_order, phase, speed, load = k[13], k[14], k[15], k[16]
     position, width, depth, length, edge = k[17], k[18], k[19], k[20], k[21]
     knots = int(k[22])
-    xi_table = k[23:].reshape(n, knots)
+    xs0, ys0 = k[23], k[24]
+    xi_table = k[25:].reshape(n, knots)
     xs, ys, xp, yp, yb = y[:5]
     cage = cage_order * 2.0 * np.pi * speed * t
     u = cage * n / (2.0 * np.pi)
@@ -150,8 +163,8 @@ def rhs_numpy(t, y, k):
     v = y[5:]
     return np.array([
         v[0], v[1], v[2], v[3], v[4],
-        (-cs * v[0] - ks * xs - fx) / ms,
-        (-load - cs * v[1] - ks * ys - fy) / ms,
+        (-cs * v[0] - ks * (xs - xs0) - fx) / ms,
+        (-load - cs * v[1] - ks * (ys - ys0) - fy) / ms,
         (-cp * v[2] - kp * xp + fx) / mp,
         (-(cp + cr) * v[3] - (kp + kr) * yp + kr * yb + cr * v[4] + fy) / mp,
         (-cr * (v[4] - v[3]) - kr * (yb - yp)) / mr,

@@ -85,8 +85,12 @@ def run(args) -> int:
         "feature_loss_swarm": result.feature_loss_swarm,
         "feature_loss_refined": result.feature_loss_refined,
         "identified": result.parameters,
-        "fault": ({"kind": fault, "depth": float(model.faults[0].depth), "width": args.width}
+        "fault": ({"kind": fault, "depth": float(model.faults[0].depth), "width": args.width,
+                   "position": float(model.faults[0].position)}
                   if faults else {"kind": "normal"}),
+        # What `simulate --params` needs to replay exactly this model.
+        "smoothing": {"sharpness": float(template.smoothing.sharpness),
+                      "hard": template.smoothing.hard},
         "resonance_hz": float(model.linear_modes_hz()["pedestal_resonator_y"][1]),
         "diagnosis": {"fault": fault, "band_hz": list(diagnosis.band_hz)},
         "rpm": rpm, "fs": fs, "bearing": geometry.name,

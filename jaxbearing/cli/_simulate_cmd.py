@@ -18,23 +18,31 @@ def add_arguments(p):
 
     p.add_argument("--bearing", default="cwru-6205-de", choices=sorted(BEARINGS),
                    help="geometry preset (default: cwru-6205-de)")
-    p.add_argument("--fault", default="none", choices=["none", "outer", "inner", "ball"],
-                   help="spall location (default: none)")
+    p.add_argument("--fault", default=None, choices=["none", "outer", "inner", "ball"],
+                   help="spall location (default: the fault of --params if it has one, "
+                        "else none)")
     p.add_argument("--rpm", type=float, required=True, help="shaft speed in rpm")
     p.add_argument("--duration", type=float, default=1.0, help="seconds (default: 1.0)")
     p.add_argument("--fs", type=float, default=48_000.0,
                    help="sampling rate in Hz (default: 48000)")
     p.add_argument("--load", type=float, default=1000.0,
                    help="radial load in N (default: 1000)")
-    p.add_argument("--depth", type=float, default=CWRU_EDM_DEPTH,
-                   help="spall depth in m (default: 2.794e-4, CWRU's EDM depth; the ball "
-                        "cannot drop deeper than the spall's width allows)")
+    p.add_argument("--depth", type=float, default=None,
+                   help="spall depth in m (default: that of --params' fault, else 2.794e-4, "
+                        "CWRU's EDM depth; the ball cannot drop deeper than the spall's "
+                        "width allows)")
     p.add_argument("--width", type=float, default=None,
                    help="spall width in rad: angle at the bearing centre for race spalls "
-                        "(default 0.03), at the ball centre for a ball spall (default 0.1)")
+                        "(default 0.03), at the ball centre for a ball spall (default 0.1); "
+                        "--params' fault, if any, gives the default")
+    p.add_argument("--sharpness", type=float, default=None,
+                   help="switch smoothing sharpness (default: that of --params, else 1; "
+                        "spall edges of 0.5 um / sharpness)")
     p.add_argument("--params", type=pathlib.Path, default=None,
                    help="JSON object overriding model parameters by symbol (ms, mp, mr, "
-                        "ks, kp, kr, kb, cs, cp, cr, c, slip), SI units")
+                        "ks, kp, kr, kb, cs, cp, cr, c, slip), SI units; or the output of "
+                        "`jaxbearing identify`, whose parameters, fault and smoothing are "
+                        "replayed")
     p.add_argument("--noise", type=float, default=0.0,
                    help="sensor noise standard deviation in m/s^2 (default: 0)")
     p.add_argument("--dt-max", type=float, default=1e-6,
@@ -45,35 +53,58 @@ def add_arguments(p):
                    help="also draw waveform and envelope spectrum to this .png")
 
 
-def _read_params(path) -> dict:
+def _read_params(path) -> tuple[dict, dict, dict]:
+    """(parameters, fault, smoothing) from a `--params` file; the last two may be empty."""
     if path is None:
-        return {}
+        return {}, {}, {}
     try:
         values = json.loads(pathlib.Path(path).read_text())
     except json.JSONDecodeError as err:
         raise ValueError(f"--params {path}: not valid JSON ({err.msg}, line {err.lineno})")
     if not isinstance(values, dict):
         raise ValueError(f"--params {path}: expected a JSON object of symbol -> value")
-    if "parameters" in values and isinstance(values["parameters"], dict):
-        values = values["parameters"]  # accept `jaxbearing identify` output as is
-    return values
+    if "parameters" not in values or not isinstance(values["parameters"], dict):
+        return values, {}, {}
+    # `jaxbearing identify` output: replay its parameters, fault and smoothing.
+    fault = values.get("fault") or {}
+    smoothing = values.get("smoothing") or {}
+    for name, part in (("fault", fault), ("smoothing", smoothing)):
+        if not isinstance(part, dict):
+            raise ValueError(f"--params {path}: '{name}' must be a JSON object")
+    return values["parameters"], fault, smoothing
 
 
 def build_model(args):
+    """The model of the command line, completed by `--params`; returns
+    `(model, fault kind, width, depth)` as simulated."""
     import jaxbearing as jb
 
     geometry = jb.get_bearing(args.bearing)
-    params = jb.ModelParameters.from_dict(
-        _read_params(args.params), base=jb.ModelParameters.for_bearing(geometry)
-    )
-    width = DEFAULT_WIDTH.get(args.fault, 0.03) if args.width is None else args.width
+    values, fault_in, smoothing_in = _read_params(args.params)
+    params = jb.ModelParameters.from_dict(values, base=jb.ModelParameters.for_bearing(geometry))
+    # `identify` names the fault as diagnosis does ("outer_race"); accept both spellings.
+    identified = {"outer_race": "outer", "inner_race": "inner"}.get(
+        fault_in.get("kind"), fault_in.get("kind"))
+    if identified not in (None, "outer", "inner", "ball"):
+        identified = None  # "normal": no fault
+    kind = args.fault or identified or "none"
+    same = kind == identified  # take the identified fault's sizes as defaults
+    width = args.width if args.width is not None else (
+        fault_in.get("width") if same and "width" in fault_in else DEFAULT_WIDTH.get(kind, 0.03))
+    depth = args.depth if args.depth is not None else (
+        fault_in.get("depth") if same and "depth" in fault_in else CWRU_EDM_DEPTH)
+    position = {"position": fault_in["position"]} if same and "position" in fault_in else {}
     fault = {
         "none": lambda: (),
-        "outer": lambda: (jb.OuterRaceFault(width=width, depth=args.depth),),
-        "inner": lambda: (jb.InnerRaceFault(width=width, depth=args.depth),),
-        "ball": lambda: (jb.BallFault(width=width, depth=args.depth),),
-    }[args.fault]()
-    return jb.BearingModel(geometry, params, fault), width
+        "outer": lambda: (jb.OuterRaceFault(width=width, depth=depth, **position),),
+        "inner": lambda: (jb.InnerRaceFault(width=width, depth=depth, **position),),
+        "ball": lambda: (jb.BallFault(width=width, depth=depth, **position),),
+    }[kind]()
+    sharpness = args.sharpness if args.sharpness is not None else smoothing_in.get(
+        "sharpness", 1.0)
+    hard = bool(smoothing_in.get("hard", False)) and args.sharpness is None
+    smoothing = jb.Smoothing(hard=True) if hard else jb.Smoothing(float(sharpness))
+    return jb.BearingModel(geometry, params, fault, smoothing), kind, width, depth
 
 
 def run(args) -> int:
@@ -87,13 +118,13 @@ def run(args) -> int:
             raise ValueError(f"--{name} must be a positive number, got {value}")
     if args.out.suffix != ".npz":
         raise ValueError(f"--out must end in .npz, got {args.out}")
-    model, width = build_model(args)
+    model, kind, width, depth = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
     signal = jb.simulate(model, operating, duration=args.duration, fs=args.fs,
                          key=jax.random.key(args.seed), noise_std=args.noise,
                          config=jb.SimulationConfig(dt_max=args.dt_max))
     if not bool(signal.ok):
-        raise ValueError(f"simulation failed (diffrax result: {signal.result})")
+        raise ValueError(f"simulation failed: {jb.RESULTS[signal.result]}")
     accel = np.asarray(signal.acceleration, dtype=np.float64)
     params = model.params.to_dict()
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -103,11 +134,13 @@ def run(args) -> int:
         fs=np.float64(args.fs),
         t=np.asarray(signal.t, dtype=np.float64),
         bearing=np.str_(args.bearing),
-        fault=np.str_(args.fault),
+        fault=np.str_(kind),
         rpm=np.float64(args.rpm),
         load=np.float64(args.load),
-        depth=np.float64(args.depth if args.fault != "none" else 0.0),
-        width=np.float64(width if args.fault != "none" else 0.0),
+        depth=np.float64(depth if kind != "none" else 0.0),
+        width=np.float64(width if kind != "none" else 0.0),
+        sharpness=np.float64(model.smoothing.sharpness),
+        hard_switches=np.bool_(model.smoothing.hard),
         seed=np.int64(args.seed),
         dt=np.float64(signal.dt),
         parameters=np.str_(json.dumps(params)),
@@ -117,10 +150,10 @@ def run(args) -> int:
         from ..plot._figures import default_band, plot_waveform_and_envelope
 
         band = default_band(args.fs, model.linear_modes_hz()["pedestal_resonator_y"][1])
-        title = (f"simulated {args.bearing}, fault: {args.fault}, {args.rpm:g} rpm, "
+        title = (f"simulated {args.bearing}, fault: {kind}, {args.rpm:g} rpm, "
                  f"{args.load:g} N")
         plot_waveform_and_envelope(signal.t, accel / jb.G, args.fs, model.geometry,
-                                   args.rpm / 60.0, band=band, fault=args.fault,
+                                   args.rpm / 60.0, band=band, fault=kind,
                                    title=title, path=args.plot)
     rms_g = float(np.sqrt(np.mean(accel**2)) / jb.G)
     print(f"wrote {args.out} ({accel.size} samples at {args.fs:g} Hz, RMS {rms_g:.3f} g)")

@@ -23,8 +23,12 @@ from ._parameters import (
     ModelParameters as ModelParameters,
 )
 from ._presets import BEARINGS as BEARINGS, get_bearing as get_bearing
-from ._signal import G as G, Signal as Signal
+from ._signal import RESULTS as RESULTS, G as G, Signal as Signal
 from ._simulate import SimulationConfig as SimulationConfig, simulate as simulate
 from ._slip import SlipTable as SlipTable
-from ._statics import static_equilibrium as static_equilibrium
+from ._statics import (
+    bearing_deflection as bearing_deflection,
+    static_equilibrium as static_equilibrium,
+)
+from ._support import SupportReference as SupportReference
 from ._switches import Smoothing as Smoothing

@@ -9,8 +9,10 @@ from jaxtyping import Array, Float
 
 
 def lowpass_taps(factor: int, taps_per_factor: int = 40) -> np.ndarray:
-    """Kaiser-window FIR taps for decimation by `factor`: cut-off 0.45 of the output rate,
-    below -80 dB from 0.51 of it (no alias reaches the band below 0.49 fs)."""
+    """Kaiser-window FIR taps for decimation by `factor`. Measured response, in fractions
+    of the output rate: flat within 0.07 dB below 0.40, -6 dB at 0.45, -30 dB at 0.49,
+    below -63 dB from 0.51 and below -84 dB from 0.55 (so what folds into the band below
+    0.45 from above Nyquist is attenuated by at least 63 dB)."""
     numtaps = taps_per_factor * factor + 1
     return scipy.signal.firwin(numtaps, 0.9 / factor, window=("kaiser", 8.0))
 

@@ -3,10 +3,31 @@ r"""Localized spalls on the outer race, the inner race and one ball.
 Each fault returns, for every ball, the depth $\beta_j C_d$ by which it reduces that
 ball's contact deflection (`method.md` section 2). Widths are angles: for the races, the
 angle the spall spans at the bearing centre (ball-centre angle); for a ball, the angle it
-spans at the ball centre. A ball cannot drop deeper into a spall than its curvature allows:
-the effective depth is $\min(C_d, \rho - \sqrt{\rho^2 - (L/2)^2})$ with $L$ the spall
-length, $\rho = D_b/2$ for race spalls, and $\rho$ the inner-race radius for a ball spall
-(the race surface that dips into the pit).
+spans at the ball centre.
+
+A ball cannot drop deeper into a spall than the curvatures of the ball and the race
+allow: the effective depth is $\min(C_d, h_\text{cap})$, where $h_\text{cap}$ is how far
+the ball centre moves when the ball touches both edges of the gap. With the ball radius
+$r_b = D_b/2$, the race radii $R_o = (D_p + D_b)/2$ (concave) and $R_i = (D_p - D_b)/2$
+(convex), and $h$ half the spall's angle (at the bearing centre for a race spall, at the
+ball centre for a ball spall), intersecting the circles gives
+
+- outer race: $h_\text{cap} = R_o\cos h - \sqrt{r_b^2 - R_o^2\sin^2 h} - (R_o - r_b)$,
+  for small $h$ about $R_o^2 h^2 / (2 r_b) - R_o h^2 / 2$;
+- inner race: $h_\text{cap} = (R_i + r_b) - R_i\cos h - \sqrt{r_b^2 - R_i^2\sin^2 h}$,
+  about $R_i^2 h^2 / (2 r_b) + R_i h^2 / 2$;
+- ball, facing the outer race:
+  $h_\text{cap} = \sqrt{R_o^2 - r_b^2\sin^2 h} - r_b\cos h - (R_o - r_b)$,
+  about $r_b h^2 (1 - r_b/R_o) / 2$;
+- ball, facing the inner race:
+  $h_\text{cap} = (R_i + r_b) - r_b\cos h - \sqrt{R_i^2 - r_b^2\sin^2 h}$,
+  about $r_b h^2 (1 + r_b/R_i) / 2$
+
+(the concave outer race curves towards the ball and lowers the cap; the convex inner race
+curves away and raises it). A race spall wider than the ball ($R \sin h \ge r_b$) lets the
+ball reach the bottom: the cap is then unbounded and the nominal depth applies.
+`tests/dynamics/test_independent_reference.py` checks these against a numerical
+intersection of the circles.
 """
 
 import abc
@@ -34,9 +55,42 @@ def _check_spall(width, depth):
             )
 
 
-def _chord_depth(radius, length):
-    half = jnp.minimum(length / 2, radius)
-    return radius - jnp.sqrt(radius**2 - half**2)
+def _radii(geometry):
+    """(ball radius, outer-race radius, inner-race radius) at the contact, in m."""
+    rb = geometry.ball_diameter / 2
+    return rb, geometry.pitch_diameter / 2 + rb, geometry.pitch_diameter / 2 - rb
+
+
+def _sqrt_or_zero(x):
+    """sqrt(max(x, 0)) with a finite gradient (double where)."""
+    positive = x > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)
+
+
+def race_spall_cap(race_radius, ball_radius, half_angle, *, convex: bool):
+    """Radial drop (m) of a ball centre into a race spall spanning `2 half_angle` (rad) at
+    the bearing centre, on a race of `race_radius` (concave outer, convex inner). When the
+    gap is wider than the ball (`race_radius sin h >= ball_radius`) the ball meets no
+    edges and the drop is unbounded (`inf`)."""
+    s = race_radius * jnp.sin(half_angle)
+    c = race_radius * jnp.cos(half_angle)
+    root = _sqrt_or_zero(ball_radius**2 - s**2)
+    if convex:
+        cap = (race_radius + ball_radius) - c - root
+    else:
+        cap = c - root - (race_radius - ball_radius)
+    return jnp.where(s < ball_radius, cap, jnp.inf)
+
+
+def ball_spall_cap(race_radius, ball_radius, half_angle, *, convex: bool):
+    """Drop (m) of a ball towards a race when a spall spanning `2 half_angle` (rad) at the
+    ball centre faces it (convex inner race, concave outer race)."""
+    s = ball_radius * jnp.sin(half_angle)
+    c = ball_radius * jnp.cos(half_angle)
+    root = _sqrt_or_zero(race_radius**2 - s**2)
+    if convex:
+        return (race_radius + ball_radius) - c - root
+    return root - c - (race_radius - ball_radius)
 
 
 class AbstractFault(eqx.Module):
@@ -82,12 +136,13 @@ class OuterRaceFault(AbstractFault):
         return "outer"
 
     def effective_depth(self, geometry):
-        race_radius = (geometry.pitch_diameter + geometry.ball_diameter) / 2
-        cap = _chord_depth(geometry.ball_diameter / 2, self.width * race_radius)
+        rb, ro, _ = _radii(geometry)
+        cap = race_spall_cap(ro, rb, self.width / 2, convex=False)
         return jnp.minimum(self.depth, cap)
 
     def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
-        over = smoothing.window(ball_angles - self.position, self.width)
+        _, ro, _ = _radii(geometry)
+        over = smoothing.window(ball_angles - self.position, self.width, ro)
         return over * self.effective_depth(geometry)
 
 
@@ -109,12 +164,13 @@ class InnerRaceFault(AbstractFault):
         return "inner"
 
     def effective_depth(self, geometry):
-        race_radius = (geometry.pitch_diameter - geometry.ball_diameter) / 2
-        cap = _chord_depth(geometry.ball_diameter / 2, self.width * race_radius)
+        rb, _, ri = _radii(geometry)
+        cap = race_spall_cap(ri, rb, self.width / 2, convex=True)
         return jnp.minimum(self.depth, cap)
 
     def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
-        over = smoothing.window(ball_angles - shaft_angle - self.position, self.width)
+        _, _, ri = _radii(geometry)
+        over = smoothing.window(ball_angles - shaft_angle - self.position, self.width, ri)
         return over * self.effective_depth(geometry)
 
 
@@ -123,7 +179,10 @@ class BallFault(AbstractFault):
 
     The ball spins at BSF relative to the cage, so the spall meets the outer race and the
     inner race once each per spin revolution: impacts at $2\\,$BSF, modulated at the cage
-    frequency as the ball passes through the load zone.
+    frequency as the ball passes through the load zone. At spin angle
+    $\\sigma = \\text{BSF order}\\,\\theta_s + \\text{position} \\equiv 0$ the spall faces
+    the outer race, at $\\pi$ the inner race; each race has its own cap
+    (`effective_depths`).
     """
 
     width: Float[ArrayLike, ""]
@@ -141,15 +200,24 @@ class BallFault(AbstractFault):
     def kind(self) -> str:
         return "ball"
 
+    def effective_depths(self, geometry) -> tuple[Float[Array, ""], Float[Array, ""]]:
+        """The depths (m) the spall reaches against the outer and the inner race."""
+        rb, ro, ri = _radii(geometry)
+        outer = ball_spall_cap(ro, rb, self.width / 2, convex=False)
+        inner = ball_spall_cap(ri, rb, self.width / 2, convex=True)
+        return jnp.minimum(self.depth, outer), jnp.minimum(self.depth, inner)
+
     def effective_depth(self, geometry):
-        race_radius = (geometry.pitch_diameter - geometry.ball_diameter) / 2
-        cap = _chord_depth(race_radius, self.width * geometry.ball_diameter / 2)
-        return jnp.minimum(self.depth, cap)
+        """The deeper of the two `effective_depths` (against the convex inner race)."""
+        return jnp.maximum(*self.effective_depths(geometry))
 
     def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
         if self.ball >= geometry.n_balls:
             raise ValueError(f"ball index {self.ball} >= n_balls {geometry.n_balls}")
+        rb = geometry.ball_diameter / 2
         spin = geometry.bsf_order * shaft_angle + self.position
-        facing = smoothing.window(spin, self.width) + smoothing.window(spin + jnp.pi, self.width)
+        outer, inner = self.effective_depths(geometry)
+        facing = (smoothing.window(spin, self.width, rb) * outer
+                  + smoothing.window(spin + jnp.pi, self.width, rb) * inner)
         one_hot = jnp.zeros(ball_angles.shape).at[self.ball].set(1.0)
-        return one_hot * facing * self.effective_depth(geometry)
+        return one_hot * facing

@@ -7,8 +7,8 @@ contact forces act with opposite signs on the two races):
 
 $$
 \begin{aligned}
-m_s \ddot x_s + c_s \dot x_s + k_s x_s + f_x &= 0 \\
-m_s \ddot y_s + c_s \dot y_s + k_s y_s + f_y &= -W(t) \\
+m_s \ddot x_s + c_s \dot x_s + k_s (x_s - x_s^0) + f_x &= 0 \\
+m_s \ddot y_s + c_s \dot y_s + k_s (y_s - y_s^0) + f_y &= -W(t) \\
 m_p \ddot x_p + c_p \dot x_p + k_p x_p - f_x &= 0 \\
 m_p \ddot y_p + (c_p + c_r) \dot y_p + (k_p + k_r) y_p - k_r y_b - c_r \dot y_b - f_y &= 0 \\
 m_r \ddot y_b + c_r (\dot y_b - \dot y_p) + k_r (y_b - y_p) &= 0
@@ -18,6 +18,9 @@ $$
 with $f_x = \sum_j f_j \cos\phi_j$, $f_y = \sum_j f_j \sin\phi_j$,
 $f_j = k_b\,\delta_{j+}^{3/2}$ and
 $\delta_j = (x_s - x_p)\cos\phi_j + (y_s - y_p)\sin\phi_j - c - \beta_j C_d$.
+The shaft support acts about the shaft's loaded static position
+$(x_s^0, y_s^0)(W(t))$ (`_support.py`), so the balls carry the load $W$ and the pedestal
+spring $k_p$ takes it to the ground.
 Ball $j$ sits at $\phi_j = 2\pi j/n + \theta_c(t) + \phi_0 + \Delta\phi_j$ with the cage
 angle $\theta_c = \tfrac{1}{2}(1 - r)\,\theta_s(t)$ and $\theta_s$ the exact integral of
 the shaft speed.
@@ -57,8 +60,9 @@ class BearingModel(eqx.Module):
     - `smoothing`: `Smoothing` of the contact and spall switches.
     - `phase`: initial cage angle $\\phi_0$ in rad.
 
-    Calling the model, `model(t, y, args)` with `args = (operating, slip_table)`, is the
-    diffrax vector field of the 10-dimensional first-order state
+    Calling the model, `model(t, y, args)` with
+    `args = (operating, slip_table, support_reference)`, is the diffrax vector field of the
+    10-dimensional first-order state
     `(xs, ys, xp, yp, yb, vxs, vys, vxp, vyp, vyb)`.
     """
 
@@ -105,15 +109,16 @@ class BearingModel(eqx.Module):
         return jnp.sum(force * jnp.cos(phi)), jnp.sum(force * jnp.sin(phi))
 
     def __call__(self, t, y: State, args) -> State:
-        operating, slip = args
+        operating, slip, support = args
         p = self.params
         q, v = y[:5], y[5:]
         xs, ys, xp, yp, yb = q[0], q[1], q[2], q[3], q[4]
         vxs, vys, vxp, vyp, vyb = v[0], v[1], v[2], v[3], v[4]
         fx, fy = self.contact_forces(t, q, operating, slip)
         load = operating.load_n(t)
-        a_xs = (-p.cs * vxs - p.ks * xs - fx) / p.ms
-        a_ys = (-load - p.cs * vys - p.ks * ys - fy) / p.ms
+        xs0, ys0 = support.position(load)
+        a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
+        a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
         a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
         a_yp = (
             -(p.cp + p.cr) * vyp - (p.kp + p.kr) * yp + p.kr * yb + p.cr * vyb + fy
@@ -126,23 +131,34 @@ class BearingModel(eqx.Module):
         p = self.params
         return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
 
-    def mechanical_energy(self, t, y: State, operating, slip) -> Float[Array, ""]:
+    def mechanical_energy(self, t, y: State, operating, slip, support) -> Float[Array, ""]:
         """Kinetic + elastic + contact + load potential energy (J).
 
-        Conserved when all damping is zero and the speed is zero. The contact potential is
-        $\\tfrac{2}{5} k_b \\delta_+^{5/2}$ with the hard positive part; with the default
+        Its rate is $\\partial E/\\partial t$ (moving ball angles and spalls, a varying
+        load and support position) minus `dissipated_power`; with zero damping and zero
+        speed it is conserved. The contact potential is $\\tfrac{2}{5} k_b \\delta_+^{5/2}$
+        with the hard positive part: exact for `Smoothing(hard=True)`; with the default
         smoothing it differs by less than $k_b \\ell^{5/2} \\approx 10^{-10}$ J.
         """
         p = self.params
         q, v = y[:5], y[5:]
         kinetic = 0.5 * (p.ms * (v[0] ** 2 + v[1] ** 2) + p.mp * (v[2] ** 2 + v[3] ** 2))
         kinetic = kinetic + 0.5 * p.mr * v[4] ** 2
-        elastic = 0.5 * p.ks * (q[0] ** 2 + q[1] ** 2) + 0.5 * p.kp * (q[2] ** 2 + q[3] ** 2)
+        xs0, ys0 = support.position(operating.load_n(t))
+        elastic = 0.5 * p.ks * ((q[0] - xs0) ** 2 + (q[1] - ys0) ** 2)
+        elastic = elastic + 0.5 * p.kp * (q[2] ** 2 + q[3] ** 2)
         elastic = elastic + 0.5 * p.kr * (q[4] - q[3]) ** 2
         delta, _ = self.ball_deflections(t, q, operating, slip)
         contact = jnp.sum(0.4 * p.kb * jnp.maximum(delta, 0.0) ** 2.5)
         load = operating.load_n(t) * q[1]
         return kinetic + elastic + contact + load
+
+    def dissipated_power(self, y: State) -> Float[Array, ""]:
+        """Power (W) the dampers take out of the motion at state `y`."""
+        p = self.params
+        v = y[5:]
+        shaft = p.cs * (v[0] ** 2 + v[1] ** 2)
+        return shaft + p.cp * (v[2] ** 2 + v[3] ** 2) + p.cr * (v[4] - v[3]) ** 2
 
     def linear_modes_hz(self) -> dict[str, np.ndarray]:
         """Undamped natural frequencies (Hz) of the subsystems without ball contact.

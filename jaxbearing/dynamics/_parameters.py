@@ -17,7 +17,8 @@ masses and shaft values and derive the rest from the stated targets:
 | `kb` | 9.41e9 N/m^1.5 (6205) | Hertz theory, `BearingGeometry.hertz_constant` (steel, f = 0.52) |
 | `cs` | 4917 N s/m | thesis Table 3.2 (36 % of critical for the shaft) |
 | `cp` | 2000 N s/m | lower end of the thesis's range (35 % of critical at 174 Hz) |
-| `cr` | 6504 N s/m | 5 % of critical damping of the 15 kHz resonance, inside the thesis's range |
+| `cr` | 6504 N s/m | $0.05 \cdot 2\sqrt{k_r m_r}$ (in the thesis's range); the coupled 15 kHz |
+|  |  | mode's damping ratio is 6.3 %, as its modal mass is not $m_r$ |
 | `c` | 8.1927e-7 m | thesis Table 3.2 (radial clearance) |
 | `slip` | 0.0198 | thesis Table 3.2 (1-2 % per Sawalhi & Randall) |
 """

@@ -2,11 +2,27 @@
 
 import diffrax
 import equinox as eqx
-import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float
 
 
 G = 9.80665  # m/s^2 per g
+
+
+class RESULTS(diffrax.RESULTS):
+    """How a simulation ended, per batch member: diffrax's outcomes plus the project's.
+
+    `RESULTS.successful` means the record is whole and finite. A failed member of a
+    vmapped batch is flagged here and never aborts the others.
+    """
+
+    invalid_parameters = "model or operating parameters contain NaN or inf"
+    step_too_coarse = (
+        "the integration step is too coarse for the model's highest mode (lower "
+        "SimulationConfig.dt_max)"
+    )
+    equilibrium_failed = "the static equilibrium (initial state) did not converge"
+    nonfinite_state = "the integration produced NaN or inf (an unstable step or parameters)"
+    runaway = "a displacement exceeded 0.1 m: the integration ran away"
 
 
 class Signal(eqx.Module):
@@ -20,7 +36,9 @@ class Signal(eqx.Module):
     - `fs`: sampling rate in Hz (static).
     - `dt`: integration step in s (static).
     - `states`: the 10 states at the sample times, shape `(N, 10)`, or `None`.
-    - `result`: diffrax's `RESULTS` of the integration.
+    - `result`: `RESULTS` of this record (per batch member under `jax.vmap`): diffrax's
+      outcome of the integration, or the first of `invalid_parameters`,
+      `step_too_coarse`, `equilibrium_failed`, `nonfinite_state`, `runaway` that applies.
     - `equilibrium_ok`: whether the static-equilibrium solve for the initial state converged.
     """
 
@@ -29,7 +47,7 @@ class Signal(eqx.Module):
     fs: float = eqx.field(static=True)
     dt: float = eqx.field(static=True)
     states: Float[Array, "N 10"] | None
-    result: diffrax.RESULTS
+    result: RESULTS
     equilibrium_ok: Bool[Array, ""]
 
     @property
@@ -39,5 +57,5 @@ class Signal(eqx.Module):
 
     @property
     def ok(self) -> Bool[Array, ""]:
-        """True when the integration and the initial equilibrium both succeeded."""
-        return jnp.logical_and(self.result == diffrax.RESULTS.successful, self.equilibrium_ok)
+        """True when the record is whole: `result` is `RESULTS.successful`."""
+        return self.result == RESULTS.successful

@@ -15,9 +15,10 @@ from .._custom_types import Key
 from ._antialias import decimate
 from ._model import BearingModel
 from ._operating import OperatingConditions
-from ._signal import Signal
+from ._signal import RESULTS, Signal
 from ._slip import SlipTable
 from ._statics import static_equilibrium
+from ._support import SupportReference
 
 
 class SimulationConfig(eqx.Module):
@@ -45,20 +46,19 @@ class SimulationConfig(eqx.Module):
             raise ValueError(f"initial must be 'static' or 'rest', got {self.initial!r}")
 
 
-def _highest_mode_hz(model: BearingModel) -> float | None:
-    """Rough highest natural frequency (resonator and loaded contacts), concrete only."""
+def _highest_mode_rad_s(model: BearingModel):
+    """Rough highest natural angular frequency (rad/s): the resonator on the pedestal, or
+    the shaft on its support and all balls loaded to a generous 50 um. Works on concrete
+    and traced parameters (per batch member)."""
     p = model.params
-    leaves = [p.kr, p.mr, p.mp, p.ms, p.ks, p.kb]
-    if not all(is_concrete(v) for v in leaves):
-        return None
-    # Over a batch, the stiffest springs and the lightest masses bound the fastest mode.
-    kr, ks, kb = (np.max(np.asarray(v)) for v in (p.kr, p.ks, p.kb))
-    mr, mp, ms = (np.min(np.asarray(v)) for v in (p.mr, p.mp, p.ms))
-    w2_res = kr / mr * (1 + mr / mp)
-    # Contact stiffness 1.5 kb sqrt(delta) at a generous 50 um, all balls.
-    k_contact = 1.5 * kb * np.sqrt(50e-6) * model.geometry.n_balls
-    w2_shaft = (ks + k_contact) / ms
-    return float(np.sqrt(max(w2_res, w2_shaft)) / (2 * np.pi))
+    w2_res = p.kr / p.mr * (1 + p.mr / p.mp)
+    k_contact = 1.5 * p.kb * np.sqrt(50e-6) * model.geometry.n_balls
+    w2_shaft = (p.ks + k_contact) / p.ms
+    return jnp.sqrt(jnp.maximum(w2_res, w2_shaft))
+
+
+STABLE_STEP = 0.8  # largest omega * dt accepted (Tsit5 is stable to ~3 on the imaginary axis)
+RUNAWAY_M = 0.1  # a displacement beyond this is no bearing motion
 
 
 def _validate(model, operating, duration, fs, config, band) -> None:
@@ -82,14 +82,15 @@ def _validate(model, operating, duration, fs, config, band) -> None:
                 f"sampling rate fs = {fs:g} Hz is too low for the requested band up to "
                 f"{hi:g} Hz (Nyquist {fs / 2:g} Hz): use fs >= {2 * hi:g} Hz"
             )
-    f_max = _highest_mode_hz(model)
-    if f_max is not None:
+    p = model.params
+    if all(is_concrete(v) for v in (p.kr, p.mr, p.mp, p.ms, p.ks, p.kb)):
+        w_max = float(np.max(np.asarray(_highest_mode_rad_s(model))))
         dt = 1.0 / (fs * math.ceil(1.0 / (fs * config.dt_max)))
-        if 2 * math.pi * f_max * dt > 0.8:
+        if w_max * dt > STABLE_STEP:
             raise ValueError(
                 f"integration step {dt:.3g} s is too coarse for the model's highest mode "
-                f"(~{f_max:.3g} Hz): lower SimulationConfig.dt_max below "
-                f"{0.8 / (2 * math.pi * f_max):.3g} s"
+                f"(~{w_max / (2 * math.pi):.3g} Hz): lower SimulationConfig.dt_max below "
+                f"{STABLE_STEP / w_max:.3g} s"
             )
     for fault in model.faults:
         if getattr(fault, "ball", 0) >= model.geometry.n_balls:
@@ -130,8 +131,11 @@ def simulate(
     - `band`: optional (lo, hi) Hz band the caller will analyse; `fs` must cover it.
     - `y0`: optional initial state, shape `(10,)` (m, m/s); overrides `config.initial`.
 
-    **Returns:** a `Signal`. Integration failures are reported in `Signal.result`, never
-    raised from inside a batch. Compiled once per shape; vmappable and differentiable
+    **Returns:** a `Signal`. Failures are reported per batch member in `Signal.result`
+    (`RESULTS`: NaN parameters, a step too coarse for the member's stiffest mode, a failed
+    initial equilibrium, NaN/inf or runaway states) and `Signal.ok` is then False; they
+    are never raised from inside a batch, and one member's failure leaves the others
+    untouched. Compiled once per shape; vmappable and differentiable
     with respect to every array field of `model` and `operating`.
     """
     if not jax.config.jax_enable_x64:
@@ -174,24 +178,23 @@ def _all_finite(tree):
 
 @eqx.filter_jit
 def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Signal:
-    model = eqx.error_if(model, ~_all_finite(model), "model parameters contain NaN or inf")
+    params_ok = _all_finite((model, operating))
     slip_key, noise_key = jax.random.split(key)
     slip = SlipTable.draw(model.geometry.n_balls, key=slip_key)
     dt = 1.0 / (fs * q)
     n_steps = n_out * q
     t1 = n_steps * dt
-    if y0 is not None:
-        eq_ok = jnp.array(True)
-    elif config.initial == "static":
+    support, eq_ok = SupportReference.tabulate(model, operating, slip)
+    if y0 is None and config.initial == "static":
         q0, eq_result = static_equilibrium(model, operating, 0.0, slip, throw=False)
-        eq_ok = eq_result == optx.RESULTS.successful
+        eq_ok = eq_ok & (eq_result == optx.RESULTS.successful)
         y0 = jnp.concatenate([q0, jnp.zeros(5)])
-    else:
-        eq_ok = jnp.array(True)
+    elif y0 is None:
         y0 = jnp.zeros(10)
     t_out = jnp.arange(n_out) * (1.0 / fs)
+
     def accelerometer(t, y, args):
-        return model.resonator_acceleration(y)
+        return model.resonator_acceleration(y), jnp.max(jnp.abs(y[:5]))
 
     subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
     if config.save_states:
@@ -203,14 +206,23 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         t1=t1,
         dt0=None,
         y0=y0,
-        args=(operating, slip),
+        args=(operating, slip, support),
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
         max_steps=n_steps,
         throw=False,
     )
-    fine = sol.ys[0]
+    fine, displacement = sol.ys[0]
     accel = decimate(fine[:n_steps], q)[:n_out]
     accel = accel + noise_std * jax.random.normal(noise_key, accel.shape)
     states = sol.ys[1] if config.save_states else None
-    return Signal(t_out, accel, fs, dt, states, sol.result, eq_ok)
+    # Lowest priority first: a later, more specific cause overrides an earlier one.
+    result = RESULTS.promote(sol.result)
+    result = RESULTS.where(jnp.max(displacement) > RUNAWAY_M, RESULTS.runaway, result)
+    finite = jnp.all(jnp.isfinite(fine)) & jnp.all(jnp.isfinite(displacement))
+    result = RESULTS.where(finite, result, RESULTS.nonfinite_state)
+    result = RESULTS.where(eq_ok, result, RESULTS.equilibrium_failed)
+    step_ok = _highest_mode_rad_s(model) * dt <= STABLE_STEP
+    result = RESULTS.where(step_ok, result, RESULTS.step_too_coarse)
+    result = RESULTS.where(params_ok, result, RESULTS.invalid_parameters)
+    return Signal(t_out, accel, fs, dt, states, result, eq_ok)

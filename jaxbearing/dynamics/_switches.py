@@ -10,11 +10,14 @@ each switch has a smooth surrogate whose `sharpness` sets how close it is to the
   $\ell = 10^{-8}\,\text{m} / \text{sharpness}$ (far below the micron deflections), so
   $\delta_+^{3/2}$ is never a negative number to a fractional power and its gradient is
   finite everywhere.
-- Spall edges: products of sigmoids whose width is `0.005 / sharpness` of the spall
-  width. At 1797 rpm an outer-race edge then takes about 3 us to pass, well under the
-  67 us period of the 15 kHz resonance, so impacts stay impulsive: RMS within 0.7 % and
-  kurtosis within 4 % of the hard switch (0.5 % at sharpness 4; with edges at 5 % of
-  the width, kurtosis halves). A step of 1 us still resolves the edge.
+- Spall edges: products of sigmoids whose length along the surface is fixed,
+  `EDGE_LENGTH / sharpness` (the angle is that length over the race or ball radius),
+  whatever the spall's size. An edge that grew with the spall (0.5 % of its width, as
+  before) blunted the impacts of the large spalls of a degradation sweep: RMS 6-9 %
+  below the hard switch at 2.5-3 mm. `experiments/smoothing_sweep.py` chose the length
+  on one group of a 0-3 mm sweep and measures it on others (see its header): at 1797 rpm
+  the chosen edge passes in well under the 1 us step, so the smoothed impacts are as
+  sharp as the step resolves, and gradients still flow through the sigmoid.
 """
 
 import equinox as eqx
@@ -25,7 +28,7 @@ from .._checks import check_positive
 
 
 CONTACT_LENGTH = 1e-8  # m, at sharpness 1
-EDGE_FRACTION = 0.005  # of the spall width, at sharpness 1
+EDGE_LENGTH = 0.5e-6  # m along the race (or ball) surface, at sharpness 1
 
 
 class Smoothing(eqx.Module):
@@ -51,12 +54,13 @@ class Smoothing(eqx.Module):
         length = CONTACT_LENGTH / self.sharpness
         return length * jax.nn.softplus(delta / length)
 
-    def window(self, angle, width):
-        """Smoothed indicator of $|\\text{angle}| < \\text{width}/2$ (angle wrapped)."""
+    def window(self, angle, width, radius):
+        """Smoothed indicator of $|\\text{angle}| < \\text{width}/2$ (angle wrapped), on a
+        surface of `radius` (m), whose edges are `EDGE_LENGTH / sharpness` long."""
         rel = wrap_angle(angle)
         if self.hard:
             return (jnp.abs(rel) < width / 2).astype(rel.dtype)
-        edge = EDGE_FRACTION * width / self.sharpness
+        edge = EDGE_LENGTH / (self.sharpness * radius)
         return jax.nn.sigmoid((rel + width / 2) / edge) * jax.nn.sigmoid((width / 2 - rel) / edge)
 
 

@@ -1,14 +1,18 @@
 """Identification of model parameters from a measured signal: particle swarm, then
-gradient refinement (optax Adam via optimistix) through the diffrax simulation."""
+gradient refinement (optax Adam) through the diffrax simulation.
+
+The refinement is a short `lax.scan` over optax rather than `optimistix.minimise`:
+optimistix returns the last iterate, while a fixed budget of Adam steps on a rough loss
+must return the best one seen, and must step over a failed simulation's NaN gradient."""
 
 import dataclasses
 import math
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
-import optimistix as optx
 
 from .._custom_types import Key
 from ..dynamics._model import BearingModel
@@ -159,36 +163,51 @@ def _losses(problem, x):
 
 def refine(problem: IdentificationProblem, x0, *, steps: int = 10,
            learning_rate: float = 0.01):
-    """Gradient descent (optax Adam through `optimistix.minimise`) on `refine_loss` from
-    `x0`, in the unit box of the search space (log10 where asked): `learning_rate` is a
-    fraction of each range. Never returns a point worse than `x0`.
+    """Gradient descent (optax Adam) on `refine_loss` from `x0`, in the unit box of the
+    search space (log10 where asked): `learning_rate` is a fraction of each range.
+
+    Every step evaluates the loss and its gradient once (one simulation through diffrax);
+    the best point seen is returned, so the result is never worse than `x0`. A non-finite
+    gradient (a failed simulation) is zeroed (`optax.zero_nans`) and Adam carries on from
+    its momentum; a non-finite loss never counts as best.
 
     **Returns:** `(x, loss, steps_taken)`.
     """
+    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 0:
+        raise ValueError(f"refine steps must be a non-negative integer, got {steps!r}")
     to_x, to_z = problem.unit_box()
     x0 = jnp.asarray(x0, dtype=float)
-    z0 = to_z(x0)
     start = float(_losses(problem, x0)[0])
-    if steps <= 0:
+    if steps == 0:
         return x0, start, 0
-    sol = _minimise(problem, z0, to_x, steps, learning_rate)
-    x = to_x(sol.value)
-    value = float(_losses(problem, x)[0])
-    taken = int(sol.stats["num_steps"])
-    if not (math.isfinite(value) and value <= start):
-        return x0, start, taken
-    return x, value, taken
+    z_best, best = _adam(problem, to_z(x0), to_x, steps, float(learning_rate))
+    best = float(best)
+    if not (math.isfinite(best) and best <= start):
+        return x0, start, steps
+    return to_x(z_best), best, steps
 
 
 @eqx.filter_jit
-def _minimise(problem, z0, to_x, steps, learning_rate):
-    def fn(z, _):
+def _adam(problem, z0, to_x, steps, learning_rate):
+    def loss(z):
         return problem.refine_loss(to_x(z))
 
-    # Adam through optimistix: one simulation and its gradient per step, so `steps` is
-    # the refinement's exact budget (a line search would spend steps backtracking).
-    solver = optx.OptaxMinimiser(optax.adam(learning_rate), rtol=1e-8, atol=1e-10)
-    return optx.minimise(fn, solver, z0, max_steps=steps, throw=False)
+    value_and_grad = jax.value_and_grad(loss)
+    optimiser = optax.chain(optax.zero_nans(), optax.adam(learning_rate))
+
+    def step(carry, _):
+        z, state, z_best, best = carry
+        value, grad = value_and_grad(z)
+        better = jnp.isfinite(value) & (value < best)
+        z_best = jnp.where(better, z, z_best)
+        best = jnp.where(better, value, best)
+        updates, state = optimiser.update(grad, state, z)
+        z = jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0)
+        return (z, state, z_best, best), value
+
+    init = (z0, optimiser.init(z0), z0, jnp.asarray(jnp.inf))
+    (_, _, z_best, best), _ = jax.lax.scan(step, init, None, length=steps)
+    return z_best, best
 
 
 def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,

@@ -29,7 +29,7 @@ from ..signal._features import time_features
 
 
 _KINDS = {"outer": OuterRaceFault, "inner": InnerRaceFault, "ball": BallFault}
-MIN_LENGTH = 1e-7  # m: a "0 mm" spall (depth capped to ~1e-15 m, i.e. healthy)
+MIN_LENGTH = 1e-9  # m: a "0 mm" spall (its depth is capped to ~3e-17 m, i.e. healthy)
 
 
 def spall_angle(kind: str, length, geometry: BearingGeometry):

@@ -32,11 +32,12 @@ def test_energy_is_conserved_without_damping_at_zero_speed(getkey):
                       config=config)
     assert bool(sig.ok)
     slip = jb.SlipTable.zeros(CWRU.n_balls)
-    energy = jax.vmap(lambda t, y: model.mechanical_energy(t, y, operating, slip))(
+    support, _ = jb.SupportReference.tabulate(model, operating, slip)
+    energy = jax.vmap(lambda t, y: model.mechanical_energy(t, y, operating, slip, support))(
         sig.t, sig.states
     )
     p = model.params
-    elastic = 0.5 * p.ks * sig.states[:, 1] ** 2
+    elastic = 0.5 * p.kp * sig.states[:, 3] ** 2
     scale = float(jnp.max(elastic))
     drift = float(jnp.max(jnp.abs(energy - energy[0]))) / scale
     assert drift < 1e-6
@@ -54,13 +55,15 @@ def test_damped_system_settles_to_the_static_equilibrium(getkey):
     q_end = sig.states[-1, :5]
     err = float(jnp.linalg.norm(q_end - q_static) / jnp.linalg.norm(q_static))
     assert err < 1e-6
-    # The shaft sits lower than the pedestal by about the Hertzian deflection plus c.
+    # The shaft sits lower than the pedestal by the most loaded ball's Hertzian deflection
+    # plus the clearance: 13.8 um at 1 kN (Stribeck: (4.37 W / (Z kb))^(2/3) + c = 14.4 um).
     gap = float(q_static[3] - q_static[1])
-    assert 1e-6 < gap < 1e-5
-    # Force balance of the shaft in y: ks ys + fy = -W.
+    assert 10e-6 < gap < 20e-6
+    # The balls carry the load and the pedestal spring takes it to the ground.
     slip = jb.SlipTable.zeros(CWRU.n_balls)
     fx, fy = model.contact_forces(0.0, q_static, operating, slip)
-    assert float(model.params.ks * q_static[1] + fy) == pytest.approx(-1000.0, rel=1e-9)
+    assert float(fy) == pytest.approx(-1000.0, rel=1e-9)
+    assert float(model.params.kp * q_static[3]) == pytest.approx(-1000.0, rel=1e-9)
 
 
 def test_linear_pedestal_resonator_modes_match_analytic_frequencies(getkey):
@@ -118,7 +121,7 @@ def test_static_equilibrium_converges_for_every_slip_draw(getkey):
         slip = jb.SlipTable.draw(CWRU.n_balls, key=key)
         q, result = jb.static_equilibrium(model, operating, 0.0, slip, throw=False)
         fx, fy = model.contact_forces(0.0, q, operating, slip)
-        return result == optx.RESULTS.successful, model.params.ks * q[1] + fy
+        return result == optx.RESULTS.successful, fy
 
     ok, balance = jax.vmap(solve)(jax.random.split(getkey(), 32))
     assert bool(jnp.all(ok))

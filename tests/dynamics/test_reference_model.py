@@ -23,9 +23,10 @@ def test_reference_vector_field_equals_jax_vector_field():
     k = ref.pack(model, FR, 1000.0, np.asarray(slip.xi))
     rng = np.random.default_rng(0)
     q, _ = jb.static_equilibrium(model, operating)
+    support, _ = jb.SupportReference.tabulate(model, operating, slip)
     for t in rng.uniform(0, 0.05, 20):
         y = np.concatenate([np.asarray(q), np.zeros(5)]) + rng.normal(0, 1e-6, 10)
-        expected = np.asarray(model(jnp.asarray(t), jnp.asarray(y), (operating, slip)))
+        expected = np.asarray(model(jnp.asarray(t), jnp.asarray(y), (operating, slip, support)))
         got = np.zeros(10)
         ref.rhs(t, y, k, got)
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())

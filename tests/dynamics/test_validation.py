@@ -3,7 +3,6 @@
 import dataclasses
 
 import jax
-import numpy as np
 import pytest
 from helpers import CWRU, FS, RPM
 
@@ -79,19 +78,6 @@ def test_bad_duration_fs_and_step(getkey):
     bad_ball = dataclasses.replace(model, faults=(jb.BallFault(0.1, 1e-6, ball=12),))
     with pytest.raises(ValueError, match="ball"):
         jb.simulate(bad_ball, OPERATING, duration=0.01, fs=FS, key=getkey())
-
-
-def test_nan_inside_a_traced_batch_raises_at_run_time(getkey):
-    # Under vmap the construction-time checks see tracers; the jitted entry point repeats
-    # the finiteness check with eqx.error_if, so a NaN still stops the run.
-    model = jb.BearingModel.default(CWRU)
-
-    def run(kr):
-        m = dataclasses.replace(model, params=dataclasses.replace(model.params, kr=kr))
-        return jb.simulate(m, OPERATING, duration=0.001, fs=FS, key=getkey()).acceleration
-
-    with pytest.raises(Exception, match="NaN or inf"):
-        jax.block_until_ready(jax.vmap(run)(np.array([5e9, np.nan])))
 
 
 def test_float32_is_refused_with_a_clear_message(getkey):

@@ -62,14 +62,44 @@ def test_refinement_gradient_matches_finite_differences(problem):
         assert float(grad[i]) == pytest.approx(fd, rel=1e-3, abs=1e-12), problem.names[i]
 
 
-def test_refinement_lowers_the_loss(problem):
-    x0 = _x(problem, TRUE) * jnp.array([1.15, 1.3, 0.8, 1.5, 0.8])
+def test_refinement_from_a_perturbed_optimum_returns_toward_the_truth(problem):
+    to_x, to_z = problem.unit_box()
+    truth = _x(problem, TRUE)
+    x0 = truth * jnp.array([1.15, 1.3, 0.8, 1.5, 0.8])
     start = float(problem.refine_loss(x0))
     x, value, steps = jb.refine(problem, x0, steps=6)
-    assert steps > 0
-    assert value < 0.9 * start
+    assert steps == 6
+    # Measured: 0.351 -> 0.051, against 0.046 at the truth.
+    assert value < 0.2 * start
+    assert value < 1.3 * float(problem.refine_loss(truth))
+    # In the unit search box, kr, cr, kb and the depth all move toward the truth
+    # (measured |dz| 0.030 -> 0.018, 0.088 -> 0.037, 0.097 -> 0.047, 0.048 -> 0.001); the
+    # clearance does not (0.088 -> 0.138): the loss hardly sees it (a sloppy direction).
+    before = np.abs(np.asarray(to_z(x0) - to_z(truth)))
+    after = np.abs(np.asarray(to_z(x) - to_z(truth)))
+    for name in ("kr", "cr", "kb", "depth"):
+        i = problem.names.index(name)
+        assert after[i] < 0.7 * before[i], name
     assert bool(jnp.all(x >= jnp.asarray(problem.lower))) and bool(
         jnp.all(x <= jnp.asarray(problem.upper)))
+
+
+def test_refinement_survives_a_failed_simulation(problem):
+    # A resonator mass of 1e-4 kg makes the step unstable: the loss is the penalty and its
+    # gradient NaN. Refinement must keep its best point instead of crashing or returning
+    # NaN (it used to raise EquinoxRuntimeError).
+    names = ("kr", "mr")
+    bad = jb.make_problem(problem.model, problem.operating, np.zeros(1200), FS,
+                          band=(2500.0, 4500.0), target_hz=107.0, names=names,
+                          bounds={"kr": (1e8, 1e10), "mr": (1e-5, 2.0)},
+                          key=jax.random.key(0), duration=0.05, nperseg=256)
+    x0 = jnp.asarray([3e9, 1e-4])
+    x, value, steps = jb.refine(bad, x0, steps=3)
+    assert steps == 3
+    assert value == jb.identification._pso.PENALTY
+    np.testing.assert_allclose(np.asarray(x), np.asarray(x0), rtol=1e-12)
+    with pytest.raises(ValueError, match="non-negative integer"):
+        jb.refine(bad, x0, steps=-1)
 
 
 def test_identify_runs_swarm_then_refinement(problem):
@@ -105,9 +135,22 @@ def test_identify_cli_contract(tmp_path, capsys):
         assert key in data
     assert data["loss_refined"] <= data["loss_swarm"]
     assert data["fault"]["kind"] == "outer_race"
-    # simulate --params accepts it as it is.
+    assert data["smoothing"] == {"sharpness": 0.05, "hard": False}
+    # simulate --params replays it as it is: parameters, fault and smoothing.
+    again = tmp_path / "again.npz"
     assert main(["simulate", "--rpm", "1797", "--duration", "0.02", "--params", str(out),
-                 "--out", str(tmp_path / "again.npz")]) == 0
+                 "--out", str(again)]) == 0
+    replay = np.load(again)
+    assert str(replay["fault"]) == "outer"
+    assert float(replay["depth"]) == data["fault"]["depth"]
+    assert float(replay["width"]) == data["fault"]["width"]
+    assert float(replay["sharpness"]) == 0.05
+    assert json.loads(str(replay["parameters"])) == data["parameters"]
+    # An explicit option still overrides what the file says.
+    assert main(["simulate", "--rpm", "1797", "--duration", "0.02", "--params", str(out),
+                 "--fault", "none", "--sharpness", "1", "--out", str(again)]) == 0
+    replay = np.load(again)
+    assert str(replay["fault"]) == "none" and float(replay["sharpness"]) == 1.0
     capsys.readouterr()
     assert main(["identify", str(npz), "--particles", "1", "--out", str(out)]) == 2
     assert "--particles" in capsys.readouterr().err

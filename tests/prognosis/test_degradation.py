@@ -28,7 +28,7 @@ def test_spall_angle_uses_the_ball_centre_radius():
 
 def test_batch_equals_single_runs_and_zero_size_is_healthy(getkey):
     key = getkey()
-    lengths = np.array([0.0, 0.3e-3, 0.8e-3])
+    lengths = np.array([0.0, 0.3e-3, 1.0e-3])  # 1 mm: cap 26.2 um > the nominal 20 um
     model = jb.BearingModel.default(CWRU)
     deg = jb.simulate_degradation(model, OPERATING, lengths, 20e-6, duration=0.02, fs=FS,
                                   key=key, keep_signals=True)
@@ -38,19 +38,25 @@ def test_batch_equals_single_runs_and_zero_size_is_healthy(getkey):
         m = dataclasses.replace(model, faults=(jb.make_spall("outer", length, 20e-6, CWRU),))
         single = np.asarray(jb.simulate(m, OPERATING, duration=0.02, fs=FS,
                                         key=keys[i]).acceleration)
-        # Rounding differs under vmap (the healthy signal is small): 1e-8 relative.
-        assert np.max(np.abs(deg.acceleration[i] - single)) <= 1e-8 * np.max(np.abs(single))
+        # Rounding differs under vmap (vectorised transcendental functions): measured
+        # 4.3e-8 of the healthy member's own peak, which is ~1000 times smaller than the
+        # faulty ones'; 1e-7 relative.
+        assert np.max(np.abs(deg.acceleration[i] - single)) <= 1e-7 * np.max(np.abs(single))
     healthy = np.asarray(jb.simulate(model, OPERATING, duration=0.02, fs=FS,
                                      key=keys[0]).acceleration)
-    assert np.max(np.abs(deg.acceleration[0] - healthy)) <= 1e-8 * np.max(np.abs(healthy))
+    assert np.max(np.abs(deg.acceleration[0] - healthy)) <= 1e-7 * np.max(np.abs(healthy))
     # A spall raises RMS and kurtosis far above the healthy bearing's.
     rms, kurt = deg.features["rms"], deg.features["kurtosis"]
     assert rms[1] > 20 * rms[0] and rms[2] > rms[1]
     assert kurt[1] > 5.0
-    # Effective depth: the chord cap of a 0.3 mm spall on a 7.94 mm ball, then the nominal.
+    # Effective depth: the curvature cap of a 0.3 mm outer-race spall (the 7.94 mm ball
+    # touching both edges of the gap in the concave race), then the nominal depth.
     rb = float(CWRU.ball_diameter) / 2
-    assert deg.effective_depth[1] == pytest.approx(rb - np.sqrt(rb**2 - 0.15e-3**2),
-                                                   rel=1e-6)
+    ro = float(CWRU.pitch_diameter) / 2 + rb
+    h = 0.15e-3 / ro
+    cap = ro * np.cos(h) - np.sqrt(rb**2 - (ro * np.sin(h)) ** 2) - (ro - rb)
+    assert cap == pytest.approx(0.15e-3**2 / (2 * rb) * (1 - rb / ro), rel=1e-3)  # small h
+    assert deg.effective_depth[1] == pytest.approx(cap, rel=1e-9)
     assert deg.effective_depth[2] == pytest.approx(20e-6)
 
 

@@ -1,0 +1,84 @@
+r"""Where the shaft support is unloaded: the shaft's loaded static position.
+
+`load_n` is the radial load the *bearing* carries. The shaft's own support $(k_s, c_s)$
+stands for the stiffness and damping the rest of the rotor adds to the shaft's motion; it
+carries no static load. So $k_s$ acts about the shaft's loaded static position
+$q_s^0(W)$, the position at which the balls alone carry $W$:
+
+$$ m_s \ddot{\mathbf q}_s + c_s \dot{\mathbf q}_s + k_s (\mathbf q_s - \mathbf q_s^0(W(t)))
+   + \mathbf f = (0, -W(t)). $$
+
+(With $k_s$ tied to the ground at $\mathbf q_s = 0$ instead, as in the thesis's reading of
+Sawalhi & Randall, $k_s = 9.2\times10^7$ N/m in parallel with the soft pedestal took 97 %
+of the load, and the balls carried ~3 % of what the user named.)
+
+$\mathbf q_s^0(W) = (d_x(W),\; -W/k_p + d_y(W))$, where $d$ is the bearing's own static
+deflection (`bearing_deflection`, ball angles and faults at $t = 0$). A constant load needs
+one solve; a load profile is tabulated at `NODES` loads spread over its range (uniform in
+$((W - W_\min)/(W_\max - W_\min))^{2/3}$, along which $d$ is nearly linear since
+$d \propto W^{2/3}$ without clearance) and interpolated linearly, so quasi-static load
+changes also pass through the balls. As the balls move between t = 0 positions, the
+bearing's compliance varies slightly (the varying-compliance vibration); $k_s$ resists
+that dynamic part.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+from jaxtyping import Array, Float
+
+from ._model import BearingModel
+from ._operating import OperatingConditions
+from ._slip import SlipTable
+from ._statics import bearing_deflection
+
+
+NODES = 16  # loads tabulated for a varying load profile
+
+
+class SupportReference(eqx.Module):
+    """The shaft's loaded static position $(x_s^0, y_s^0)$ in m as a function of load.
+
+    Built by `SupportReference.tabulate`; `position(load_n)` interpolates it.
+    """
+
+    load_lo: Float[Array, ""]
+    load_span: Float[Array, ""]
+    positions: Float[Array, "nodes 2"]
+
+    @classmethod
+    def tabulate(
+        cls, model: BearingModel, operating: OperatingConditions, slip: SlipTable
+    ) -> tuple["SupportReference", Array]:
+        """Solve the bearing's statics at the loads of `operating`'s profile.
+
+        **Returns:** the reference and whether every solve converged.
+        """
+        values = operating.load_n.values
+        constant = values.shape[-1] == 1  # static: the profile's number of knots
+        lo, hi = jnp.min(values), jnp.max(values)
+        s = jnp.zeros(1) if constant else jnp.linspace(0.0, 1.0, NODES)
+        loads = lo + (hi - lo) * s**1.5
+
+        def one(load):
+            d, result = bearing_deflection(model, operating, load, 0.0, slip)
+            return jnp.stack([d[0], d[1] - load / model.params.kp]), result
+
+        positions, results = jax.vmap(one)(loads)
+        ok = jnp.all(results == optx.RESULTS.successful)
+        return cls(lo, hi - lo, positions), ok
+
+    def position(self, load_n: Float[Array, ""]) -> Float[Array, "2"]:
+        """$(x_s^0, y_s^0)$ in m at load `load_n` (N)."""
+        nodes = self.positions.shape[0]
+        if nodes == 1:
+            return self.positions[0]
+        span = jnp.where(self.load_span > 0, self.load_span, 1.0)
+        u = jnp.clip((load_n - self.load_lo) / span, 0.0, 1.0)
+        safe = jnp.where(u > 0, u, 1.0)  # double-where: u^(2/3) has no gradient at 0
+        s = jnp.where(u > 0, safe ** (2.0 / 3.0), 0.0)
+        grid = jnp.linspace(0.0, 1.0, nodes)
+        return jnp.stack(
+            [jnp.interp(s, grid, self.positions[:, 0]), jnp.interp(s, grid, self.positions[:, 1])]
+        )
