@@ -5,7 +5,7 @@ The shaft support ($k_s$) acts about the shaft's loaded static position (see
 pedestal spring $k_p$ takes it to the ground. The equilibrium therefore splits into
 
 - the bearing alone: the relative displacement $d = (x_s - x_p, y_s - y_p)$ at which the
-  ball forces balance the load, $f_x(d) = 0$, $f_y(d) = -W$ (a 2-unknown Newton solve);
+  ball forces balance the load, $f_x(d) = 0$, $f_y(d) = -W$ (2 unknowns);
 - the linear rest, in closed form: $x_p = 0$, $y_p = y_b = -W / k_p$.
 """
 
@@ -32,8 +32,9 @@ def bearing_deflection(
     """Relative shaft-to-pedestal displacement `(dx, dy)` in m at which the balls (at their
     angles at time `t`, with the faults) carry the radial load `load_n` (N) in $-y$.
 
-    Newton (optimistix, rtol = atol = 1e-10 in microns) from Stribeck's estimate: the most
-    loaded ball carries $5 W / Z$, so $d_y \\approx -(c + (5W/(Z k_b))^{2/3})$. The
+    From Stribeck's estimate (the first ball to touch carries $5 W / Z$), BFGS minimises
+    the bearing's potential energy, then Levenberg-Marquardt polishes the force balance
+    (optimistix); success means the forces balance to 1e-9 of a micron's force. The
     residual is the force balance in units of a micron of deflection,
     $k_b (1\\,\\mu\\text{m})^{3/2}$ (about 9 N for a 6205), so its rounding floor sits far
     below the tolerance at any load. Zero load gives $d = 0$ (the shaft centred in the
@@ -51,15 +52,48 @@ def bearing_deflection(
         fx, fy = model.contact_forces(t, q, operating, slip)
         return jnp.stack([fx, fy + safe_load]) / unit_force
 
+    # Start where the first ball to touch (clearance and spall depth included) is loaded
+    # to Stribeck's Q_max = 5 W / Z: from a start with no ball in contact, the Jacobian
+    # vanishes and Newton jumps away.
     q_max = 5.0 * safe_load / model.geometry.n_balls
-    guess = -(p.c + (q_max / p.kb) ** (2.0 / 3.0)) / _MICRON
-    sol = optx.root_find(
+    depth_max = (q_max / p.kb) ** (2.0 / 3.0)
+    _, phi = model.ball_angles(t, operating, slip)
+    reach = jnp.zeros_like(phi)
+    for fault in model.faults:
+        shaft = operating.shaft_angle(t)
+        reach = reach + fault.depth_reduction(phi, shaft, model.geometry, model.smoothing)
+    down = -jnp.sin(phi)  # > 0 for balls below the centre, where the load pushes
+    needed = jnp.where(down > 0.2, (p.c + reach + depth_max) / jnp.where(down > 0.2, down, 1.0),
+                       jnp.inf)
+    guess = -jnp.min(needed) / _MICRON
+    # The equilibrium minimises the bearing's potential energy, sum 2/5 kb delta_+^(5/2) +
+    # W dy, a convex function of d: BFGS with a line search on it slides the shaft along
+    # the flat valleys where a single ball touches (there the force balance's Jacobian has
+    # rank one and Newton diverges) into the right contact set. Levenberg-Marquardt on the
+    # force balance itself (the smoothed contacts the dynamics use) then polishes it.
+    def energy(u, _):
+        q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
+        delta, _ = model.ball_deflections(t, q, operating, slip)
+        hertz = jnp.sum(0.4 * p.kb * jnp.maximum(delta, 0.0) ** 2.5)
+        return (hertz + safe_load * q[1]) / (unit_force * _MICRON)
+
+    start = jnp.stack([jnp.zeros_like(guess), guess])
+    rough = optx.minimise(energy, optx.BFGS(rtol=1e-8, atol=1e-8), start, max_steps=256,
+                          throw=False)
+    start = jnp.where(jnp.all(jnp.isfinite(rough.value)), rough.value, start)
+    sol = optx.least_squares(
         residual,
-        optx.Newton(rtol=1e-10, atol=1e-10),
-        jnp.stack([jnp.zeros_like(guess), guess]),
-        max_steps=64,
+        optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12),
+        start,
+        max_steps=128,
         throw=False,
     )
+    # Converged means balanced: the force error under 1e-9 of a micron's contact force.
+    balanced = jnp.max(jnp.abs(residual(sol.value, None))) < 1e-9
+    solved = optx.RESULTS.where(balanced, optx.RESULTS.successful,
+                                optx.RESULTS.nonlinear_max_steps_reached)
+    sol = eqx.tree_at(lambda s: s.result, sol, optx.RESULTS.where(
+        sol.result == optx.RESULTS.successful, solved, sol.result))
     d = jnp.where(positive, sol.value * _MICRON, 0.0)
     result = optx.RESULTS.where(positive, sol.result, optx.RESULTS.successful)
     return d, result
@@ -88,5 +122,5 @@ def static_equilibrium(
     q = jnp.stack([d[0], yp + d[1], jnp.zeros_like(yp), yp, yp])
     if throw:
         q = eqx.error_if(q, result != optx.RESULTS.successful,
-                         "static equilibrium: the bearing's Newton solve did not converge")
+                         "static equilibrium: the bearing's force balance did not converge")
     return q, result

@@ -132,3 +132,37 @@ def test_load_ramp_passes_through_the_balls(getkey):
     assert np.all(np.abs(ratio[20:1500] - 1) < 0.05)
     assert np.all(np.abs(ratio[200:1500] - 1) < 0.02)
     assert np.all(np.abs(ratio[1800:] - 1) < 1e-3)
+
+
+def test_equilibrium_converges_across_the_search_ranges():
+    # Regression: Newton on the force balance diverged for ~5 % of random draws (light load,
+    # large clearance: a single ball touches and the Jacobian has rank one). Draws over the
+    # identification ranges of kb and c, loads 10 N-20 kN, random cage phase and slip, with
+    # an outer-race spall in the load zone.
+    import dataclasses
+
+    import optimistix as optx
+
+    rng = np.random.default_rng(0)
+    n = 200
+    geometry = jb.get_bearing("cwru-6205-de")
+    base = jb.BearingModel.default(geometry, faults=(jb.OuterRaceFault(0.05, 2e-5),))
+    kb = 10 ** rng.uniform(9, 12, n)
+    c = 10 ** rng.uniform(-7, -5, n)
+    load = 10 ** rng.uniform(1, 4.3, n)
+    phase = rng.uniform(0, 2 * np.pi, n)
+
+    @jax.jit
+    @jax.vmap
+    def solve(kb, c, load, phase, key):
+        params = dataclasses.replace(base.params, kb=kb, c=c)
+        model = dataclasses.replace(base, params=params, phase=phase)
+        operating = jb.OperatingConditions.from_rpm(1797.0, load)
+        slip = jb.SlipTable.draw(geometry.n_balls, key=key)
+        q, result = jb.static_equilibrium(model, operating, 0.0, slip, throw=False)
+        return result == optx.RESULTS.successful, model.contact_forces(
+            0.0, q, operating, slip)[1]
+
+    ok, fy = solve(kb, c, load, phase, jax.random.split(jax.random.key(1), n))
+    assert bool(np.all(np.asarray(ok)))
+    np.testing.assert_allclose(-np.asarray(fy), load, rtol=1e-9)

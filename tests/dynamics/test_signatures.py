@@ -127,6 +127,29 @@ def test_smooth_switches_converge_to_the_hard_switch(getkey):
     assert errors[0] > 5e-2  # the softest edges do change the signal: a real check
 
 
+@pytest.mark.parametrize("kind", ["outer", "inner"])
+def test_default_smoothing_is_the_hard_switch_at_every_spall_size(kind, getkey):
+    # The goal: within 1 % RMS and 5 % kurtosis of the hard switch over a 0-3 mm
+    # degradation sweep (nominal depth length / 30), same step, same slip. Here at 1200 N
+    # and three sizes; experiments/smoothing_sweep.py runs the full sweep (worst 0.26 %
+    # and 2.2 % on the groups it did not tune on).
+    key = getkey()
+    geometry = jb.get_bearing("cwru-6205-de")
+    lengths = np.array([0.5e-3, 1.5e-3, 3e-3])
+    op = jb.OperatingConditions.from_rpm(RPM, 1200.0)
+    feats = []
+    for smoothing in (jb.Smoothing(), jb.Smoothing(hard=True)):
+        model = jb.BearingModel(geometry, jb.ModelParameters.for_bearing(geometry),
+                                smoothing=smoothing)
+        deg = jb.simulate_degradation(model, op, lengths, lengths / 30, kind=kind,
+                                      duration=0.03, fs=FS, key=key)
+        assert deg.ok.all()
+        feats.append(deg.features)
+    smooth, hard = feats
+    np.testing.assert_array_less(np.abs(smooth["rms"] / hard["rms"] - 1), 0.01)
+    np.testing.assert_array_less(np.abs(smooth["kurtosis"] / hard["kurtosis"] - 1), 0.05)
+
+
 def test_halving_the_step_changes_rms_and_fault_line_little(getkey):
     key = getkey()
     model = faulty_model("outer")
