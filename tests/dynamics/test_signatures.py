@@ -118,10 +118,12 @@ def test_smooth_switches_converge_to_the_hard_switch(getkey):
 
     ref_rms, ref_kurt = stats(jb.Smoothing(hard=True))
     errors = []
-    for sharpness in (0.25, 1.0, 4.0, 16.0):
+    # Edges of 32, 8, 2 and 0.5 um (the default, sharpness 1).
+    for sharpness in (1 / 64, 1 / 16, 1 / 4, 1.0):
         r, k = stats(jb.Smoothing(sharpness))
         errors.append(max(abs(r / ref_rms - 1), abs(k / ref_kurt - 1)))
-    assert errors[-1] < 2e-2
+    # Measured max(|dRMS|, |dkurtosis|): 0.67, 0.16, 0.013, 0.0018.
+    assert errors[-1] < 5e-3
     # Convergence is monotone in the sharpness.
     assert errors[3] <= errors[2] <= errors[1] <= errors[0]
     assert errors[0] > 5e-2  # the softest edges do change the signal: a real check
