@@ -8,7 +8,6 @@ import jax
 import jax.numpy as jnp
 import jax.tree_util as jtu
 import numpy as np
-import optimistix as optx
 
 from .._checks import check_finite, check_nonnegative, is_concrete
 from .._custom_types import Key
@@ -17,7 +16,6 @@ from ._model import BearingModel
 from ._operating import OperatingConditions
 from ._signal import RESULTS, Signal
 from ._slip import SlipTable
-from ._statics import static_equilibrium
 from ._support import SupportReference
 
 
@@ -186,9 +184,14 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
     t1 = n_steps * dt
     support, eq_ok = SupportReference.tabulate(model, operating, slip)
     if y0 is None and config.initial == "static":
-        q0, eq_result = static_equilibrium(model, operating, 0.0, slip, throw=False)
-        eq_ok = eq_ok & (eq_result == optx.RESULTS.successful)
-        y0 = jnp.concatenate([q0, jnp.zeros(5)])
+        # The static equilibrium at t = 0 is where the support is unloaded: the balls
+        # carry W(0) and the pedestal sits at -W(0)/kp (`static_equilibrium`, without a
+        # second solve).
+        load0 = operating.load_n(0.0)
+        xs0, ys0 = support.position(load0)
+        yp0 = -load0 / model.params.kp
+        y0 = jnp.concatenate([jnp.stack([xs0, ys0, jnp.zeros_like(yp0), yp0, yp0]),
+                              jnp.zeros(5)])
     elif y0 is None:
         y0 = jnp.zeros(10)
     t_out = jnp.arange(n_out) * (1.0 / fs)
