@@ -10,6 +10,7 @@ pedestal spring $k_p$ takes it to the ground. The equilibrium therefore splits i
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, Float
@@ -81,19 +82,33 @@ def bearing_deflection(
     rough = optx.minimise(energy, optx.BFGS(rtol=1e-8, atol=1e-8), start, max_steps=256,
                           throw=False)
     start = jnp.where(jnp.all(jnp.isfinite(rough.value)), rough.value, start)
-    sol = optx.least_squares(
+    polished = optx.least_squares(
         residual,
         optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12),
         start,
         max_steps=128,
         throw=False,
     )
+    # A last Newton root-find from the polished point (it stops at once there) carries
+    # the derivative: the implicit function theorem through the 2x2 force balance.
+    # (Through the least-squares solve it came out non-finite at the default smoothing.)
+    start = jax.lax.stop_gradient(
+        jnp.where(jnp.all(jnp.isfinite(polished.value)), polished.value, start))
+    sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-12), start,
+                         max_steps=16, throw=False)
     # Converged means balanced: the force error under 1e-9 of a micron's contact force.
-    balanced = jnp.max(jnp.abs(residual(sol.value, None))) < 1e-9
-    solved = optx.RESULTS.where(balanced, optx.RESULTS.successful,
-                                optx.RESULTS.nonlinear_max_steps_reached)
-    sol = eqx.tree_at(lambda s: s.result, sol, optx.RESULTS.where(
-        sol.result == optx.RESULTS.successful, solved, sol.result))
+    # Where Newton fails (a rank-one balance: one ball on the load line), the polished
+    # point stands, balanced but without a derivative (there is none in the sliding
+    # direction): it enters with stop_gradient, so no NaN leaks through the where.
+    def balanced(u):
+        return jnp.all(jnp.isfinite(u)) & (jnp.max(jnp.abs(residual(u, None))) < 1e-9)
+
+    newton_ok = balanced(sol.value)
+    fallback = jax.lax.stop_gradient(polished.value)
+    value = jnp.where(newton_ok, sol.value, fallback)
+    ok = newton_ok | balanced(fallback)
+    sol = eqx.tree_at(lambda s: (s.value, s.result), sol, (value, optx.RESULTS.where(
+        ok, optx.RESULTS.successful, optx.RESULTS.nonlinear_max_steps_reached)))
     d = jnp.where(positive, sol.value * _MICRON, 0.0)
     result = optx.RESULTS.where(positive, sol.result, optx.RESULTS.successful)
     return d, result

@@ -64,6 +64,7 @@ def test_energy_balance_at_constant_speed():
     assert change == pytest.approx(explicit - dissipated, abs=1e-6 * dissipated)
 
 
+@pytest.mark.slow  # the load-ramp case below covers a speed ramp too
 def test_energy_balance_under_a_speed_ramp():
     # 20 -> 40 Hz over the 20 ms at 1000 N. Measured residual 3e-16 J.
     speed = jb.PiecewiseLinear([0.0, 0.02], [20.0, 40.0], "shaft speed (Hz)")

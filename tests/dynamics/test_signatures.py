@@ -129,7 +129,8 @@ def test_smooth_switches_converge_to_the_hard_switch(getkey):
     assert errors[0] > 5e-2  # the softest edges do change the signal: a real check
 
 
-@pytest.mark.parametrize("kind", ["outer", "inner"])
+@pytest.mark.parametrize(
+    "kind", ["outer", pytest.param("inner", marks=pytest.mark.slow)])
 def test_default_smoothing_is_the_hard_switch_at_every_spall_size(kind, getkey):
     # The goal: within 1 % RMS and 5 % kurtosis of the hard switch over a 0-3 mm
     # degradation sweep (nominal depth length / 30), same step, same slip. Here at 1200 N
