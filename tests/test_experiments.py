@@ -122,3 +122,15 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
         assert 0 <= r["rul_5_s"] <= r["rul_s"] <= r["rul_95_s"]
     assert 0 <= result["score"] <= 1
     assert (tmp_path / "summary.md").exists() and (tmp_path / "Bearing1_4.png").exists()
+
+
+@pytest.mark.slow
+def test_smoothing_sweep_smoke(tmp_path):
+    module = _load("smoothing_sweep")
+    result = module.main(out=tmp_path, quick=True, tune=(1.0,))
+    assert (tmp_path / "results.json").exists()
+    assert result["chosen_sharpness"] == 1.0  # the library default meets the rule
+    assert len(result["report"]) == len(module.REPORT)
+    # Even on 4 short records the chosen edge stays within the goal on the other groups.
+    assert result["report_worst"]["rms"] < module.GOAL["rms"]
+    assert result["report_worst"]["kurtosis"] < module.GOAL["kurtosis"]
