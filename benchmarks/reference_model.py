@@ -40,6 +40,13 @@ def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
     return np.concatenate([np.asarray(head), np.asarray(xi, dtype=float).ravel()])
 
 
+def static_state(k: np.ndarray) -> np.ndarray:
+    """The 10-state static equilibrium for constants `k` from `pack`: the shaft at its
+    support point, the pedestal and resonator at -W/kp, at rest."""
+    yp = -k[16] / k[4]
+    return np.array([k[23], k[24], 0.0, yp, yp, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
 def _softplus(x):
     return max(x, 0.0) + math.log1p(math.exp(-abs(x)))
 

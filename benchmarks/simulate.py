@@ -54,7 +54,7 @@ def main(argv=None):
     geometry = jb.get_bearing("cwru-6205-de")
     model = jb.BearingModel.default(geometry, faults=(jb.OuterRaceFault(0.05, 5e-6),))
     operating = jb.OperatingConditions.constant(fr, 1000.0)
-    config = jb.SimulationConfig(initial="rest")
+    config = jb.SimulationConfig()
     key = jax.random.key(0)
     q = int(np.ceil(1.0 / (fs * config.dt_max) - 1e-9))
     dt = 1.0 / (fs * q)
@@ -112,14 +112,14 @@ def main(argv=None):
         rhs_nb = numba.njit(ref.rhs)
         rk_nb = numba.njit(cache=False)(ref.rk_fixed)
         t0 = time.perf_counter()
-        rk_nb(rhs_nb, np.zeros(10), k, dt, 10, a, b, c)
+        rk_nb(rhs_nb, ref.static_state(k), k, dt, 10, a, b, c)
         compile_s = time.perf_counter() - t0
         for batch in args.batches:
             t0 = time.perf_counter()
             for i in range(batch):
                 kk = k.copy()
                 kk[5] = 4.5e9 + 1e9 * i / max(batch - 1, 1)
-                rk_nb(rhs_nb, np.zeros(10), kk, dt, n_steps, a, b, c)
+                rk_nb(rhs_nb, ref.static_state(kk), kk, dt, n_steps, a, b, c)
             record("numba", batch, n_steps, time.perf_counter() - t0, compile_s)
 
     # --- scipy
@@ -133,7 +133,8 @@ def main(argv=None):
         for i in range(batch):
             kk = k.copy()
             kk[5] = 4.5e9 + 1e9 * i / max(batch - 1, 1)
-            sol = solve_ivp(ref.rhs_numpy, (0.0, steps * dt), np.zeros(10), method="RK45",
+            sol = solve_ivp(ref.rhs_numpy, (0.0, steps * dt), ref.static_state(kk),
+                            method="RK45",
                             max_step=dt, first_step=dt, rtol=1e-6, atol=1e-12, args=(kk,))
             nfev += sol.nfev
             taken = len(sol.t) - 1

@@ -116,7 +116,7 @@ class BearingModel(eqx.Module):
         vxs, vys, vxp, vyp, vyb = v[0], v[1], v[2], v[3], v[4]
         fx, fy = self.contact_forces(t, q, operating, slip)
         load = operating.load_n(t)
-        xs0, ys0 = support.position(load)
+        xs0, ys0 = support.at(operating, t)
         a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
         a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
         a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
@@ -144,7 +144,7 @@ class BearingModel(eqx.Module):
         q, v = y[:5], y[5:]
         kinetic = 0.5 * (p.ms * (v[0] ** 2 + v[1] ** 2) + p.mp * (v[2] ** 2 + v[3] ** 2))
         kinetic = kinetic + 0.5 * p.mr * v[4] ** 2
-        xs0, ys0 = support.position(operating.load_n(t))
+        xs0, ys0 = support.at(operating, t)
         elastic = 0.5 * p.ks * ((q[0] - xs0) ** 2 + (q[1] - ys0) ** 2)
         elastic = elastic + 0.5 * p.kp * (q[2] ** 2 + q[3] ** 2)
         elastic = elastic + 0.5 * p.kr * (q[4] - q[3]) ** 2

@@ -75,6 +75,15 @@ class PiecewiseLinear(eqx.Module):
 
         return from_first_knot(t) - from_first_knot(jnp.zeros(()))
 
+    def average(self, t: Float[ArrayLike, ""], window: float) -> Float[Array, ""]:
+        """Mean of the profile over the centred window `[t - window/2, t + window/2]` (s),
+        exact (from `integral`); equal to the value itself on a constant or linear
+        stretch."""
+        if self.times.shape[-1] == 1:
+            return self.values[0]
+        half = 0.5 * window
+        return (self.integral(t + half) - self.integral(t - half)) / window
+
     def bounds(self) -> tuple[float, float]:
         """(min, max) of the profile over all time (concrete profiles only)."""
         v = np.asarray(self.values)

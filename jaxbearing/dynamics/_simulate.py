@@ -1,5 +1,6 @@
 """`simulate`: integrate the 5-DOF model with diffrax and sample the accelerometer."""
 
+import dataclasses
 import math
 
 import diffrax
@@ -16,7 +17,7 @@ from ._model import BearingModel
 from ._operating import OperatingConditions
 from ._signal import RESULTS, Signal
 from ._slip import SlipTable
-from ._support import SupportReference
+from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
 
 
 class SimulationConfig(eqx.Module):
@@ -28,7 +29,9 @@ class SimulationConfig(eqx.Module):
     - `solver`: a diffrax explicit solver (default `Tsit5`, 5th order, on a fixed grid:
       predictable cost and identical step counts across a vmapped batch, diffrax #692).
     - `initial`: `"static"` (start at the static equilibrium under the load at t = 0, no
-      start-up transient) or `"rest"` (all states zero).
+      start-up transient) or `"rest"` (released from rest with the balls just touching
+      and unloaded: the shaft at its support point, the pedestal and resonator one
+      clearance above it; the shaft then falls onto the balls).
     - `save_states`: also return the 10 states at the sample times.
     """
 
@@ -44,15 +47,21 @@ class SimulationConfig(eqx.Module):
             raise ValueError(f"initial must be 'static' or 'rest', got {self.initial!r}")
 
 
-def _highest_mode_rad_s(model: BearingModel):
-    """Rough highest natural angular frequency (rad/s): the resonator on the pedestal, or
-    the shaft on its support and all balls loaded to a generous 50 um. Works on concrete
-    and traced parameters (per batch member)."""
+def _highest_mode_rad_s(model: BearingModel, xp=jnp):
+    """Rough highest natural angular frequency (rad/s): the resonator on the pedestal, the
+    shaft on its support and the contacts, the pedestal on its springs and the contacts,
+    and the shaft against the pedestal, with all balls loaded to a generous 50 um (an
+    upper bound for the search ranges' contacts). `xp = np` for concrete parameters,
+    `jnp` (per batch member) for traced ones."""
     p = model.params
-    w2_res = p.kr / p.mr * (1 + p.mr / p.mp)
     k_contact = 1.5 * p.kb * np.sqrt(50e-6) * model.geometry.n_balls
-    w2_shaft = (p.ks + k_contact) / p.ms
-    return jnp.sqrt(jnp.maximum(w2_res, w2_shaft))
+    w2 = xp.stack(xp.broadcast_arrays(
+        p.kr / p.mr * (1 + p.mr / p.mp),
+        (p.ks + k_contact) / p.ms,
+        (p.kp + p.kr + k_contact) / p.mp,
+        k_contact * (1 / p.ms + 1 / p.mp),
+    ))
+    return xp.sqrt(xp.max(w2, axis=0))
 
 
 STABLE_STEP = 0.8  # largest omega * dt accepted (Tsit5 is stable to ~3 on the imaginary axis)
@@ -82,7 +91,8 @@ def _validate(model, operating, duration, fs, config, band) -> None:
             )
     p = model.params
     if all(is_concrete(v) for v in (p.kr, p.mr, p.mp, p.ms, p.ks, p.kb)):
-        w_max = float(np.max(np.asarray(_highest_mode_rad_s(model))))
+        concrete = dataclasses.replace(model, params=jtu.tree_map(np.asarray, p))
+        w_max = float(np.max(_highest_mode_rad_s(concrete, np)))
         dt = 1.0 / (fs * math.ceil(1.0 / (fs * config.dt_max)))
         if w_max * dt > STABLE_STEP:
             raise ValueError(
@@ -176,7 +186,7 @@ def _all_finite(tree):
 
 @eqx.filter_jit
 def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Signal:
-    params_ok = _all_finite((model, operating))
+    params_ok = _all_finite((model, operating)) & jnp.isfinite(noise_std) & (noise_std >= 0)
     slip_key, noise_key = jax.random.split(key)
     slip = SlipTable.draw(model.geometry.n_balls, key=slip_key)
     dt = 1.0 / (fs * q)
@@ -187,13 +197,18 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         # The static equilibrium at t = 0 is where the support is unloaded: the balls
         # carry W(0) and the pedestal sits at -W(0)/kp (`static_equilibrium`, without a
         # second solve).
-        load0 = operating.load_n(0.0)
+        load0 = operating.load_n.average(0.0, SUPPORT_WINDOW)
         xs0, ys0 = support.position(load0)
         yp0 = -load0 / model.params.kp
         y0 = jnp.concatenate([jnp.stack([xs0, ys0, jnp.zeros_like(yp0), yp0, yp0]),
                               jnp.zeros(5)])
     elif y0 is None:
-        y0 = jnp.zeros(10)
+        # Released from rest: the shaft at its support point, the pedestal and resonator a
+        # clearance above it, so the balls just touch and carry nothing; the shaft then
+        # falls onto them under the load.
+        xs0, ys0 = support.at(operating, 0.0)
+        lift = ys0 + model.params.c
+        y0 = jnp.concatenate([jnp.stack([xs0, ys0, xs0, lift, lift]), jnp.zeros(5)])
     t_out = jnp.arange(n_out) * (1.0 / fs)
 
     def accelerometer(t, y, args):

@@ -72,18 +72,33 @@ def bearing_deflection(
     # the flat valleys where a single ball touches (there the force balance's Jacobian has
     # rank one and Newton diverges) into the right contact set. Levenberg-Marquardt on the
     # force balance itself (the smoothed contacts the dynamics use) then polishes it.
+    # BFGS and Levenberg-Marquardt only find the point; they see constants, so that no
+    # derivative (reverse or forward mode) runs through their adjoints. The final Newton
+    # step below carries the derivative.
+    frozen = jax.lax.stop_gradient(eqx.filter((model, operating, slip, safe_load, t),
+                                              eqx.is_array))
+    frozen = eqx.combine(frozen, eqx.filter((model, operating, slip, safe_load, t),
+                                            eqx.is_array, inverse=True))
+    f_model, f_operating, f_slip, f_load, f_t = frozen
+    f_unit = f_model.params.kb * _MICRON**1.5
+
     def energy(u, _):
         q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
-        delta, _ = model.ball_deflections(t, q, operating, slip)
-        hertz = jnp.sum(0.4 * p.kb * jnp.maximum(delta, 0.0) ** 2.5)
-        return (hertz + safe_load * q[1]) / (unit_force * _MICRON)
+        delta, _ = f_model.ball_deflections(f_t, q, f_operating, f_slip)
+        hertz = jnp.sum(0.4 * f_model.params.kb * jnp.maximum(delta, 0.0) ** 2.5)
+        return (hertz + f_load * q[1]) / (f_unit * _MICRON)
 
-    start = jnp.stack([jnp.zeros_like(guess), guess])
+    def frozen_residual(u, _):
+        q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
+        fx, fy = f_model.contact_forces(f_t, q, f_operating, f_slip)
+        return jnp.stack([fx, fy + f_load]) / f_unit
+
+    start = jax.lax.stop_gradient(jnp.stack([jnp.zeros_like(guess), guess]))
     rough = optx.minimise(energy, optx.BFGS(rtol=1e-8, atol=1e-8), start, max_steps=256,
                           throw=False)
     start = jnp.where(jnp.all(jnp.isfinite(rough.value)), rough.value, start)
     polished = optx.least_squares(
-        residual,
+        frozen_residual,
         optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12),
         start,
         max_steps=128,
@@ -122,10 +137,12 @@ def static_equilibrium(
     *,
     throw: bool = True,
 ) -> tuple[Float[Array, "5"], Array]:
-    """Displacements `(xs, ys, xp, yp, yb)` in m where all forces balance at time `t`.
-
-    The balls carry the load $W(t)$ (`bearing_deflection`), the pedestal sits at
-    $-W/k_p$ and the shaft support is unloaded. Differentiable with respect to the
+    """Displacements `(xs, ys, xp, yp, yb)` in m where the balls, at their angles at time
+    `t`, carry the load $W(t)$ (`bearing_deflection`), the pedestal sits at $-W/k_p$ and
+    the shaft support is unloaded. At t = 0 (with a constant load) this is the rest point
+    of the vector field, from which `simulate` starts; at later times the support point
+    stays where the t = 0 ball angles put it, so the support carries the few newtons by
+    which the bearing's compliance has varied since. Differentiable with respect to the
     parameters (optimistix's implicit function theorem).
 
     **Returns:** the displacements and the optimistix `RESULTS` of the bearing's solve;

@@ -17,9 +17,14 @@ deflection (`bearing_deflection`, ball angles and faults at $t = 0$). A constant
 one solve; a load profile is tabulated at `NODES` loads spread over its range (uniform in
 $((W - W_\min)/(W_\max - W_\min))^{2/3}$, along which $d$ is nearly linear since
 $d \propto W^{2/3}$ without clearance) and interpolated linearly, so quasi-static load
-changes also pass through the balls. As the balls move between t = 0 positions, the
-bearing's compliance varies slightly (the varying-compliance vibration); $k_s$ resists
-that dynamic part.
+changes also pass through the balls. The support point follows the load averaged over a
+centred `WINDOW` of 10 ms (`at`), seven periods of the loaded bearing's lowest mode
+(~700 Hz at 1 kN): load changes slower than that pass through the balls, faster ones
+are shared between the balls and the support, as the rest of a rotor would share them.
+(Following $W(t)$ itself, the support point, which sags with the pedestal by $W/k_p$,
+would drive the shaft with $(1 + k_s/k_p) \approx 31$ times a fast load change.) As the
+balls move from their t = 0 positions, the bearing's compliance varies slightly (the
+varying-compliance vibration); $k_s$ resists that dynamic part.
 """
 
 import equinox as eqx
@@ -35,6 +40,7 @@ from ._statics import bearing_deflection
 
 
 NODES = 16  # loads tabulated for a varying load profile
+WINDOW = 0.01  # s: the support point follows the load averaged over this centred window
 
 
 class SupportReference(eqx.Module):
@@ -68,6 +74,11 @@ class SupportReference(eqx.Module):
         positions, results = jax.vmap(one)(loads)
         ok = jnp.all(results == optx.RESULTS.successful)
         return cls(lo, hi - lo, positions), ok
+
+    def at(self, operating: OperatingConditions, t) -> Float[Array, "2"]:
+        """The support point $(x_s^0, y_s^0)$ in m at time `t`: at the load averaged over
+        the centred `WINDOW`."""
+        return self.position(operating.load_n.average(t, WINDOW))
 
     def position(self, load_n: Float[Array, ""]) -> Float[Array, "2"]:
         """$(x_s^0, y_s^0)$ in m at load `load_n` (N)."""

@@ -78,3 +78,15 @@ def test_concrete_coarse_step_still_raises():
     model = jb.BearingModel.default(CWRU, mr=1e-4)
     with pytest.raises(ValueError, match="too coarse"):
         jb.simulate(model, OPERATING, duration=0.005, fs=FS, key=jax.random.key(0))
+
+
+def test_nan_or_negative_noise_flags_its_member():
+    model = jb.BearingModel.default(CWRU)
+
+    @jax.vmap
+    def run(noise):
+        return jb.simulate(model, OPERATING, duration=0.002, fs=FS, key=jax.random.key(0),
+                           noise_std=noise)
+
+    sig = run(jnp.asarray([0.0, jnp.nan, -1.0]))
+    assert _which(sig, jb.RESULTS.invalid_parameters) == [False, True, True]

@@ -78,6 +78,15 @@ def test_balls_carry_the_named_load(name, load):
     # ... and the shaft support none of it; the pedestal spring takes it to the ground.
     kp = float(model.params.kp)
     assert float(q[3]) == pytest.approx(-load / kp, rel=1e-12)
+    # The state is a rest point of the vector field itself (not only of the statics):
+    # every acceleration vanishes, to 1e-9 of the load over the shaft's mass.
+    operating = jb.OperatingConditions.constant(0.0, load)
+    slip = jb.SlipTable.zeros(geometry.n_balls)
+    support, ok = jb.SupportReference.tabulate(model, operating, slip)
+    assert bool(ok)
+    rate = np.asarray(model(0.0, jax.numpy.concatenate([q, jax.numpy.zeros(5)]),
+                            (operating, slip, support)))
+    assert np.max(np.abs(rate[5:])) < 1e-9 * load / float(model.params.ms)
     # Against the continuous-ring theory: Q_max, the shaft displacement and the loaded zone.
     c, kb = float(model.params.c), float(model.params.kb)
     delta_r, q_max, psi_l = theory(load, geometry.n_balls, kb, c)
@@ -109,9 +118,10 @@ def test_theory_helper_is_right():
 
 
 def test_load_ramp_passes_through_the_balls(getkey):
-    # A slow load ramp 500 -> 2000 N (quasi-static against the 174 Hz pedestal mode): at
-    # every instant the balls carry W(t); only the dynamic part (the varying compliance as
-    # balls move, the ramp's inertia) goes elsewhere. Before the fix they carried ~3 %.
+    # A slow load ramp 500 -> 2000 N (quasi-static against the loaded bearing's lowest
+    # mode, ~700 Hz): at every instant the balls carry W(t); only the dynamic part (the
+    # varying compliance as balls move, the ramp's inertia) goes elsewhere. Before the fix
+    # they carried ~3 %.
     geometry = jb.get_bearing("cwru-6205-de")
     model = jb.BearingModel.default(geometry, slip=0.0)
     load = jb.PiecewiseLinear([0.0, 0.15], [500.0, 2000.0], "radial load (N)")
@@ -126,12 +136,32 @@ def test_load_ramp_passes_through_the_balls(getkey):
         sig.t, sig.states)
     w = jax.vmap(operating.load_n)(sig.t)
     ratio = -np.asarray(fy) / np.asarray(w)
-    # Measured (10 kHz samples): 0.98-1.05 in the first 20 ms (the ramp starts abruptly at
-    # t = 0), 1.003-1.013 along the rest of the ramp (the dampers' share of a steadily
+    # Measured (10 kHz samples): within 5 % in the first 20 ms (the ramp starts abruptly at
+    # t = 0), within 2 % along the rest of the ramp (the dampers' share of a steadily
     # moving pedestal, (cs + cp) dW/dt / kp ~ 1 %), and back to 1 once the load holds.
     assert np.all(np.abs(ratio[20:1500] - 1) < 0.05)
     assert np.all(np.abs(ratio[200:1500] - 1) < 0.02)
     assert np.all(np.abs(ratio[1800:] - 1) < 1e-3)
+
+
+def test_fast_load_change_is_not_amplified(getkey):
+    # A 100 N step in 0.1 ms at 1 kN. The support point follows the load averaged over
+    # 10 ms, so the step is shared with the support at first and passes to the balls over
+    # the window. (Had the support point followed W(t) itself, it would have driven the
+    # shaft with (1 + ks/kp) ~ 31 times the step: measured 3.3 kN peaks.) Measured: the
+    # ball load stays within 1030-1120 N and settles at 1100 N.
+    geometry = jb.get_bearing("cwru-6205-de")
+    model = jb.BearingModel.default(geometry, slip=0.0)
+    load = jb.PiecewiseLinear([0.02, 0.0201], [1000.0, 1100.0], "radial load (N)")
+    operating = jb.OperatingConditions(jb.PiecewiseLinear(0.0, 29.95, "speed"), load)
+    sig = jb.simulate(model, operating, duration=0.06, fs=20_000.0, key=getkey(),
+                      config=jb.SimulationConfig(save_states=True))
+    slip = jb.SlipTable.zeros(geometry.n_balls)
+    fy = -np.asarray(jax.vmap(lambda t, y: model.contact_forces(t, y[:5], operating,
+                                                                slip)[1])(sig.t, sig.states))
+    after = np.asarray(sig.t) > 0.02
+    assert fy[after].max() < 1150.0 and fy[after].min() > 1000.0
+    assert np.mean(fy[-20:]) == pytest.approx(1100.0, abs=1.0)
 
 
 def test_equilibrium_converges_across_the_search_ranges():

@@ -36,13 +36,14 @@ def test_reference_integrator_matches_simulate():
     model = jb.BearingModel.default(CWRU, faults=(jb.OuterRaceFault(0.05, 5e-6),))
     operating = jb.OperatingConditions.constant(FR, 1000.0)
     key = jax.random.key(1)
-    config = jb.SimulationConfig(initial="rest")
-    sig = jb.simulate(model, operating, duration=0.002, fs=48_000.0, key=key, config=config)
     slip = jb.SlipTable.draw(CWRU.n_balls, key=jax.random.split(key)[0])
     k = ref.pack(model, FR, 1000.0, np.asarray(slip.xi))
+    # From the static state, kicked so that everything rings.
+    y0 = ref.static_state(k) + np.array([0, 0, 0, 0, 0, 0.01, -0.05, 0.02, 0.03, 0.0])
+    sig = jb.simulate(model, operating, duration=0.002, fs=48_000.0, key=key, y0=y0)
     a, b, c = ref.tsit5_tableau()
     n_steps = round(0.002 / sig.dt)
-    accel = ref.rk_fixed(ref.rhs, np.zeros(10), k, sig.dt, n_steps, a, b, c)
+    accel = ref.rk_fixed(ref.rhs, y0, k, sig.dt, n_steps, a, b, c)
     fine = np.asarray(jb.decimate(jnp.asarray(accel[:n_steps]), n_steps // sig.t.shape[0]))
     np.testing.assert_allclose(fine, np.asarray(sig.acceleration), rtol=0,
                                atol=1e-8 * np.abs(fine).max())
