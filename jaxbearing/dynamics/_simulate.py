@@ -47,6 +47,9 @@ class SimulationConfig(eqx.Module):
             raise ValueError(f"initial must be 'static' or 'rest', got {self.initial!r}")
 
 
+_STEP_FIELDS = ("kr", "mr", "mp", "ms", "ks", "kp", "kb")
+
+
 def _highest_mode_rad_s(model: BearingModel, xp=jnp):
     """Rough highest natural angular frequency (rad/s): the resonator on the pedestal, the
     shaft on its support and the contacts, the pedestal on its springs and the contacts,
@@ -54,6 +57,8 @@ def _highest_mode_rad_s(model: BearingModel, xp=jnp):
     upper bound for the search ranges' contacts). `xp = np` for concrete parameters,
     `jnp` (per batch member) for traced ones."""
     p = model.params
+    if xp is np:
+        p = dataclasses.replace(p, **{k: np.asarray(getattr(p, k)) for k in _STEP_FIELDS})
     k_contact = 1.5 * p.kb * np.sqrt(50e-6) * model.geometry.n_balls
     w2 = xp.stack(xp.broadcast_arrays(
         p.kr / p.mr * (1 + p.mr / p.mp),
@@ -90,9 +95,8 @@ def _validate(model, operating, duration, fs, config, band) -> None:
                 f"{hi:g} Hz (Nyquist {fs / 2:g} Hz): use fs >= {2 * hi:g} Hz"
             )
     p = model.params
-    if all(is_concrete(v) for v in (p.kr, p.mr, p.mp, p.ms, p.ks, p.kb)):
-        concrete = dataclasses.replace(model, params=jtu.tree_map(np.asarray, p))
-        w_max = float(np.max(_highest_mode_rad_s(concrete, np)))
+    if all(is_concrete(getattr(p, k)) for k in _STEP_FIELDS):
+        w_max = float(np.max(_highest_mode_rad_s(model, np)))
         dt = 1.0 / (fs * math.ceil(1.0 / (fs * config.dt_max)))
         if w_max * dt > STABLE_STEP:
             raise ValueError(
