@@ -90,3 +90,17 @@ def test_nan_or_negative_noise_flags_its_member():
 
     sig = run(jnp.asarray([0.0, jnp.nan, -1.0]))
     assert _which(sig, jb.RESULTS.invalid_parameters) == [False, True, True]
+
+
+def test_simulate_runs_under_jit_with_concrete_parameters():
+    # Regression: the concrete step check converted traced values to numpy under jax.jit.
+    model = jb.BearingModel.default(CWRU)
+
+    @jax.jit
+    def rms(depth):
+        m = dataclasses.replace(model, faults=(jb.OuterRaceFault(0.03, depth),))
+        sig = jb.simulate(m, OPERATING, duration=0.002, fs=FS, key=jax.random.key(0))
+        return jnp.sqrt(jnp.mean(sig.acceleration**2)), sig.ok
+
+    value, ok = rms(5e-6)
+    assert bool(ok) and float(value) > 0
