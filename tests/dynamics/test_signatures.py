@@ -68,6 +68,7 @@ def test_ball_fault_shows_twice_bsf_with_cage_sidebands(signals):
         assert float(jb.amplitude_at(f, a, side, 1.0)) > 10 * floor
 
 
+@pytest.mark.slow
 def test_healthy_bearing_has_no_fault_line(getkey):
     healthy = jb.simulate(jb.BearingModel.default(CWRU), OPERATING, duration=0.5, fs=FS,
                           key=getkey())
@@ -106,6 +107,7 @@ def test_speed_ramp_keeps_outer_race_impacts_at_constant_order(getkey):
     assert abs(measured[0] - measured[1]) / order < 1e-2
 
 
+@pytest.mark.slow
 def test_smooth_switches_converge_to_the_hard_switch(getkey):
     key = getkey()
     model = faulty_model("outer", width=0.05)
@@ -153,6 +155,7 @@ def test_default_smoothing_is_the_hard_switch_at_every_spall_size(kind, getkey):
     np.testing.assert_array_less(np.abs(smooth["kurtosis"] / hard["kurtosis"] - 1), 0.05)
 
 
+@pytest.mark.slow
 def test_halving_the_step_changes_rms_and_fault_line_little(getkey):
     key = getkey()
     model = faulty_model("outer")

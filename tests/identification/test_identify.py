@@ -84,6 +84,7 @@ def test_refinement_from_a_perturbed_optimum_returns_toward_the_truth(problem):
         jnp.all(x <= jnp.asarray(problem.upper)))
 
 
+@pytest.mark.slow
 def test_refinement_survives_a_failed_simulation(problem):
     # A resonator mass of 1e-4 kg makes the step unstable: the loss is the penalty and its
     # gradient NaN. Refinement must keep its best point instead of crashing or returning
@@ -102,6 +103,7 @@ def test_refinement_survives_a_failed_simulation(problem):
         jb.refine(bad, x0, steps=-1)
 
 
+@pytest.mark.slow
 def test_identify_runs_swarm_then_refinement(problem):
     res = jb.identify(problem, key=jax.random.key(3), n_particles=8, n_iterations=3,
                       refine_steps=3)
