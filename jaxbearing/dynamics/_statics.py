@@ -34,8 +34,10 @@ def bearing_deflection(
     angles at time `t`, with the faults) carry the radial load `load_n` (N) in $-y$.
 
     From Stribeck's estimate (the first ball to touch carries $5 W / Z$), BFGS minimises
-    the bearing's potential energy, then Levenberg-Marquardt polishes the force balance
-    (optimistix); success means the forces balance to 1e-9 of a micron's force. The
+    the bearing's potential energy, Levenberg-Marquardt polishes the force balance, and a
+    last Newton root-find carries the derivative (optimistix's implicit function theorem,
+    forward and reverse mode); success means the forces balance to 1e-9 of a micron's
+    force. The
     residual is the force balance in units of a micron of deflection,
     $k_b (1\\,\\mu\\text{m})^{3/2}$ (about 9 N for a 6205), so its rounding floor sits far
     below the tolerance at any load. Zero load gives $d = 0$ (the shaft centred in the
