@@ -12,6 +12,7 @@ pedestal spring $k_p$ takes it to the ground. The equilibrium therefore splits i
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import jax.tree_util as jtu
 import optimistix as optx
 from jaxtyping import Array, Float
 
@@ -21,6 +22,32 @@ from ._slip import SlipTable
 
 
 _MICRON = 1e-6  # unknowns and residuals are in microns so that tolerances are meaningful
+
+
+def _deflected(u):
+    """The state with the shaft displaced by `u` microns from the pedestal at the origin."""
+    return jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
+
+
+def _unit_force(model):
+    """A micron's contact force, kb (1 um)^(3/2), in N: the residual's unit."""
+    return model.params.kb * _MICRON**1.5
+
+
+def _residual(u, args):
+    """Force balance of the bearing alone in units of `_unit_force`."""
+    model, operating, slip, load, t = args
+    fx, fy = model.contact_forces(t, _deflected(u), operating, slip)
+    return jnp.stack([fx, fy + load]) / _unit_force(model)
+
+
+def _energy(u, args):
+    """The bearing's potential energy (hard contacts plus the load's) over a micron's work."""
+    model, operating, slip, load, t = args
+    q = _deflected(u)
+    delta, _ = model.ball_deflections(t, q, operating, slip)
+    hertz = jnp.sum(0.4 * model.params.kb * jnp.maximum(delta, 0.0) ** 2.5)
+    return (hertz + load * q[1]) / (_unit_force(model) * _MICRON)
 
 
 def bearing_deflection(
@@ -44,29 +71,18 @@ def bearing_deflection(
     clearance). **Returns:** `(d, result)`.
     """
     slip = SlipTable.zeros(model.geometry.n_balls) if slip is None else slip
-    p = model.params
     load = jnp.asarray(load_n, dtype=float)
     positive = load > 0
     safe_load = jnp.where(positive, load, 1.0)  # double-where: no NaN gradient at W = 0
-    unit_force = p.kb * _MICRON**1.5
-
-    def residual(u, _):
-        q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
-        fx, fy = model.contact_forces(t, q, operating, slip)
-        return jnp.stack([fx, fy + safe_load]) / unit_force
+    live = (model, operating, slip, safe_load, t)
 
     # Start where the first ball to touch (clearance and spall depth included) is loaded
     # to Stribeck's Q_max = 5 W / Z: from a start with no ball in contact, the Jacobian
-    # vanishes and Newton jumps away.
-    q_max = 5.0 * safe_load / model.geometry.n_balls
-    depth_max = (q_max / p.kb) ** (2.0 / 3.0)
-    _, phi = model.ball_angles(t, operating, slip)
-    reach = jnp.zeros_like(phi)
-    for fault in model.faults:
-        shaft = operating.shaft_angle(t)
-        reach = reach + fault.depth_reduction(phi, shaft, model.geometry, model.smoothing)
+    # vanishes and Newton jumps away. At the centred shaft, -delta_j = c + spall depth.
+    depth_max = (5.0 * safe_load / model.geometry.n_balls / model.params.kb) ** (2.0 / 3.0)
+    delta0, phi = model.ball_deflections(t, jnp.zeros(5), operating, slip)
     down = -jnp.sin(phi)  # > 0 for balls below the centre, where the load pushes
-    needed = jnp.where(down > 0.2, (p.c + reach + depth_max) / jnp.where(down > 0.2, down, 1.0),
+    needed = jnp.where(down > 0.2, (depth_max - delta0) / jnp.where(down > 0.2, down, 1.0),
                        jnp.inf)
     guess = -jnp.min(needed) / _MICRON
     # The equilibrium minimises the bearing's potential energy, sum 2/5 kb delta_+^(5/2) +
@@ -77,32 +93,16 @@ def bearing_deflection(
     # BFGS and Levenberg-Marquardt only find the point; they see constants, so that no
     # derivative (reverse or forward mode) runs through their adjoints. The final Newton
     # step below carries the derivative.
-    frozen = jax.lax.stop_gradient(eqx.filter((model, operating, slip, safe_load, t),
-                                              eqx.is_array))
-    frozen = eqx.combine(frozen, eqx.filter((model, operating, slip, safe_load, t),
-                                            eqx.is_array, inverse=True))
-    f_model, f_operating, f_slip, f_load, f_t = frozen
-    f_unit = f_model.params.kb * _MICRON**1.5
-
-    def energy(u, _):
-        q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
-        delta, _ = f_model.ball_deflections(f_t, q, f_operating, f_slip)
-        hertz = jnp.sum(0.4 * f_model.params.kb * jnp.maximum(delta, 0.0) ** 2.5)
-        return (hertz + f_load * q[1]) / (f_unit * _MICRON)
-
-    def frozen_residual(u, _):
-        q = jnp.stack([u[0] * _MICRON, u[1] * _MICRON, 0.0, 0.0, 0.0])
-        fx, fy = f_model.contact_forces(f_t, q, f_operating, f_slip)
-        return jnp.stack([fx, fy + f_load]) / f_unit
-
+    frozen = jtu.tree_map(lambda x: jax.lax.stop_gradient(x) if eqx.is_array(x) else x, live)
     start = jax.lax.stop_gradient(jnp.stack([jnp.zeros_like(guess), guess]))
-    rough = optx.minimise(energy, optx.BFGS(rtol=1e-8, atol=1e-8), start, max_steps=256,
-                          throw=False)
+    rough = optx.minimise(_energy, optx.BFGS(rtol=1e-8, atol=1e-8), start, frozen,
+                          max_steps=256, throw=False)
     start = jnp.where(jnp.all(jnp.isfinite(rough.value)), rough.value, start)
     polished = optx.least_squares(
-        frozen_residual,
+        _residual,
         optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12),
         start,
+        frozen,
         max_steps=128,
         throw=False,
     )
@@ -111,24 +111,22 @@ def bearing_deflection(
     # (Through the least-squares solve it came out non-finite at the default smoothing.)
     start = jax.lax.stop_gradient(
         jnp.where(jnp.all(jnp.isfinite(polished.value)), polished.value, start))
-    sol = optx.root_find(residual, optx.Newton(rtol=1e-12, atol=1e-12), start,
+    sol = optx.root_find(_residual, optx.Newton(rtol=1e-12, atol=1e-12), start, live,
                          max_steps=16, throw=False)
     # Converged means balanced: the force error under 1e-9 of a micron's contact force.
     # Where Newton fails (a rank-one balance: one ball on the load line), the polished
     # point stands, balanced but without a derivative (there is none in the sliding
     # direction): it enters with stop_gradient, so no NaN leaks through the where.
     def balanced(u):
-        return jnp.all(jnp.isfinite(u)) & (jnp.max(jnp.abs(residual(u, None))) < 1e-9)
+        return jnp.all(jnp.isfinite(u)) & (jnp.max(jnp.abs(_residual(u, live))) < 1e-9)
 
     newton_ok = balanced(sol.value)
     fallback = jax.lax.stop_gradient(polished.value)
     value = jnp.where(newton_ok, sol.value, fallback)
-    ok = newton_ok | balanced(fallback)
-    sol = eqx.tree_at(lambda s: (s.value, s.result), sol, (value, optx.RESULTS.where(
-        ok, optx.RESULTS.successful, optx.RESULTS.nonlinear_max_steps_reached)))
-    d = jnp.where(positive, sol.value * _MICRON, 0.0)
-    result = optx.RESULTS.where(positive, sol.result, optx.RESULTS.successful)
-    return d, result
+    ok = ~positive | newton_ok | balanced(fallback)
+    d = jnp.where(positive, value * _MICRON, 0.0)
+    return d, optx.RESULTS.where(ok, optx.RESULTS.successful,
+                                 optx.RESULTS.nonlinear_max_steps_reached)
 
 
 def static_equilibrium(
