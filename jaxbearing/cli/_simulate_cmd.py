@@ -88,23 +88,19 @@ def build_model(args):
     if identified not in (None, "outer", "inner", "ball"):
         identified = None  # "normal": no fault
     kind = args.fault or identified or "none"
-    same = kind == identified  # take the identified fault's sizes as defaults
-    width = args.width if args.width is not None else (
-        fault_in.get("width") if same and "width" in fault_in else DEFAULT_WIDTH.get(kind, 0.03))
-    depth = args.depth if args.depth is not None else (
-        fault_in.get("depth") if same and "depth" in fault_in else CWRU_EDM_DEPTH)
-    position = {"position": fault_in["position"]} if same and "position" in fault_in else {}
-    fault = {
-        "none": lambda: (),
-        "outer": lambda: (jb.OuterRaceFault(width=width, depth=depth, **position),),
-        "inner": lambda: (jb.InnerRaceFault(width=width, depth=depth, **position),),
-        "ball": lambda: (jb.BallFault(width=width, depth=depth, **position),),
-    }[kind]()
+    # The identified fault's sizes and position are the defaults; options override them.
+    sizes = {"width": DEFAULT_WIDTH.get(kind, 0.03), "depth": CWRU_EDM_DEPTH}
+    if kind == identified:
+        sizes |= {k: fault_in[k] for k in ("width", "depth", "position") if k in fault_in}
+    sizes |= {k: getattr(args, k) for k in ("width", "depth") if getattr(args, k) is not None}
+    classes = {"outer": jb.OuterRaceFault, "inner": jb.InnerRaceFault, "ball": jb.BallFault}
+    fault = (classes[kind](**sizes),) if kind in classes else ()
     sharpness = args.sharpness if args.sharpness is not None else smoothing_in.get(
         "sharpness", 1.0)
     hard = bool(smoothing_in.get("hard", False)) and args.sharpness is None
     smoothing = jb.Smoothing(hard=True) if hard else jb.Smoothing(float(sharpness))
-    return jb.BearingModel(geometry, params, fault, smoothing), kind, width, depth
+    return (jb.BearingModel(geometry, params, fault, smoothing), kind, sizes["width"],
+            sizes["depth"])
 
 
 def run(args) -> int:
