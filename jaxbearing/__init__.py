@@ -42,6 +42,7 @@ from .dynamics import (
     BEARINGS as BEARINGS,
     PARAMETER_NAMES as PARAMETER_NAMES,
     PARAMETER_UNITS as PARAMETER_UNITS,
+    PLAUSIBLE as PLAUSIBLE,
     RESULTS as RESULTS,
     SEARCH_RANGES as SEARCH_RANGES,
     AbstractFault as AbstractFault,
@@ -49,6 +50,7 @@ from .dynamics import (
     BearingGeometry as BearingGeometry,
     BearingModel as BearingModel,
     G as G,
+    ImplausibleInputWarning as ImplausibleInputWarning,
     InnerRaceFault as InnerRaceFault,
     ModelParameters as ModelParameters,
     OperatingConditions as OperatingConditions,
@@ -62,6 +64,7 @@ from .dynamics import (
     bearing_deflection as bearing_deflection,
     decimate as decimate,
     get_bearing as get_bearing,
+    implausible as implausible,
     simulate as simulate,
     static_equilibrium as static_equilibrium,
 )

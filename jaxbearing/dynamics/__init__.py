@@ -22,6 +22,11 @@ from ._parameters import (
     SEARCH_RANGES as SEARCH_RANGES,
     ModelParameters as ModelParameters,
 )
+from ._plausible import (
+    PLAUSIBLE as PLAUSIBLE,
+    ImplausibleInputWarning as ImplausibleInputWarning,
+    implausible as implausible,
+)
 from ._presets import BEARINGS as BEARINGS, get_bearing as get_bearing
 from ._signal import RESULTS as RESULTS, G as G, Signal as Signal
 from ._simulate import SimulationConfig as SimulationConfig, simulate as simulate

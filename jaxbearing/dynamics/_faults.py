@@ -37,7 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._checks import check_finite, check_nonnegative, is_concrete
+from .._checks import check_finite, check_nonnegative, is_concrete, show
 from ._geometry import BearingGeometry
 from ._switches import Smoothing
 
@@ -48,10 +48,10 @@ def _check_spall(width, depth):
     if is_concrete(width):
         w = np.asarray(width)
         if np.any(w <= 0):
-            raise ValueError(f"spall width must be > 0 rad, got {width!r}")
+            raise ValueError(f"spall width must be > 0 rad, got {show(width)}")
         if np.any(w >= 2 * np.pi):
             raise ValueError(
-                f"spall width {width!r} rad is wider than the race (2 pi rad = a full turn)"
+                f"spall width {show(width)} rad is a full turn (2 pi rad) or more"
             )
 
 

@@ -5,7 +5,13 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._checks import check_positive, check_range, is_concrete
+from .._checks import check_nonnegative, check_positive, check_range, is_concrete
+
+
+def _speed(shaft_hz):
+    """A shaft speed in Hz, checked >= 0 where concrete (a fault frequency is a rate)."""
+    check_nonnegative("shaft speed (Hz)", shaft_hz)
+    return shaft_hz
 
 
 class BearingGeometry(eqx.Module):
@@ -74,24 +80,24 @@ class BearingGeometry(eqx.Module):
 
     def ftf(self, shaft_hz):
         """Fundamental train (cage) frequency in Hz for shaft frequency `shaft_hz` (Hz)."""
-        return self.cage_order * shaft_hz
+        return self.cage_order * _speed(shaft_hz)
 
     def bpfo(self, shaft_hz):
         """Ball pass frequency, outer race, in Hz."""
-        return self.bpfo_order * shaft_hz
+        return self.bpfo_order * _speed(shaft_hz)
 
     def bpfi(self, shaft_hz):
         """Ball pass frequency, inner race, in Hz."""
-        return self.bpfi_order * shaft_hz
+        return self.bpfi_order * _speed(shaft_hz)
 
     def bsf(self, shaft_hz):
         """Ball spin frequency in Hz (a ball spall shows at `2 * bsf`)."""
-        return self.bsf_order * shaft_hz
+        return self.bsf_order * _speed(shaft_hz)
 
     def fault_frequencies(self, shaft_hz) -> dict[str, Array]:
         """All characteristic frequencies (Hz) at shaft frequency `shaft_hz` (Hz)."""
         return {
-            "fr": jnp.asarray(shaft_hz, dtype=float),
+            "fr": jnp.asarray(_speed(shaft_hz), dtype=float),
             "ftf": self.ftf(shaft_hz),
             "bpfo": self.bpfo(shaft_hz),
             "bpfi": self.bpfi(shaft_hz),

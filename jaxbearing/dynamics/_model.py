@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._checks import is_concrete, show
 from .._custom_types import State
 from ._faults import AbstractFault
 from ._geometry import BearingGeometry
@@ -78,6 +79,12 @@ class BearingModel(eqx.Module):
         for fault in self.faults:
             if not isinstance(fault, AbstractFault):
                 raise ValueError(f"not a fault: {fault!r}")
+            d, depth = self.geometry.ball_diameter, fault.depth
+            if is_concrete(d) and is_concrete(depth) and np.any(np.asarray(depth) > d):
+                raise ValueError(
+                    f"spall depth {show(depth)} m is deeper than the ball's diameter "
+                    f"({float(d) * 1e3:.3g} mm): no spall is that deep (plausible: 1 um to "
+                    "a few mm)")
 
     @classmethod
     def default(cls, geometry: BearingGeometry, faults=(), **param_overrides):
@@ -85,11 +92,16 @@ class BearingModel(eqx.Module):
         return cls(geometry, ModelParameters.for_bearing(geometry, **param_overrides), faults)
 
     def ball_angles(self, t, operating: OperatingConditions, slip: SlipTable):
-        """Shaft angle (rad) and the angle of every ball (rad) at time `t`."""
+        """Shaft angle (rad) and the angle of every ball (rad) at time `t`. `slip` is a
+        `SlipTable`, or None for balls locked to the cage (no slip)."""
         n = self.geometry.n_balls
         shaft = operating.shaft_angle(t)
         cage = self.geometry.cage_order * shaft
         base = 2.0 * jnp.pi * jnp.arange(n) / n + cage + self.phase
+        if slip is None:
+            return shaft, base
+        if not isinstance(slip, SlipTable):
+            raise TypeError(f"slip must be a SlipTable or None, got {type(slip).__name__}")
         return shaft, base + slip.offsets(cage, self.params.slip)
 
     def ball_deflections(self, t, q, operating, slip) -> tuple[Array, Array]:

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._checks import check_finite, check_nonnegative, is_concrete
+from .._checks import check_finite, check_nonnegative, check_positive, is_concrete
 
 
 SPEED = "shaft speed (Hz)"
@@ -111,7 +111,8 @@ class OperatingConditions(eqx.Module):
 
     @classmethod
     def constant(cls, speed_hz: float, load_n: float = 1000.0) -> "OperatingConditions":
-        """Constant shaft speed `speed_hz` (Hz) and load `load_n` (N)."""
+        """Constant shaft speed `speed_hz` (Hz) and load `load_n` (N); a speed of 0 is a
+        bearing at rest (statics)."""
         return cls(PiecewiseLinear(0.0, speed_hz, SPEED), PiecewiseLinear(0.0, load_n, LOAD))
 
     @classmethod
@@ -135,5 +136,7 @@ class OperatingConditions(eqx.Module):
 
     @classmethod
     def from_rpm(cls, rpm: float, load_n: float = 1000.0) -> "OperatingConditions":
-        """Constant speed given in revolutions per minute."""
+        """Constant speed given in revolutions per minute, > 0 (a machine that runs; for a
+        bearing at rest, as in statics, use `constant(0.0, load_n)`)."""
+        check_positive("shaft speed (rpm)", rpm)
         return cls.constant(rpm / 60.0, load_n)

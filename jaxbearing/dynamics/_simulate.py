@@ -10,11 +10,12 @@ import jax.numpy as jnp
 import jax.tree_util as jtu
 import numpy as np
 
-from .._checks import check_finite, check_nonnegative, is_concrete
+from .._checks import check_band, check_finite, check_key, check_nonnegative, is_concrete
 from .._custom_types import Key
 from ._antialias import decimate
 from ._model import BearingModel
 from ._operating import OperatingConditions
+from ._plausible import warn_implausible
 from ._signal import RESULTS, Signal
 from ._slip import SlipTable
 from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
@@ -86,9 +87,7 @@ def _validate(model, operating, duration, fs, config, band) -> None:
     if round(duration * fs) < 16:
         raise ValueError(f"duration * fs = {duration * fs:g} samples; need at least 16")
     if band is not None:
-        lo, hi = band
-        if not 0 <= lo < hi:
-            raise ValueError(f"band must be (lo, hi) with 0 <= lo < hi, got {band!r}")
+        lo, hi = check_band("band", band)
         if hi > fs / 2:
             raise ValueError(
                 f"sampling rate fs = {fs:g} Hz is too low for the requested band up to "
@@ -156,7 +155,9 @@ def simulate(
             "call jax.config.update('jax_enable_x64', True) at start-up"
         )
     _validate(model, operating, duration, fs, config, band)
+    check_key("key", key)
     check_nonnegative("noise_std", noise_std)
+    warn_implausible(model, operating, fs, noise_std)
     if y0 is not None:
         y0 = jnp.asarray(y0, dtype=float)
         if y0.shape != (10,):
