@@ -132,9 +132,43 @@ def _diagnose_core(x, shaft_hz, orders, side_orders, fs, settings):
             "band": jnp.stack([kg.best_lo, kg.best_hi]), "sk": kg.best_sk}
 
 
+def as_geometry(geometry) -> BearingGeometry:
+    """A `BearingGeometry`, or the preset of that name (`BEARINGS`)."""
+    if isinstance(geometry, str):
+        from ..dynamics._presets import get_bearing
+
+        return get_bearing(geometry)
+    if not isinstance(geometry, BearingGeometry):
+        raise TypeError(f"geometry must be a BearingGeometry or a preset name, got "
+                        f"{type(geometry).__name__}")
+    return geometry
+
+
+def _check_lines(fs, n, shaft_hz, geometry, settings):
+    """Every line `diagnose` reads (each family's harmonics and sidebands) must lie inside
+    the envelope spectrum, away from its ends, and be resolvable."""
+    orders, side = (np.asarray(a) for a in family_lines(geometry))
+    top = float(np.max(orders * settings.harmonics + side)) * shaft_hz
+    limit = fs / 2 - settings.floor_halfwidth_hz
+    if top > limit:
+        raise ValueError(
+            f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz, above what fs = "
+            f"{fs:g} Hz resolves ({limit:.4g} Hz): check the shaft speed (rpm, not Hz?) "
+            f"and the sampling rate")
+    low = float(np.min(orders - side)) * shaft_hz
+    df = fs / n
+    if low < 3 * df:
+        raise ValueError(
+            f"at {shaft_hz * 60:g} rpm the lowest fault line ({low:.3g} Hz) is within 3 "
+            f"bins ({df:.3g} Hz each) of 0 Hz: record longer, or check the shaft speed")
+
+
 def _validate(x, fs, shaft_hz, settings):
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
+    if x.size < 64:
+        raise ValueError(f"signal has {x.size} samples; diagnosis needs a record of at "
+                         "least 64 (in practice seconds)")
     if not np.all(np.isfinite(x)):
         raise ValueError("signal contains NaN or inf")
     if not (math.isfinite(fs) and fs > 0):
@@ -168,13 +202,16 @@ def diagnose(
     - `signal`: acceleration, 1-D (any unit: the scores are ratios).
     - `fs`: sampling rate in Hz.
     - `shaft_hz`: shaft speed in Hz.
-    - `geometry`: the bearing's `BearingGeometry`.
+    - `geometry`: the bearing's `BearingGeometry`, or a preset name (`BEARINGS`).
     - `settings`: `DiagnosisSettings`.
 
-    **Returns:** a `Diagnosis`.
+    **Returns:** a `Diagnosis`. A shaft speed whose lines fall outside the spectrum (above
+    `fs / 2`, or within 3 bins of 0 Hz) is a `ValueError`.
     """
     x = np.asarray(signal, dtype=float)
+    geometry = as_geometry(geometry)
     _validate(x, float(fs), float(shaft_hz), settings)
+    _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     orders, side_orders = family_lines(geometry)
     out = _diagnose_core(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, side_orders,
                          float(fs), settings)
@@ -190,8 +227,10 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
     if xs.ndim != 2:
         raise ValueError(f"signals must have shape (batch, n), got {xs.shape}")
     speeds = np.broadcast_to(np.asarray(shaft_hz, dtype=float), xs.shape[:1])
+    geometry = as_geometry(geometry)
     for x, s in zip(xs, speeds):
         _validate(x, float(fs), float(s), settings)
+        _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
     orders, side_orders = family_lines(geometry)
     out = jax.vmap(lambda x, s: _diagnose_core(x, s, orders, side_orders, float(fs),
                                                settings))(jnp.asarray(xs), jnp.asarray(speeds))

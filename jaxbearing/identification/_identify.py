@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from .._checks import check_band, check_finite, check_key, check_positive
 from .._custom_types import Key
 from ..dynamics._model import BearingModel
 from ..dynamics._operating import OperatingConditions
@@ -123,6 +124,20 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
                  dt_max=4e-6, key: Key, nperseg=1024) -> IdentificationProblem:
     """An `IdentificationProblem` with the default free parameters (`DEFAULT_FREE`) unless
     `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g."""
+    check_key("key", key)
+    check_positive("fs", fs)
+    check_positive("duration", duration)
+    check_positive("dt_max", dt_max)
+    band = check_band("band", band, float(fs))
+    check_positive("target_hz", target_hz)
+    if target_hz >= fs / 2:
+        raise ValueError(f"target_hz = {target_hz:g} Hz is above the Nyquist frequency "
+                         f"{fs / 2:g} Hz")
+    measured = np.asarray(measured, dtype=float)
+    if measured.ndim != 1 or measured.size < nperseg:
+        raise ValueError(f"measured must be 1-D with at least nperseg = {nperseg} samples, "
+                         f"got shape {measured.shape}")
+    check_finite("measured signal", measured)
     names = tuple(names or DEFAULT_FREE)
     bounds = {**DEFAULT_FREE, **(bounds or {})}
     missing = [n for n in names if n not in bounds]
@@ -216,6 +231,7 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
     """Particle swarm on the feature loss (all particles in one vmapped simulation per
     iteration), then `refine_steps` of gradient descent on the spectral loss from the
     swarm's best."""
+    check_key("key", key)
     swarm = swarm or ParticleSwarm(n_particles=n_particles)
     sol = run_pso(problem.swarm_loss, np.asarray(problem.lower), np.asarray(problem.upper),
                   key=key, n_iterations=n_iterations, swarm=swarm,

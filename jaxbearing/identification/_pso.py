@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
+from .._checks import check_key
 from .._custom_types import Key
 
 
@@ -180,6 +181,7 @@ def run_pso(
     - `chunk`: iterations per compiled `lax.scan` call (between progress updates).
     - `progress`: show a tqdm progress bar.
     """
+    check_key("key", key)
     lower, upper, log = _check_bounds(lower, upper, log_scale)
     if n_iterations < 0 or chunk < 1:
         raise ValueError("n_iterations must be >= 0 and chunk >= 1")

@@ -21,7 +21,20 @@ import jax.numpy as jnp
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float
 
+from .._checks import check_finite, check_nonnegative, check_positive
 from ..dynamics._operating import PiecewiseLinear
+
+
+def _check(**values):
+    """Concrete Paris inputs: m finite, C, dsigma, a0 and the threshold > 0, cycles >= 0
+    (traced values, as inside NUTS, are not checked)."""
+    for name, value in values.items():
+        if name == "m":
+            check_finite(name, value)
+        elif name == "cycles":
+            check_nonnegative(name, value)
+        else:
+            check_positive(name, value)
 
 
 def _rate_constant(m, c, dsigma):
@@ -31,6 +44,7 @@ def _rate_constant(m, c, dsigma):
 def paris_crack(cycles, m, c, dsigma, a0) -> Float[Array, "..."]:
     """Crack size $a(N)$ (m) after `cycles` under constant load amplitude `dsigma` (MPa),
     from `a0` (m); exact, including $m = 2$; `inf` past the finite-time blow-up."""
+    _check(cycles=cycles, m=m, c=c, dsigma=dsigma, a0=a0)
     p = 1.0 - m / 2.0
     k = _rate_constant(m, c, dsigma)
     z = k * cycles * a0 ** (-p)  # > 0
@@ -44,7 +58,9 @@ def paris_crack(cycles, m, c, dsigma, a0) -> Float[Array, "..."]:
 
 
 def paris_cycles_to(threshold, m, c, dsigma, a0) -> Float[Array, "..."]:
-    """Cycles for the crack to grow from `a0` to `threshold` (exact; `inf` if never)."""
+    """Cycles for the crack to grow from `a0` to `threshold` (exact; `inf` if never;
+    negative when `threshold` is below `a0`: the crack passed it that long ago)."""
+    _check(threshold=threshold, m=m, c=c, dsigma=dsigma, a0=a0)
     p = 1.0 - m / 2.0
     k = _rate_constant(m, c, dsigma)
     small = jnp.abs(p) < 1e-8

@@ -135,8 +135,10 @@ class Posterior:
     chains: int
 
 
-def validate_measurements(cycles, crack):
-    """Cycles strictly increasing and non-negative, cracks finite and positive."""
+def validate_measurements(cycles, crack, *, growing: bool = False):
+    """Cycles strictly increasing and non-negative, cracks finite and positive; with
+    `growing`, the sizes must rise over the record (least-squares slope of log size
+    against cycles > 0), as a crack does."""
     cycles = np.asarray(cycles, dtype=float)
     crack = np.asarray(crack, dtype=float)
     if cycles.ndim != 1 or cycles.shape != crack.shape:
@@ -152,6 +154,10 @@ def validate_measurements(cycles, crack):
         raise ValueError("cycles must be sorted, strictly increasing")
     if np.any(crack <= 0):
         raise ValueError("crack (damage) sizes must be > 0 (negative or zero found)")
+    if growing and np.polyfit(cycles, np.log(crack), 1)[0] <= 0:
+        raise ValueError(f"the crack sizes do not grow over the record (first {crack[0]:g}, "
+                         f"last {crack[-1]:g}; log-linear slope <= 0): a crack only grows; "
+                         "check the columns and their order")
     return cycles, crack
 
 

@@ -4,14 +4,19 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import check_finite, check_key, check_nonnegative, check_positive
 from .._custom_types import Key
 from ._paris import paris_crack, paris_cycles_to
 from ._paris_bayes import lognormal_params
 
 
+MAX_GRID = 1_000_000  # grid points of a noisy-path RUL (memory: see `rul_samples`)
+CHUNK_POINTS = 5_000_000  # path points evaluated at once (~250 MB of float64 temporaries)
+
+
 def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: float, *,
                 key: Key | None = None, noise: bool = True, horizon: float | None = None,
-                step: float = 1.0, observe=None):
+                step: float = 1.0, observe=None, max_grid: int = MAX_GRID):
     """RUL (cycles) per posterior sample: $N_{EOL} - N_{now}$, with `threshold` the
     damage size at failure.
 
@@ -23,20 +28,48 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
     return `inf`. With `observe` (the model's damage -> indicator map $g$), the noisy
     indicator path $g(a)$ is compared with $g$(`threshold`), each sample with its own
     inferred `background` when the samples have one.
+
+    Memory is bounded: the grid holds at most `max_grid` points (the default horizon is
+    cut there, and paths that have not crossed by then return `inf`; an explicit
+    `horizon / step` beyond it is a `ValueError`), and samples are processed in chunks of
+    `CHUNK_POINTS` path points.
     """
+    missing = [k for k in ("m", "log_c", "s", "a0") if k not in samples]
+    if missing:
+        raise ValueError(f"samples lack {missing} (a `run_nuts` posterior's samples)")
+    for name, value in (("current_cycle", current_cycle), ("dsigma", dsigma)):
+        check_finite(name, value)
+    check_nonnegative("current_cycle", current_cycle)
+    check_positive("threshold", threshold)
+    check_positive("dsigma", dsigma)
+    check_positive("step", step)
+    if horizon is not None:
+        check_positive("horizon", horizon)
+        if horizon / step > max_grid:
+            raise ValueError(f"horizon / step = {horizon / step:.3g} grid points exceeds "
+                             f"max_grid = {max_grid}: use a coarser step")
     m, log_c, s, a0 = (jnp.asarray(samples[k]) for k in ("m", "log_c", "s", "a0"))
+    if m.ndim != 1 or m.size == 0:
+        raise ValueError(f"samples must be 1-D and non-empty, got shape {m.shape}")
     c = jnp.exp(log_c)
+    now = paris_crack(jnp.asarray(float(current_cycle)), m, c, dsigma, a0)
+    if observe is None and float(jnp.nanmedian(now)) >= threshold:
+        raise ValueError(f"threshold {threshold:g} is at or below the damage the posterior "
+                         f"predicts now (median {float(jnp.nanmedian(now)):g} at cycle "
+                         f"{current_cycle:g}): the unit has failed already")
     eol = paris_cycles_to(threshold, m, c, dsigma, a0)
     exact = np.asarray(eol - current_cycle)
     if not noise:
         return exact
     if key is None:
         raise ValueError("noise=True needs a PRNG key")
-    finite = exact[np.isfinite(exact)]
+    check_key("key", key)
+    finite = exact[np.isfinite(exact) & (exact > 0)]
     if horizon is not None:
         span = horizon
     else:
         span = 3.0 * float(np.percentile(finite, 99)) if finite.size else 1e4
+        span = min(span, (max_grid - 1) * step)
     grid = current_cycle + jnp.arange(0.0, span + step, step)
 
     background = samples.get("background")
@@ -62,12 +95,19 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
         return jnp.where(jnp.any(above), crossing - current_cycle, jnp.inf)
 
     keys = jax.random.split(key, m.shape[0])
-    return np.asarray(jax.jit(jax.vmap(one))(m, c, s, a0, bg, keys))
+    chunk = max(1, min(m.shape[0], CHUNK_POINTS // grid.shape[0]))
+    run = jax.jit(lambda *xs: jax.lax.map(lambda x: one(*x), xs, batch_size=chunk))
+    return np.asarray(run(m, c, s, a0, bg, keys))
 
 
 def percentiles(values, qs=(5, 50, 95)) -> dict[str, float]:
     """Percentiles keyed by their number as a string (`"5"`, `"50"`, `"95"`)."""
-    values = np.asarray(values)
+    values = np.asarray(values, dtype=float).ravel()
+    if values.size == 0:
+        raise ValueError("no values to take percentiles of (empty)")
+    if not np.all(np.isfinite(values)):
+        raise ValueError(f"{int(np.sum(~np.isfinite(values)))} of {values.size} values are "
+                         "NaN or inf: drop or cap them first")
     return {str(q): float(np.percentile(values, q)) for q in qs}
 
 

@@ -4,7 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Complex, Float
 
-from ._filters import band_gain
+from .._checks import is_concrete
+from ._filters import band_gain, check_spectrum_args
 
 
 def analytic_signal(x: Float[Array, "... n"], fs: float = 1.0, band=None, edge_hz=0.0
@@ -40,6 +41,7 @@ def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz
     **Returns:** `(freqs, amplitude)`: frequencies in Hz (NumPy) and amplitudes in the
     units of the envelope (or its square), with the same leading axes as `x`.
     """
+    check_spectrum_args(x, fs, band)
     env = envelope(x, fs, band, edge_hz)
     env = env**2 if squared else env
     env = env - jnp.mean(env, axis=-1, keepdims=True)
@@ -71,9 +73,26 @@ def _parabolic(freqs, amplitude, k):
     return freqs[k] + parabolic_shift(*neighbours) * df
 
 
+def _check_in_spectrum(freqs, lo, hi):
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    if freqs.ndim != 1 or freqs.size < 3:
+        raise ValueError(f"freqs must be a 1-D grid of at least 3 frequencies, got shape "
+                         f"{freqs.shape}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
+        raise ValueError(f"band ({lo}, {hi}) Hz must be finite with lo <= hi")
+    inside = (freqs[None, :] >= np.atleast_1d(lo)[:, None]) & (
+        freqs[None, :] <= np.atleast_1d(hi)[:, None])
+    if not np.all(inside.any(axis=-1)):
+        raise ValueError(f"no spectral line between {lo} and {hi} Hz: the spectrum covers "
+                         f"{freqs[0]:g}-{freqs[-1]:g} Hz in steps of {freqs[1] - freqs[0]:g} Hz")
+
+
 def peak_in_band(freqs, amplitude, lo, hi) -> tuple[Array, Array]:
     """Frequency (Hz, refined by parabolic interpolation of the log amplitude) and
-    amplitude of the largest line between `lo` and `hi` Hz (1-D spectra)."""
+    amplitude of the largest line between `lo` and `hi` Hz (1-D spectra). An inverted band,
+    or one holding no frequency of `freqs`, is a `ValueError` (checked when concrete)."""
+    if all(is_concrete(v) for v in (freqs, lo, hi)):
+        _check_in_spectrum(np.asarray(freqs), lo, hi)
     freqs = jnp.asarray(freqs)
     mask = (freqs >= lo) & (freqs <= hi)
     k = jnp.argmax(jnp.where(mask, amplitude, -jnp.inf), axis=-1)

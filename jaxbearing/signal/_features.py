@@ -2,11 +2,25 @@
 kurtosis or skewness: `method.md` erratum 4)."""
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
+
+from .._checks import is_concrete
+
+
+def _check(x, *, moments: bool = False):
+    """At least two samples; for the standardised moments, not constant (where
+    concrete: inside `jit` a constant record gives NaN)."""
+    n = np.shape(x)[-1] if np.ndim(x) else 0
+    if n < 2:
+        raise ValueError(f"a time feature needs at least 2 samples, got {n}")
+    if moments and is_concrete(x) and np.any(np.ptp(np.asarray(x, dtype=float), axis=-1) == 0):
+        raise ValueError("signal is constant: its kurtosis and skewness are undefined")
 
 
 def rms(x: Float[Array, "... n"]) -> Float[Array, "..."]:
     """Root mean square $\\sqrt{\\overline{x^2}}$."""
+    _check(x)
     return jnp.sqrt(jnp.mean(x**2, axis=-1))
 
 
@@ -16,21 +30,25 @@ def _central(x, k):
 
 def kurtosis(x) -> Float[Array, "..."]:
     """Pearson kurtosis $m_4 / m_2^2$ (3 for a Gaussian)."""
+    _check(x, moments=True)
     return _central(x, 4) / _central(x, 2) ** 2
 
 
 def skewness(x) -> Float[Array, "..."]:
     """Skewness $m_3 / m_2^{3/2}$."""
+    _check(x, moments=True)
     return _central(x, 3) / _central(x, 2) ** 1.5
 
 
 def crest_factor(x) -> Float[Array, "..."]:
     """$\\max|x| / \\mathrm{RMS}$."""
+    _check(x)
     return jnp.max(jnp.abs(x), axis=-1) / rms(x)
 
 
 def peak_to_peak(x) -> Float[Array, "..."]:
     """$\\max x - \\min x$."""
+    _check(x)
     return jnp.max(x, axis=-1) - jnp.min(x, axis=-1)
 
 

@@ -10,6 +10,24 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._checks import check_band, is_concrete
+
+
+def check_spectrum_args(x, fs, band=None, *, min_length: int = 2):
+    """Validate what every spectral function takes: at least `min_length` samples on the
+    last axis, a positive finite `fs`, and a band `(lo, hi)` with `0 <= lo < hi <= fs/2`.
+    Traced values (inside `jit`) are not checked."""
+    n = np.shape(x)[-1] if np.ndim(x) else 0
+    if n < min_length:
+        raise ValueError(f"signal has {n} samples on its last axis; need at least "
+                         f"{min_length}")
+    if is_concrete(fs):
+        f = float(fs)
+        if not (np.isfinite(f) and f > 0):
+            raise ValueError(f"sampling rate fs must be a positive number, got {fs!r}")
+    if band is not None and all(is_concrete(b) for b in band) and is_concrete(fs):
+        check_band("band", band, float(fs))
+
 
 def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
     """Gain of the band-pass mask at `freqs` (Hz, may be negative: |f| is used); raised-cosine
@@ -27,6 +45,7 @@ def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
 
 def bandpass(x: Float[Array, "... n"], fs: float, lo, hi, edge_hz: float = 0.0):
     """Zero-phase band-pass of `x` (sampled at `fs` Hz) to [lo, hi] Hz."""
+    check_spectrum_args(x, fs, (lo, hi))
     n = x.shape[-1]
     f = np.fft.rfftfreq(n, 1.0 / fs)
     spec = jnp.fft.rfft(x, axis=-1) * band_gain(f, lo, hi, edge_hz)

@@ -19,6 +19,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._checks import check_nonnegative, is_concrete
+from ._filters import check_spectrum_args
+
 
 class Kurtogram(eqx.Module):
     """Spectral kurtosis of every candidate band, and the selected band.
@@ -49,6 +52,25 @@ def _layout(n, fs, max_level):
     return groups
 
 
+def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
+    if isinstance(max_level, bool) or not isinstance(max_level, int) or max_level < 0:
+        raise ValueError(f"max_level must be an integer >= 0, got {max_level!r}")
+    check_spectrum_args(x, fs)
+    for name, value in (("min_bandwidth", min_bandwidth), ("fmin", fmin), ("fmax", fmax)):
+        if value is not None:
+            check_nonnegative(name, value)
+    need = 12 * 2**max_level  # two bins in the narrowest (1/3-octave) band
+    if x.shape[-1] < need:
+        raise ValueError(f"a kurtogram to level {max_level} needs at least {need} samples, "
+                         f"got {x.shape[-1]}: lower max_level or give a longer record")
+    if is_concrete(x):
+        arr = np.asarray(x, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("signal contains NaN or inf")
+        if np.any(np.std(arr, axis=-1) == 0):
+            raise ValueError("signal is constant: its spectral kurtosis is undefined")
+
+
 def kurtogram(
     x: Float[Array, "... n"],
     fs: float,
@@ -61,8 +83,10 @@ def kurtogram(
     """Spectral kurtosis of `x` in every band of the tree down to `max_level`.
 
     Bands narrower than `min_bandwidth` Hz, or reaching outside `[fmin, fmax]` Hz
-    (default `fmax` = Nyquist), are computed but not eligible for `best_*`.
+    (default `fmax` = Nyquist), are computed but not eligible for `best_*`. Needs at
+    least `12 * 2**max_level` samples (two bins per band), finite and not constant.
     """
+    _validate(x, fs, max_level, min_bandwidth, fmin, fmax)
     n = x.shape[-1]
     fmax = fs / 2 if fmax is None else fmax
     spectrum = jnp.fft.fft(x - jnp.mean(x, axis=-1, keepdims=True), axis=-1)
