@@ -1,6 +1,7 @@
 """`load_recording`: read any supported file by its layout."""
 
 import pathlib
+import zipfile
 
 import numpy as np
 
@@ -12,18 +13,43 @@ from ._recording import Recording, as_signal, read_mat
 
 
 def _load_npz(path: pathlib.Path) -> Recording:
-    with np.load(path) as data:
+    if not zipfile.is_zipfile(path):
+        size = path.stat().st_size
+        what = "an empty file" if size == 0 else f"{size} bytes that are no zip archive"
+        raise ValueError(f"{path.name}: not an .npz archive ({what}); `jaxbearing simulate "
+                         "--out` writes one")
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+        raise ValueError(f"{path.name}: cannot read as .npz ({err})") from None
+    with data:
         if "acceleration" not in data or "fs" not in data:
             raise ValueError(f"{path.name}: an .npz needs 'acceleration' and 'fs' "
                              f"(as written by `jaxbearing simulate`); has {list(data)}")
-        rpm = float(data["rpm"]) if "rpm" in data else None
-        bearing = str(data["bearing"]) if "bearing" in data else None
-        fault = str(data["fault"]) if "fault" in data else None
+        try:
+            bearing = str(data["bearing"]) if "bearing" in data else None
+            fault = str(data["fault"]) if "fault" in data else None
+            fs = float(data["fs"])
+            rpm = float(data["rpm"]) if "rpm" in data else None
+            signal = as_signal(data["acceleration"], f"{path.name}:acceleration")
+        except (TypeError, ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
+            raise ValueError(f"{path.name}: unreadable or malformed entry ({err})") from None
+        for name, value in (("fs", fs), ("rpm", rpm)):
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{path.name}: '{name}' must be a positive number, got "
+                                 f"{value:g}")
         label = {"outer": "outer_race", "inner": "inner_race", "ball": "ball",
                  "none": "normal"}.get(fault)
-        return Recording(as_signal(data["acceleration"], f"{path.name}:acceleration"),
-                         float(data["fs"]), rpm, "acceleration", "m/s^2", label, bearing,
+        return Recording(signal, fs, rpm, "acceleration", "m/s^2", label, bearing,
                          str(path))
+
+
+def _agree(rec: Recording, fs: float | None, where: str) -> Recording:
+    """`fs` given by the user must not contradict the rate the file documents."""
+    if fs is not None and not abs(fs - rec.fs) <= 1e-6 * rec.fs:
+        raise ValueError(f"{pathlib.Path(rec.source).name}: fs = {fs:g} Hz contradicts the "
+                         f"file's {rec.fs:g} Hz ({where}); leave fs out")
+    return rec
 
 
 def load_recording(path, channel: str | None = None, fs: float | None = None) -> Recording:
@@ -34,17 +60,20 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
         raise FileNotFoundError(f"no such file: {path}")
     suffix = path.suffix.lower()
     if suffix == ".npz":
-        return _load_npz(path)
+        return _agree(_load_npz(path), fs, "its 'fs' entry")
     if suffix == ".csv":
-        return load_femto_snapshot(path, channel or "horizontal")
+        return _agree(load_femto_snapshot(path, channel or "horizontal"), fs,
+                      "FEMTO records at 25.6 kHz")
     if suffix != ".mat":
         raise ValueError(f"{path.name}: unknown file type {suffix!r} (.mat, .csv or .npz)")
-    keys = [k for k in read_mat(path) if not k.startswith("__")]
+    data = read_mat(path)
+    keys = [k for k in data if not k.startswith("__")]
     if any(k.endswith("_time") for k in keys):
         return load_cwru(path, channel or "DE", fs)
     if "Channel_1" in keys:
-        return load_ottawa(path)
-    if len(keys) == 1:
-        return load_paderborn(path, channel or "vibration_1")
+        return _agree(load_ottawa(path), fs, "Ottawa records at 200 kHz")
+    if len(keys) == 1 and getattr(np.asarray(data[keys[0]]).dtype, "names", None):
+        return _agree(load_paderborn(path, channel or "vibration_1"), fs,
+                      "Paderborn records at 64 kHz")
     raise ValueError(f"{path.name}: unknown .mat layout (variables: {keys}); expected CWRU "
                      "(X###_DE_time), Paderborn (one struct) or Ottawa (Channel_1)")

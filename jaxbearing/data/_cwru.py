@@ -8,8 +8,10 @@ it from the file name's prefix (`12k_...`, `48k_...`, `normal_...`) or from `fs`
 raises an error otherwise.
 """
 
+import math
 import pathlib
 import re
+import warnings
 
 from ._recording import Recording, as_signal, read_mat
 
@@ -19,6 +21,7 @@ _NAME = re.compile(
     r"(?:@(?P<pos>\d+))?_(?P<load>\d)_(?P<num>\d+)$"
 )
 _NORMAL = re.compile(r"^normal_(?P<load>\d)_(?P<num>\d+)$")
+_RATE = re.compile(r"^(?P<rate>12k|48k)_")
 _FAULTS = {"IR": "inner_race", "OR": "outer_race", "B": "ball"}
 CHANNELS = ("DE", "FE", "BA")
 
@@ -36,6 +39,8 @@ def parse_cwru_name(name: str) -> dict:
                 "load_hp": int(m["load"]), "number": int(m["num"]),
                 "position": m["pos"] and f"{m['pos']}:00",
                 "bearing": "cwru-6205-de" if m["end"] == "Drive" else "cwru-6203-fe"}
+    if m := _RATE.match(stem):  # an unknown name that still states its rate
+        return {"fs": 12_000.0 if m["rate"] == "12k" else 48_000.0}
     return {}
 
 
@@ -68,21 +73,40 @@ def load_cwru(path, channel: str = "DE", fs: float | None = None) -> Recording:
         wanted = exact
     key = wanted[0]
     signal = as_signal(data[key], f"{path.name}:{key}")
-    rpm_keys = [k for k in keys if k.endswith("RPM")]
-    rpm = float(as_signal_scalar(data[rpm_keys[0]], path.name)) if rpm_keys else None
+    rpm_key = _rpm_key(keys, key, path.name)
+    rpm = float(as_signal_scalar(data[rpm_key], path.name)) if rpm_key else None
+    named = info.get("fs")
     if fs is None:
-        fs = info.get("fs")
+        fs = named
         if fs is None:
             raise ValueError(
-                f"{path.name}: the sampling rate of a CWRU record is not in the file; its "
-                "name does not say (12k_/48k_/normal_), so pass fs (12000 or 48000)"
+                f"{path.name}: the sampling rate of a CWRU record is not in the file, and "
+                "the name does not start with 12k_, 48k_ or normal_ (as in "
+                "12k_Drive_End_IR007_0_105.mat): pass fs (12000 or 48000)"
             )
-    if not fs > 0:
-        raise ValueError(f"fs must be positive, got {fs}")
+    if not (fs > 0 and math.isfinite(fs)):
+        raise ValueError(f"fs must be a positive number, got {fs}")
+    if named is not None and abs(fs - named) > 1e-6 * named:
+        raise ValueError(f"{path.name}: fs = {fs:g} Hz contradicts the file name, which "
+                         f"says {named:g} Hz; leave fs out")
     return Recording(signal, float(fs), rpm, channel, "g", info.get("label"),
                      info.get("bearing"), str(path),
                      {k: v for k, v in info.items() if k not in ("fs", "label", "bearing")}
                      | {"key": key})
+
+
+def _rpm_key(keys, data_key, name) -> str | None:
+    """The `X###RPM` entry of the record whose channel `data_key` is read: files that hold
+    two records (two `X###` prefixes) pair each channel with its own speed."""
+    rpm_keys = [k for k in keys if k.endswith("RPM")]
+    prefix = data_key.split("_", 1)[0]
+    if f"{prefix}RPM" in rpm_keys:
+        return f"{prefix}RPM"
+    if len(rpm_keys) == 1:
+        warnings.warn(f"{name}: the speed entry {rpm_keys[0]} belongs to another record "
+                      f"than {data_key}; it is used as the shaft speed", stacklevel=3)
+        return rpm_keys[0]
+    return None  # none, or several and none of this record's: the speed is unknown
 
 
 def as_signal_scalar(value, name):

@@ -12,7 +12,7 @@ import re
 
 import numpy as np
 
-from ._recording import Recording, as_signal
+from ._recording import Recording, as_signal, read_text
 
 
 FS = 25_600.0
@@ -26,9 +26,7 @@ def load_femto_snapshot(path, channel: str = "horizontal") -> Recording:
     if channel not in ("horizontal", "vertical"):
         raise ValueError(f"channel must be 'horizontal' or 'vertical', got {channel!r}")
     path = pathlib.Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no such file: {path}")
-    text = path.read_text()
+    text = read_text(path)
     first = text.split("\n", 1)[0]
     delimiter = ";" if first.count(";") > first.count(",") else ","
     try:

@@ -62,3 +62,20 @@ def read_mat(path, **kwargs) -> dict:
         return scipy.io.loadmat(path, **kwargs)
     except Exception as err:  # scipy raises several types for corrupt files
         raise ValueError(f"{path}: cannot read as a MATLAB file ({err})") from None
+
+
+def read_text(path) -> str:
+    """The text of a CSV-like file; `ValueError` naming the file when it is empty or not
+    text (a binary `.mat` given as `--csv`, say)."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path.name}: not a text (CSV) file: byte {err.start} is binary "
+                         f"({raw[:4]!r}...)") from None
+    if not text.strip():
+        raise ValueError(f"{path.name}: the file is empty")
+    return text
