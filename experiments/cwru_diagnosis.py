@@ -29,6 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 from jaxbearing.diagnosis._diagnose import LABELS  # noqa: E402
 from jaxbearing.plot import draw_ses_panel  # noqa: E402
 
@@ -153,7 +154,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         md.append(f"| {name} | {c['theoretical_hz']:.2f} | {c['measured']['line_hz']:.2f} | "
                   f"{c['measured_accuracy_percent']:.2f} | {c['simulated']['line_hz']:.2f} | "
                   f"{c['simulated_accuracy_percent']:.2f} | {c['simulated']['fault']} |")
-    (out / "diagnosis.md").write_text("\n".join(md) + "\n")
+    write_text(out / "diagnosis.md", "\n".join(md) + "\n")
 
     if plot:
         n = len(results)
@@ -171,7 +172,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
             ax.axis("off")
         fig.suptitle("CWRU drive end: squared envelope spectra, kurtogram band; "
                      "red BPFO, blue BPFI, green 2xBSF (bold: named family)")
-        fig.savefig(out / "envelope_grid.png", dpi=80)
+        save_figure(fig, out / "envelope_grid.png", dpi=80)
         plt.close(fig)
         fig, axes = plt.subplots(len(comparisons), 2, figsize=(13, 3.4 * len(comparisons)),
                                  constrained_layout=True, squeeze=False)
@@ -202,7 +203,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
                              f"{f0:.2f} Hz", fontsize=9)
             row[1].set_xlabel("frequency (Hz)")
             row[1].legend(fontsize=7)
-        fig.savefig(out / "simulated_vs_measured.png", dpi=90)
+        save_figure(fig, out / "simulated_vs_measured.png", dpi=90)
         plt.close(fig)
     for c in comparisons.values():
         c.pop("_signals")
@@ -210,7 +211,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
               "settings": {k: getattr(jb.DiagnosisSettings(), k) for k in (
                   "max_level", "min_bandwidth_hz", "fmin_hz", "fmax_fraction",
                   "slip_tolerance", "floor_halfwidth_hz", "threshold_db", "prewhiten")}}
-    (out / "diagnosis.json").write_text(json.dumps(result, indent=2))
+    write_text(out / "diagnosis.json", json.dumps(result, indent=2))
     return result
 
 

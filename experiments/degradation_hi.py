@@ -37,6 +37,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -132,7 +133,7 @@ def main(*, out=pathlib.Path("out/degradation_hi"), seed: int = 0, plot: bool = 
                                     "level_at_failure": level, "healthy_rms_g": healthy},
               "synthetic": {"m": TRUE_M, "c": c_true, "a0": A0, "n_fail": n_fail,
                             "sequential": sequential}}
-    (out / "degradation_hi.json").write_text(json.dumps(result, indent=2))
+    write_text(out / "degradation_hi.json", json.dumps(result, indent=2))
     lines = [jb.ranking_table(ranking), "",
              "| life | true RUL | physics-linked 5/50/95 % | RA | RMS-as-crack 5/50/95 % | RA |",
              "|---|---|---|---|---|---|"]
@@ -145,7 +146,7 @@ def main(*, out=pathlib.Path("out/degradation_hi"), seed: int = 0, plot: bool = 
             f"{p['relative_accuracy']:.2f} | "
             f"{fmt(f'{v:.0f}' for v in q['rul_percentiles'].values())} | "
             f"{q['relative_accuracy']:.2f} |")
-    (out / "degradation_hi.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "degradation_hi.md", "\n".join(lines) + "\n")
     if plot:
         _plot(out, units, names, ranking, ind, cycles, h, sequential, n_fail)
     return result
@@ -167,7 +168,7 @@ def _plot(out, units, names, ranking, ind, cycles, h, sequential, n_fail):
     ax.set(title="ranking (best left)")
     ax.legend(fontsize=6)
     fig.tight_layout()
-    fig.savefig(out / "health_indicators.png", dpi=110)
+    save_figure(fig, out / "health_indicators.png", dpi=110)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -188,7 +189,7 @@ def _plot(out, units, names, ranking, ind, cycles, h, sequential, n_fail):
            title="synthetic run: median and 90 % interval")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / "physics_linked_rul.png", dpi=110)
+    save_figure(fig, out / "physics_linked_rul.png", dpi=110)
     plt.close(fig)
 
 

@@ -49,6 +49,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -197,7 +198,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     actual = {b: jb.FEMTO_TEST_RUL_S[b] for b in results}
     score = jb.phm2012_score(actual, {b: r["rul_s"] for b, r in results.items()})
     score_median = jb.phm2012_score(actual, {b: d["rul_median_s"] for b, d in details.items()})
-    out.write_text(json.dumps(results, indent=2))
+    write_text(out, json.dumps(results, indent=2))
     summary = {
         "score": score["score"], "score_with_median": score_median["score"],
         "percent_error": score["percent_error"],
@@ -208,7 +209,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
                    "log_background": priors.background},
         "bearings": details, "draws": draws, "chains": chains,
     }
-    (folder / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_text(folder / "summary.json", json.dumps(summary, indent=2))
     _table(folder / "summary.md", results, details, score, score_median, ranking)
     if plot:
         _plot_overview(folder / "learning_and_physics.png", series, learning, deg, ind,
@@ -228,7 +229,7 @@ def _table(path, results, details, score, score_median, ranking):
     lines.append(f"\nPHM 2012 score (mean A, higher is better): {score['score']:.3f} with the "
                  f"point estimates; {score_median['score']:.3f} with the medians\n")
     lines.append(jb.ranking_table(ranking))
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def _plot_bearing(path, name, t, h, post, ind, dsigma, rpm, level, result, detail, key):
@@ -252,7 +253,7 @@ def _plot_bearing(path, name, t, h, post, ind, dsigma, rpm, level, result, detai
     ax.set(xlabel="time (s)", ylabel="RMS / healthy RMS", title=name, yscale="log")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -273,7 +274,7 @@ def _plot_overview(path, series, learning, deg, ind, level):
                 title="FEMTO bearing, simulated")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 

@@ -31,6 +31,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 from jaxbearing.identification._identify import DEFAULT_FREE  # noqa: E402
 
 
@@ -249,7 +250,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/identify_
             row[1].set_title(f"squared envelope spectra, band {diag.band_hz[0]:.0f}-"
                              f"{diag.band_hz[1]:.0f} Hz (normalised)", fontsize=9)
             row[1].legend(fontsize=7)
-        fig.savefig(out / "identified_vs_measured.png", dpi=90)
+        save_figure(fig, out / "identified_vs_measured.png", dpi=90)
         plt.close(fig)
         fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 4), constrained_layout=True)
         sw = np.asarray(budget["swarm_curve"])
@@ -270,14 +271,14 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/identify_
         ax1.set_ylabel("spectral loss (best so far)")
         ax1.set_title(f"gradient only, same budget ({budget['budget']})")
         ax1.legend(fontsize=7)
-        fig.savefig(out / "budget.png", dpi=100)
+        save_figure(fig, out / "budget.png", dpi=100)
         plt.close(fig)
     for r in real.values():
         r.pop("_plot")
     rec.pop("_problem")
     rec.pop("_history")
     result = {"sizes": sizes, "records": real, "recovery": rec, "budget": budget}
-    (out / "results.json").write_text(json.dumps(result, indent=2, default=float))
+    write_text(out / "results.json", json.dumps(result, indent=2, default=float))
     lines = ["| record | resonance (Hz) | loss swarm -> refined | feature loss | accuracy before"
              " -> after (%) | simulations |", "|---|---|---|---|---|---|"]
     for name, r in real.items():
@@ -306,7 +307,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/identify_
     for j, run in enumerate(budget["gradient_only"]["runs"]):
         lines.append(f"| gradient only, start {j + 1} ({budget['gradient_only']['steps_per_start']}"
                      f" steps) | {run['feature_loss']:.4f} | {run['spectral_loss']:.4f} |")
-    (out / "results.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "results.md", "\n".join(lines) + "\n")
     return result
 
 

@@ -27,6 +27,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from numpyro.diagnostics import effective_sample_size  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -127,7 +128,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/paris_rul
         "sequential": sequential,
         "path_band": {k: v.tolist() for k, v in band.items()}, "grid": grid.tolist(),
     }
-    (out / "results.json").write_text(json.dumps(result, indent=2, default=float))
+    write_text(out / "results.json", json.dumps(result, indent=2, default=float))
     md = [f"True RUL at 1500 cycles: {true_eol - now:.0f} cycles (m 3.8, C 1.5e-10).", "",
           "| method | RUL 5 % | RUL 50 % | RUL 95 % | m (mean +- std) | ln C (mean +- std) | "
           "ESS m | ESS/s m |", "|---|---|---|---|---|---|---|---|"]
@@ -153,7 +154,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/paris_rul
         md.append(f"| {r['cycle']:.0f} | {r['true_rul']:.0f} | {r['rul_5']:.0f} / "
                   f"{r['rul_50']:.0f} / {r['rul_95']:.0f} | {r['relative_accuracy']:.3f} | "
                   f"{r['alpha_lambda']['probability_mass']:.2f} |")
-    (out / "results.md").write_text("\n".join(md) + "\n")
+    write_text(out / "results.md", "\n".join(md) + "\n")
 
     if plot:
         fig, axes = plt.subplots(2, 2, figsize=(12, 8), constrained_layout=True)
@@ -191,7 +192,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/paris_rul
         ax.set_xlabel("inspection cycle")
         ax.set_ylabel("RUL (cycles)")
         ax.legend(fontsize=8)
-        fig.savefig(out / "paris_rul.png", dpi=100)
+        save_figure(fig, out / "paris_rul.png", dpi=100)
         plt.close(fig)
     return result
 

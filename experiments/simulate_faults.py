@@ -26,6 +26,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
+from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -85,7 +86,7 @@ def main(*, seed: int = 0, duration: float = 1.0, rpm: float = 1797.0, fs: float
     result = {"rpm": rpm, "fs": fs, "duration_s": duration, "seed": seed, "rows": rows,
               "ramp": {"speed_hz": [20.0, 30.0], "measured_order": ramp_order,
                        "bpfo_order": float(geometry.bpfo_order)}}
-    (out / "results.json").write_text(json.dumps(result, indent=2))
+    write_text(out / "results.json", json.dumps(result, indent=2))
     lines = ["| fault | RMS (g) | kurtosis | largest line 50-500 Hz | theory (Hz) | accuracy (%) |",
              "|---|---|---|---|---|---|"]
     for r in rows:
@@ -94,7 +95,7 @@ def main(*, seed: int = 0, duration: float = 1.0, rpm: float = 1797.0, fs: float
                      f" | {r.get('accuracy_percent', float('nan')):.3f} |")
     lines.append(f"\nSpeed ramp 20 -> 30 Hz: order of the largest line {ramp_order:.4f}, "
                  f"BPFO order {float(geometry.bpfo_order):.4f}.")
-    (out / "results.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "results.md", "\n".join(lines) + "\n")
 
     if plot:
         fig, axes = plt.subplots(4, 2, figsize=(12, 11), constrained_layout=True)
@@ -114,7 +115,7 @@ def main(*, seed: int = 0, duration: float = 1.0, rpm: float = 1797.0, fs: float
         axes[-1, 0].set_xlabel("time (s)")
         axes[-1, 1].set_xlabel("frequency (Hz); dashed: 1-3x the fault frequency")
         fig.suptitle(f"simulated CWRU 6205 at {rpm:g} rpm (band 10-20 kHz)")
-        fig.savefig(out / "signatures.png", dpi=110)
+        save_figure(fig, out / "signatures.png", dpi=110)
         plt.close(fig)
         fig, ax = plt.subplots(figsize=(8, 3.5), constrained_layout=True)
         ax.plot(orders[orders < 12], order_spec[orders < 12], color="k", lw=0.7)
@@ -123,7 +124,7 @@ def main(*, seed: int = 0, duration: float = 1.0, rpm: float = 1797.0, fs: float
         ax.set_xlabel("order (multiples of shaft speed)")
         ax.set_ylabel("envelope order spectrum")
         ax.set_title("outer-race spall under a 20 -> 30 Hz ramp: one line at the BPFO order")
-        fig.savefig(out / "ramp_order_spectrum.png", dpi=110)
+        save_figure(fig, out / "ramp_order_spectrum.png", dpi=110)
         plt.close(fig)
     return result
 

@@ -27,6 +27,7 @@ import jax
 import numpy as np
 
 import jaxbearing as jb
+from jaxbearing._outputs import write_text
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -94,7 +95,7 @@ def main(*, out=pathlib.Path("out/smoothing_sweep"), seed=0, quick=SMOKE_TEST,
     worst_rms = max(np.max(np.abs(v["rms"])) for v in results["report"].values())
     worst_kurt = max(np.max(np.abs(v["kurtosis"])) for v in results["report"].values())
     results["report_worst"] = {"rms": float(worst_rms), "kurtosis": float(worst_kurt)}
-    (out / "results.json").write_text(json.dumps(results, indent=1))
+    write_text(out / "results.json", json.dumps(results, indent=1))
     return results
 
 

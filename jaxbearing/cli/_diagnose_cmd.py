@@ -1,8 +1,9 @@
 """`jaxbearing diagnose`: name the fault of a recording by envelope analysis."""
 
 import json
-import math
 import pathlib
+
+from ._options import positive
 
 
 HELP = "Diagnose a recording (CWRU/Paderborn/Ottawa .mat, FEMTO .csv, simulated .npz)."
@@ -15,10 +16,11 @@ def add_arguments(p):
     p.add_argument("--channel", default=None,
                    help="channel: DE, FE or BA for CWRU (default DE); horizontal or "
                         "vertical for FEMTO; a channel name for Paderborn")
-    p.add_argument("--rpm", type=float, default=None,
+    p.add_argument("--rpm", type=positive, default=None,
                    help="shaft speed in rpm (overrides the file's; required if it has none)")
-    p.add_argument("--fs", type=float, default=None,
-                   help="sampling rate in Hz (required when the file does not say)")
+    p.add_argument("--fs", type=positive, default=None,
+                   help="sampling rate in Hz (required when the file does not say; an "
+                        "error when it contradicts the file)")
     p.add_argument("--bearing", default=None, choices=sorted(BEARINGS),
                    help="geometry (default: what the file says, else cwru-6205-de)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -29,10 +31,10 @@ def add_arguments(p):
 def run(args) -> int:
     import jaxbearing as jb
 
-    for name in ("rpm", "fs"):
-        value = getattr(args, name)
-        if value is not None and (not math.isfinite(value) or value <= 0):
-            raise ValueError(f"--{name} must be a positive number, got {value}")
+    from .._outputs import prepare_output
+
+    if args.plot is not None:
+        prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     rec = jb.load_recording(args.file, args.channel, args.fs)
     fs = args.fs or rec.fs
     rpm = args.rpm or rec.rpm

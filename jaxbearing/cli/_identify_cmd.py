@@ -1,10 +1,11 @@
 """`jaxbearing identify`: fit model parameters to a recording (swarm, then gradients)."""
 
 import json
-import math
 import pathlib
 
 import numpy as np
+
+from ._options import count, positive
 
 
 HELP = "Identify model parameters from a recording (particle swarm + gradient refinement)."
@@ -18,17 +19,20 @@ def add_arguments(p):
     p.add_argument("--bearing", default=None, choices=sorted(BEARINGS),
                    help="geometry (default: the file's, else cwru-6205-de)")
     p.add_argument("--channel", default=None, help="channel (as for diagnose)")
-    p.add_argument("--rpm", type=float, default=None, help="shaft speed in rpm")
-    p.add_argument("--fs", type=float, default=None, help="sampling rate in Hz")
-    p.add_argument("--particles", type=int, default=25, help="swarm size (default 25)")
-    p.add_argument("--iterations", type=int, default=20, help="swarm iterations (default 20)")
-    p.add_argument("--refine-steps", type=int, default=10,
+    p.add_argument("--rpm", type=positive, default=None,
+                   help="shaft speed in rpm (default: the file's)")
+    p.add_argument("--fs", type=positive, default=None,
+                   help="sampling rate in Hz (default: the file's)")
+    p.add_argument("--particles", type=count(2), default=25, help="swarm size (default 25)")
+    p.add_argument("--iterations", type=count(0), default=20,
+                   help="swarm iterations (default 20)")
+    p.add_argument("--refine-steps", type=count(0), default=10,
                    help="gradient (Adam) steps after the swarm (default 10; 0: none)")
-    p.add_argument("--duration", type=float, default=0.2,
+    p.add_argument("--duration", type=positive, default=0.2,
                    help="simulated seconds per evaluation (default 0.2)")
-    p.add_argument("--width", type=float, default=0.02,
+    p.add_argument("--width", type=positive, default=0.02,
                    help="spall width in rad, fixed (default 0.02)")
-    p.add_argument("--seed", type=int, default=0, help="PRNG seed")
+    p.add_argument("--seed", type=count(0), default=0, help="PRNG seed (default 0)")
     p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output params.json")
 
@@ -43,15 +47,9 @@ def run(args) -> int:
 
     import jaxbearing as jb
 
-    for name in ("rpm", "fs"):
-        v = getattr(args, name)
-        if v is not None and (not math.isfinite(v) or v <= 0):
-            raise ValueError(f"--{name} must be a positive number, got {v}")
-    for name in ("particles", "iterations"):
-        if getattr(args, name) < (2 if name == "particles" else 0):
-            raise ValueError(f"--{name} is too small: {getattr(args, name)}")
-    if not args.duration > 0:
-        raise ValueError(f"--duration must be positive, got {args.duration}")
+    from .._outputs import prepare_output, write_text
+
+    prepare_output(args.out, suffixes=(".json",), what="--out")
     rec = jb.load_recording(args.file, args.channel, args.fs)
     fs = args.fs or rec.fs
     rpm = args.rpm or rec.rpm
@@ -98,8 +96,7 @@ def run(args) -> int:
                   "history_best": result.history_best.tolist()},
         "refine_steps": result.refine_steps, "seed": args.seed,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2))
+    write_text(args.out, json.dumps(out, indent=2))
     print(f"wrote {args.out}: loss {result.loss_swarm:.4g} (swarm) -> "
           f"{result.loss_refined:.4g} (refined), {result.simulations} simulations")
     return 0

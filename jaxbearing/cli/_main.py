@@ -1,9 +1,17 @@
-"""`jaxbearing` console script: subcommands dispatch to one module each."""
+"""`jaxbearing` console script: subcommands dispatch to one module each.
 
-import argparse
+Errors a user can fix (bad values, unreadable files, failed simulations) print one line,
+`jaxbearing <command>: error: ...`, and exit with code 2. Legal but implausible inputs
+print `jaxbearing <command>: warning: ...` lines and go on. `JAXBEARING_DEBUG=1` shows the
+traceback instead.
+"""
+
+import os
 import sys
+import warnings
 
 from . import _diagnose_cmd, _identify_cmd, _rul_cmd, _simulate_cmd
+from ._options import Parser
 
 
 SUBCOMMANDS = {
@@ -14,27 +22,41 @@ SUBCOMMANDS = {
 }
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2, no usage dump
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="jaxbearing", description="Differentiable bearing physics in JAX.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+def build_parser() -> Parser:
+    parser = Parser(prog="jaxbearing", description="Differentiable bearing physics in JAX.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
         module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
     return parser
 
 
+def _message(err: BaseException) -> str:
+    if isinstance(err, OSError) and err.strerror:  # "[Errno 2] ..." -> "x.json: No such file"
+        where = f"{err.filename}: " if err.filename else ""
+        return f"{where}{err.strerror.lower()}"
+    return str(err)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as done:  # --help (0) or a refused option (2): return, not raise
+        return done.code
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    try:
-        return SUBCOMMANDS[args.command].run(args)
-    except (ValueError, OSError) as err:
-        print(f"jaxbearing {args.command}: error: {err}", file=sys.stderr)
-        return 2
+
+    def show_warning(message, category, filename, lineno, file=None, line=None):
+        print(f"jaxbearing {args.command}: warning: {message}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show_warning
+        warnings.simplefilter("default")
+        try:
+            return SUBCOMMANDS[args.command].run(args)
+        except (ValueError, TypeError, OSError) as err:
+            if os.environ.get("JAXBEARING_DEBUG"):  # developers: the full traceback
+                raise
+            print(f"jaxbearing {args.command}: error: {_message(err)}", file=sys.stderr)
+            return 2

@@ -1,10 +1,12 @@
 """`jaxbearing rul`: remaining useful life from degradation measurements (Paris law, NUTS)."""
 
 import csv
+import io
 import json
-import math
 import pathlib
 import warnings
+
+from ._options import count, positive
 
 
 HELP = "Remaining useful life from crack/damage measurements: Paris law + NumPyro NUTS."
@@ -12,18 +14,24 @@ HELP = "Remaining useful life from crack/damage measurements: Paris law + NumPyr
 
 def add_arguments(p):
     p.add_argument("--csv", type=pathlib.Path, required=True, help="measurements (CSV)")
-    p.add_argument("--cycle-column", default="cycles", help="column of load cycles")
-    p.add_argument("--value-column", default="crack_m", help="column of crack size (m)")
-    p.add_argument("--threshold", type=float, required=True, help="failure crack size (m)")
-    p.add_argument("--dsigma", type=float, default=75.0, help="load amplitude (default 75)")
+    p.add_argument("--cycle-column", default="cycles",
+                   help="column of load cycles (default: cycles)")
+    p.add_argument("--value-column", default="crack_m",
+                   help="column of crack size in m (default: crack_m)")
+    p.add_argument("--threshold", type=positive, required=True,
+                   help="failure crack size (m)")
+    p.add_argument("--dsigma", type=positive, default=75.0,
+                   help="stress range in MPa, as C is calibrated (default 75)")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--a0", type=float, default=None,
+    group.add_argument("--a0", type=positive, default=None,
                        help="fixed initial crack (m; default 0.01 unless --infer-a0)")
     group.add_argument("--infer-a0", action="store_true", help="infer a0 (lognormal prior)")
-    p.add_argument("--samples", type=int, default=1000, help="draws per chain (default 1000)")
-    p.add_argument("--warmup", type=int, default=None, help="warm-up draws (default: samples)")
-    p.add_argument("--chains", type=int, default=4, help="chains (default 4)")
-    p.add_argument("--seed", type=int, default=0, help="PRNG seed")
+    p.add_argument("--samples", type=count(10), default=1000,
+                   help="draws per chain (default 1000)")
+    p.add_argument("--warmup", type=count(1), default=None,
+                   help="warm-up draws (default: samples)")
+    p.add_argument("--chains", type=count(1), default=4, help="chains (default 4)")
+    p.add_argument("--seed", type=count(0), default=0, help="PRNG seed (default 0)")
     p.add_argument("--no-noise", action="store_true",
                    help="RUL of the noise-free predicted path (default: with measurement "
                         "noise, as the tutorial)")
@@ -31,9 +39,10 @@ def add_arguments(p):
 
 
 def read_columns(path: pathlib.Path, x_col: str, y_col: str):
-    if not path.is_file():
-        raise FileNotFoundError(f"no such file: {path}")
-    with path.open(newline="") as fh:
+    from ..data._recording import read_text
+
+    text = read_text(path)
+    with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         fields = reader.fieldnames or []
         for col in (x_col, y_col):
@@ -55,18 +64,19 @@ def run(args) -> int:
 
     import jaxbearing as jb
 
-    for name in ("threshold", "dsigma"):
-        v = getattr(args, name)
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"--{name.replace('_', '-')} must be a positive number, got {v}")
-    if args.samples < 10 or args.chains < 1:
-        raise ValueError("--samples must be >= 10 and --chains >= 1")
-    cycles, crack = jb.validate_measurements(*read_columns(args.csv, args.cycle_column,
-                                                           args.value_column))
+    from ..prognosis._rul import MAX_GRID
+
+    cycles, crack = jb.validate_measurements(
+        *read_columns(args.csv, args.cycle_column, args.value_column), growing=True)
     if crack[-1] >= args.threshold:
         raise ValueError(f"the last measurement {crack[-1]:g} already reaches the threshold "
                          f"{args.threshold:g}")
     a0 = None if args.infer_a0 else (0.01 if args.a0 is None else args.a0)
+    if a0 is not None and a0 >= args.threshold:
+        raise ValueError(f"--a0 {a0:g} is at or above --threshold {args.threshold:g}")
+    if a0 is not None and a0 > crack.max():
+        raise ValueError(f"--a0 {a0:g} is above every measurement (largest {crack.max():g}): "
+                         "the crack would have shrunk")
     k_mcmc, k_rul = jax.random.split(jax.random.key(args.seed))
     with warnings.catch_warnings(record=True):
         warnings.simplefilter("always")
@@ -78,6 +88,10 @@ def run(args) -> int:
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
                          noise=not args.no_noise)
     finite = rul[np.isfinite(rul)]
+    if finite.size == 0:
+        raise ValueError("no posterior path reaches the threshold within the horizon "
+                         f"({MAX_GRID} grid steps): the data show almost no "
+                         "growth; check --threshold and the columns")
     out = {
         "rul_percentiles": jb.percentiles(finite),
         "rul_mean": float(np.mean(finite)),

@@ -1,10 +1,11 @@
 """`jaxbearing simulate`: one simulated record to an `.npz` (and a figure)."""
 
 import json
-import math
 import pathlib
 
 import numpy as np
+
+from ._options import count, nonnegative, positive
 
 
 HELP = "Simulate the accelerometer signal of a (faulty) bearing and save it as .npz."
@@ -21,21 +22,22 @@ def add_arguments(p):
     p.add_argument("--fault", default=None, choices=["none", "outer", "inner", "ball"],
                    help="spall location (default: the fault of --params if it has one, "
                         "else none)")
-    p.add_argument("--rpm", type=float, required=True, help="shaft speed in rpm")
-    p.add_argument("--duration", type=float, default=1.0, help="seconds (default: 1.0)")
-    p.add_argument("--fs", type=float, default=48_000.0,
-                   help="sampling rate in Hz (default: 48000)")
-    p.add_argument("--load", type=float, default=1000.0,
-                   help="radial load in N (default: 1000)")
-    p.add_argument("--depth", type=float, default=None,
+    p.add_argument("--rpm", type=positive, required=True,
+                   help="shaft speed in rpm (plausible: 60-60000)")
+    p.add_argument("--duration", type=positive, default=1.0, help="seconds (default: 1.0)")
+    p.add_argument("--fs", type=positive, default=48_000.0,
+                   help="sampling rate in Hz (default: 48000; at least twice the resonance)")
+    p.add_argument("--load", type=nonnegative, default=1000.0,
+                   help="radial load in N (default: 1000; plausible: 1 N - 100 kN)")
+    p.add_argument("--depth", type=nonnegative, default=None,
                    help="spall depth in m (default: that of --params' fault, else 2.794e-4, "
                         "CWRU's EDM depth; the ball cannot drop deeper than the spall's "
                         "width allows)")
-    p.add_argument("--width", type=float, default=None,
+    p.add_argument("--width", type=positive, default=None,
                    help="spall width in rad: angle at the bearing centre for race spalls "
                         "(default 0.03), at the ball centre for a ball spall (default 0.1); "
                         "--params' fault, if any, gives the default")
-    p.add_argument("--sharpness", type=float, default=None,
+    p.add_argument("--sharpness", type=positive, default=None,
                    help="switch smoothing sharpness (default: that of --params, else 1; "
                         "spall edges of 0.5 um / sharpness)")
     p.add_argument("--params", type=pathlib.Path, default=None,
@@ -43,11 +45,13 @@ def add_arguments(p):
                         "ks, kp, kr, kb, cs, cp, cr, c, slip), SI units; or the output of "
                         "`jaxbearing identify`, whose parameters, fault and smoothing are "
                         "replayed")
-    p.add_argument("--noise", type=float, default=0.0,
-                   help="sensor noise standard deviation in m/s^2 (default: 0)")
-    p.add_argument("--dt-max", type=float, default=1e-6,
+    p.add_argument("--noise", type=nonnegative, default=0.0,
+                   help="sensor noise standard deviation in m/s^2 (default: 0; plausible: "
+                        "0-100)")
+    p.add_argument("--dt-max", type=positive, default=1e-6,
                    help="largest integration step in s (default: 1e-6)")
-    p.add_argument("--seed", type=int, default=0, help="PRNG seed for slip and noise")
+    p.add_argument("--seed", type=count(0), default=0,
+                   help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
     p.add_argument("--plot", type=pathlib.Path, default=None,
                    help="also draw waveform and envelope spectrum to this .png")
@@ -57,8 +61,13 @@ def _read_params(path) -> tuple[dict, dict, dict]:
     """(parameters, fault, smoothing) from a `--params` file; the last two may be empty."""
     if path is None:
         return {}, {}, {}
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"--params {path}: no such file")
     try:
-        values = json.loads(pathlib.Path(path).read_text())
+        values = json.loads(path.read_text())
+    except UnicodeDecodeError:
+        raise ValueError(f"--params {path}: not a text (JSON) file") from None
     except json.JSONDecodeError as err:
         raise ValueError(f"--params {path}: not valid JSON ({err.msg}, line {err.lineno})")
     if not isinstance(values, dict):
@@ -108,24 +117,43 @@ def run(args) -> int:
 
     import jaxbearing as jb
 
-    for name in ("rpm", "duration", "fs"):
-        value = getattr(args, name)
-        if not math.isfinite(value) or value <= 0:
-            raise ValueError(f"--{name} must be a positive number, got {value}")
-    if args.out.suffix != ".npz":
-        raise ValueError(f"--out must end in .npz, got {args.out}")
+    from .._outputs import atomic_path, prepare_output
+
+    prepare_output(args.out, suffixes=(".npz",), what="--out")
+    if args.plot is not None:
+        prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     model, kind, width, depth = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
-    signal = jb.simulate(model, operating, duration=args.duration, fs=args.fs,
-                         key=jax.random.key(args.seed), noise_std=args.noise,
-                         config=jb.SimulationConfig(dt_max=args.dt_max))
+    try:
+        signal = jb.simulate(model, operating, duration=args.duration, fs=args.fs,
+                             key=jax.random.key(args.seed), noise_std=args.noise,
+                             config=jb.SimulationConfig(dt_max=args.dt_max))
+    except ValueError as err:  # the library names its fields; say the options
+        raise ValueError(str(err).replace("SimulationConfig.dt_max", "--dt-max")
+                         .replace("noise_std", "--noise")) from None
     if not bool(signal.ok):
         raise ValueError(f"simulation failed: {jb.RESULTS[signal.result]}")
     accel = np.asarray(signal.acceleration, dtype=np.float64)
     params = model.params.to_dict()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(args.out) as tmp, tmp.open("wb") as fh:
+        _save(fh, args, accel, signal, kind, depth, width, model, params)
+    if args.plot is not None:
+        from ..plot._figures import default_band, plot_waveform_and_envelope
+
+        band = default_band(args.fs, model.linear_modes_hz()["pedestal_resonator_y"][1])
+        title = (f"simulated {args.bearing}, fault: {kind}, {args.rpm:g} rpm, "
+                 f"{args.load:g} N")
+        plot_waveform_and_envelope(signal.t, accel / jb.G, args.fs, model.geometry,
+                                   args.rpm / 60.0, band=band, fault=kind,
+                                   title=title, path=args.plot)
+    rms_g = float(np.sqrt(np.mean(accel**2)) / jb.G)
+    print(f"wrote {args.out} ({accel.size} samples at {args.fs:g} Hz, RMS {rms_g:.3f} g)")
+    return 0
+
+
+def _save(fh, args, accel, signal, kind, depth, width, model, params):
     np.savez(
-        args.out,
+        fh,
         acceleration=accel,
         fs=np.float64(args.fs),
         t=np.asarray(signal.t, dtype=np.float64),
@@ -142,15 +170,3 @@ def run(args) -> int:
         parameters=np.str_(json.dumps(params)),
         units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad"),
     )
-    if args.plot is not None:
-        from ..plot._figures import default_band, plot_waveform_and_envelope
-
-        band = default_band(args.fs, model.linear_modes_hz()["pedestal_resonator_y"][1])
-        title = (f"simulated {args.bearing}, fault: {kind}, {args.rpm:g} rpm, "
-                 f"{args.load:g} N")
-        plot_waveform_and_envelope(signal.t, accel / jb.G, args.fs, model.geometry,
-                                   args.rpm / 60.0, band=band, fault=kind,
-                                   title=title, path=args.plot)
-    rms_g = float(np.sqrt(np.mean(accel**2)) / jb.G)
-    print(f"wrote {args.out} ({accel.size} samples at {args.fs:g} Hz, RMS {rms_g:.3f} g)")
-    return 0

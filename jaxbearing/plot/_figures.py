@@ -3,6 +3,7 @@ harmonic families marked."""
 
 import numpy as np
 
+from .._outputs import save_figure
 from ..dynamics._geometry import BearingGeometry
 from ..signal._envelope import envelope_spectrum
 
@@ -75,7 +76,7 @@ def plot_waveform_and_envelope(
                    f"shaft {shaft_hz:.2f} Hz")
     ax_f.legend(loc="upper right", fontsize=8)
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
         plt.close(fig)
     return fig
 
@@ -140,6 +141,6 @@ def plot_diagnosis(signal, fs, geometry, diagnosis, *, title="", path=None):
                    title=f"{title}\n{verdict}; band {band[0]:.0f}-{band[1]:.0f} Hz "
                          f"(kurtogram SK {diagnosis.spectral_kurtosis:.2f})")
     if path is not None:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
         plt.close(fig)
     return fig

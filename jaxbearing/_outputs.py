@@ -1,0 +1,64 @@
+"""Output files that are whole or absent.
+
+Every file the command line, the figures and the experiments write goes through
+`atomic_path`: the content is written to a temporary file in the target folder, which is
+renamed onto the target only once complete (`os.replace` is atomic on one file system). An
+interrupted run leaves the old file, or none, never a truncated one.
+
+`prepare_output` is called for every output path before any computing starts, so a run
+that cannot write its result fails in a second, not after minutes of simulation.
+"""
+
+import contextlib
+import os
+import pathlib
+import tempfile
+
+
+def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
+                   what: str = "output") -> pathlib.Path:
+    """Check that `path` can be written: the suffix is one of `suffixes`, it is not a
+    folder, its folder exists (it is created) and accepts a new file. Returns the path."""
+    path = pathlib.Path(path)
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise ValueError(f"{what} {path} must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise ValueError(f"{what} {path} is a folder, not a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.",
+                                         suffix=".probe"):
+            pass
+    except OSError as err:
+        reason = err.strerror or str(err)
+        raise ValueError(f"{what} {path}: cannot write there ({reason})") from None
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside `path` (same suffix, so writers that read the format
+    off the name still work); on success it replaces `path`, on error it is removed."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        yield pathlib.Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path, text: str) -> None:
+    """Write `text` to `path` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def save_figure(fig, path, **kwargs) -> None:
+    """`fig.savefig(path, **kwargs)` atomically (the format from the suffix of `path`)."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, **kwargs)
