@@ -37,10 +37,10 @@ def test_simulate_writes_the_contracted_npz(tmp_path):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--rpm", "-5"], "--rpm must be a positive number"),
-        (["--rpm", "1797", "--fault", "outer", "--width", "9"], "wider than the race"),
-        (["--rpm", "1797", "--params", "MISSING.json"], "MISSING.json"),
-        (["--rpm", "1797", "--fs", "nan"], "--fs must be a positive number"),
+        (["--rpm", "-5"], "argument --rpm: must be a positive number"),
+        (["--rpm", "1797", "--fault", "outer", "--width", "9"], "a full turn"),
+        (["--rpm", "1797", "--params", "MISSING.json"], "MISSING.json: no such file"),
+        (["--rpm", "1797", "--fs", "nan"], "argument --fs: must be finite"),
     ],
 )
 def test_bad_values_get_a_one_line_error_and_nonzero_exit(tmp_path, extra, message, capsys):

@@ -10,7 +10,7 @@ import jaxbearing as jb
 
 PACKAGE = pathlib.Path(jb.__file__).resolve().parent
 
-# What each stage may import from (besides itself and the shared `_checks`/`_custom_types`).
+# What each stage may import from (besides itself and the shared `SHARED` modules).
 ALLOWED = {
     "dynamics": set(),
     "data": set(),
@@ -21,7 +21,7 @@ ALLOWED = {
     "plot": {"dynamics", "signal", "diagnosis", "identification", "prognosis", "data"},
     "cli": {"dynamics", "signal", "diagnosis", "identification", "prognosis", "data", "plot"},
 }
-SHARED = {"_checks", "_custom_types"}
+SHARED = {"_checks", "_custom_types", "_outputs"}
 
 
 def _imported_stages(path: pathlib.Path, stage: str, package=PACKAGE) -> set[str]:
@@ -56,7 +56,7 @@ def test_every_module_lives_in_a_stage():
     loose = sorted(
         p.name
         for p in PACKAGE.glob("*.py")
-        if p.name != "__init__.py" and p.stem not in SHARED
+        if p.name not in ("__init__.py", "__main__.py") and p.stem not in SHARED
     )
     assert loose == []
     assert {p.name for p in PACKAGE.iterdir() if p.is_dir() and p.name != "__pycache__"} == set(

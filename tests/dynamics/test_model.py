@@ -45,6 +45,8 @@ def test_energy_is_conserved_without_damping_at_zero_speed(getkey):
     assert float(jnp.min(sig.states[:, 1])) < -1e-5
 
 
+# A low fs on purpose: the test reads states, not the ringing the warning is about.
+@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_damped_system_settles_to_the_static_equilibrium(getkey):
     model = jb.BearingModel.default(CWRU, slip=0.0)  # the root solve uses nominal angles
     operating = jb.OperatingConditions.constant(0.0, 1000.0)
@@ -66,6 +68,8 @@ def test_damped_system_settles_to_the_static_equilibrium(getkey):
     assert float(model.params.kp * q_static[3]) == pytest.approx(-1000.0, rel=1e-9)
 
 
+# No load on purpose (no contact): the warning says so.
+@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_linear_pedestal_resonator_modes_match_analytic_frequencies(getkey):
     # No load and a clearance far larger than the motion: no ball contact, so the pedestal
     # and resonator are a linear, undamped 2-DOF system in y and 1-DOF in x.

@@ -39,7 +39,7 @@ def test_unknown_parameter_name_is_rejected():
 @pytest.mark.parametrize(
     "make, message",
     [
-        (lambda: jb.OuterRaceFault(width=7.0, depth=1e-5), "wider than the race"),
+        (lambda: jb.OuterRaceFault(width=7.0, depth=1e-5), "a full turn"),
         (lambda: jb.InnerRaceFault(width=0.0, depth=1e-5), "width must be > 0"),
         (lambda: jb.BallFault(width=0.1, depth=-1e-6), "depth must be >= 0"),
         (lambda: jb.OuterRaceFault(width=float("nan"), depth=1e-5), "width must be finite"),

@@ -1,0 +1,351 @@
+"""Every bad input of issue 13 gets a clear error (one line, exit code 2 at the command
+line; `ValueError`/`TypeError` with the same message in the API) or, where the input is
+legal but implausible, a warning that says the plausible range. One test per case."""
+
+import json
+
+import jax
+import numpy as np
+import pytest
+import scipy.io
+from helpers import CWRU
+
+import jaxbearing as jb
+from jaxbearing.cli import main
+
+
+TUTORIAL_ROWS = [(100 * i, 0.01 * np.exp(0.0003 * 100 * i)) for i in range(16)]
+
+
+def run_cli(capsys, *argv):
+    """(exit code, stderr lines, stdout) of one in-process command."""
+    rc = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return rc, captured.err.strip().splitlines(), captured.out
+
+
+def assert_one_line_error(capsys, argv, *phrases):
+    rc, err, _ = run_cli(capsys, *argv)
+    assert rc == 2, err
+    assert len(err) == 1, err
+    assert "Traceback" not in err[0] and "error:" in err[0]
+    for phrase in phrases:
+        assert phrase in err[0], err[0]
+    return err[0]
+
+
+@pytest.fixture
+def files(tmp_path):
+    rng = np.random.default_rng(0)
+    (tmp_path / "empty.npz").write_bytes(b"")
+    (tmp_path / "text.npz").write_text("hello, I am text\n")
+    scipy.io.savemat(tmp_path / "unknown.mat", {"foo": np.arange(100.0)})
+    scipy.io.savemat(tmp_path / "12k_short.mat",
+                     {"X100_DE_time": rng.normal(size=(30_000, 1)), "X100RPM": [[1797.0]]})
+    # A 12 kHz CWRU-named record (random data: only its name and layout matter here).
+    scipy.io.savemat(tmp_path / "12k_Drive_End_IR007_0_105.mat",
+                     {"X105_DE_time": rng.normal(size=(30_000, 1)), "X105RPM": [[1797.0]]})
+    (tmp_path / "empty.csv").write_text("")
+    rows = "\n".join(f"{c},{a:.5f}" for c, a in TUTORIAL_ROWS)
+    (tmp_path / "crack.csv").write_text("cycles,crack_m\n" + rows + "\n")
+    falling = "\n".join(f"{c},{a:.5f}" for (c, _), (_, a) in
+                        zip(TUTORIAL_ROWS, TUTORIAL_ROWS[::-1]))
+    (tmp_path / "falling.csv").write_text("cycles,crack_m\n" + falling + "\n")
+    return tmp_path
+
+
+# --- tracebacks --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["diagnose", "identify"])
+def test_empty_npz_is_named_not_an_eoferror(files, capsys, command):
+    extra = ["--out", files / "p.json"] if command == "identify" else []
+    assert_one_line_error(capsys, [command, files / "empty.npz", *extra],
+                          "empty.npz: not an .npz archive (an empty file)")
+
+
+def test_envelope_spectrum_with_zero_rate_is_a_value_error():
+    with pytest.raises(ValueError, match="sampling rate fs must be a positive number"):
+        jb.envelope_spectrum(np.ones(100), 0.0)
+
+
+def test_diagnose_takes_a_preset_name_and_refuses_other_types():
+    x = np.random.default_rng(1).normal(size=24_000)
+    by_name = jb.diagnose(x, 12_000.0, 29.95, "cwru-6205-de")
+    by_geometry = jb.diagnose(x, 12_000.0, 29.95, CWRU)
+    assert by_name.scores == by_geometry.scores
+    with pytest.raises(TypeError, match="geometry must be a BearingGeometry or a preset"):
+        jb.diagnose(x, 12_000.0, 29.95, 6205)
+    with pytest.raises(ValueError, match="unknown bearing"):
+        jb.diagnose(x, 12_000.0, 29.95, "skf-9999")
+
+
+def test_simulate_with_an_integer_key_is_a_type_error():
+    model = jb.BearingModel.default(CWRU)
+    with pytest.raises(TypeError, match=r"key must be a JAX PRNG key such as jax.random.key"):
+        jb.simulate(model, jb.OperatingConditions.from_rpm(1797.0), duration=0.01,
+                    fs=48_000.0, key=0)
+
+
+@pytest.mark.parametrize("values, message", [([], "empty"), ([1.0, np.nan], "NaN or inf")])
+def test_percentiles_of_nothing_or_nan_is_a_value_error(values, message):
+    with pytest.raises(ValueError, match=message):
+        jb.percentiles(values)
+
+
+def _posterior(n=64, a0=0.01):
+    rng = np.random.default_rng(0)
+    return {"m": 3.8 + 0.05 * rng.normal(size=n), "log_c": np.full(n, -22.33),
+            "s": np.full(n, 0.01), "a0": np.full(n, a0)}
+
+
+def test_rul_threshold_below_the_current_crack_is_a_value_error():
+    with pytest.raises(ValueError, match="the unit has failed already"):
+        jb.rul_samples(_posterior(), 1500.0, 0.005, 75.0, key=jax.random.key(0))
+
+
+def test_rul_with_a0_above_the_threshold_is_a_one_line_error(files, capsys):
+    assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold", "0.05",
+                                   "--a0", "0.1"], "--a0 0.1 is at or above --threshold")
+
+
+# --- messages that mislead ------------------------------------------------------------------
+
+
+def test_text_renamed_npz_is_not_called_pickled(files, capsys):
+    line = assert_one_line_error(capsys, ["diagnose", files / "text.npz"],
+                                 "not an .npz archive")
+    assert "pickle" not in line
+
+
+def test_mat_with_one_unknown_variable_is_an_unknown_layout(files, capsys):
+    line = assert_one_line_error(capsys, ["diagnose", files / "unknown.mat"],
+                                 "unknown .mat layout", "foo")
+    assert "Paderborn layout" not in line
+
+
+def test_cwru_rate_is_read_from_a_12k_prefix_even_for_an_unknown_name(files):
+    rec = jb.load_recording(files / "12k_short.mat")
+    assert rec.fs == 12_000.0 and rec.rpm == 1797.0 and rec.label is None
+
+
+def test_cwru_without_rate_says_what_the_name_should_look_like(tmp_path):
+    scipy.io.savemat(tmp_path / "short.mat", {"X1_DE_time": np.ones((100, 1))})
+    with pytest.raises(ValueError, match="does not start with 12k_, 48k_ or normal_"):
+        jb.load_cwru(tmp_path / "short.mat")
+
+
+def test_rul_csv_on_a_binary_file_says_not_text(files, capsys):
+    assert_one_line_error(capsys, ["rul", "--csv", files / "unknown.mat", "--threshold",
+                                   "0.05"], "unknown.mat: not a text (CSV) file")
+
+
+def test_negative_load_prints_a_number_not_an_array(capsys, tmp_path):
+    line = assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--load", "-1000",
+                                          "--out", tmp_path / "s.npz"], "--load", "-1000")
+    assert "Array" not in line and "dtype" not in line
+    with pytest.raises(ValueError, match=r"radial load \(N\) must be >= 0, got -1000$"):
+        jb.OperatingConditions.from_rpm(1797.0, -1000.0)
+
+
+@pytest.mark.parametrize("value, phrase", [("0", "argument --dt-max: must be a positive"),
+                                           ("1e-3", "lower --dt-max below")])
+def test_dt_max_errors_name_the_option(capsys, tmp_path, value, phrase):
+    line = assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--duration", "0.01",
+                                          "--dt-max", value, "--out", tmp_path / "s.npz"],
+                                 phrase)
+    assert "SimulationConfig" not in line and "dt_max" not in line
+
+
+def test_empty_csv_is_one_line_without_library_warning(files, capsys):
+    assert_one_line_error(capsys, ["diagnose", files / "empty.csv"],
+                          "empty.csv: the file is empty")
+    assert_one_line_error(capsys, ["rul", "--csv", files / "empty.csv", "--threshold",
+                                   "0.05"], "empty.csv: the file is empty")
+
+
+@pytest.mark.parametrize("form", [["--depth", "-1e-5"], ["--depth=-1e-5"]])
+def test_negative_depth_in_exponent_notation_is_a_value(capsys, tmp_path, form):
+    assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--fault", "outer", *form,
+                                   "--out", tmp_path / "s.npz"],
+                          "argument --depth: must be >= 0, got -1e-5")
+
+
+# --- silent garbage -------------------------------------------------------------------------
+
+
+def test_fs_that_contradicts_the_cwru_name_is_an_error(files, capsys):
+    assert_one_line_error(capsys, ["diagnose", files / "12k_Drive_End_IR007_0_105.mat",
+                                   "--fs", "48000"], "fs = 48000 Hz contradicts the file name",
+                          "12000 Hz")
+    # agreeing is fine
+    assert jb.load_recording(files / "12k_Drive_End_IR007_0_105.mat", fs=12_000.0).fs == 12e3
+
+
+def test_fs_that_contradicts_an_npz_is_an_error(tmp_path):
+    np.savez(tmp_path / "s.npz", acceleration=np.ones(100) + np.arange(100), fs=48_000.0)
+    with pytest.raises(ValueError, match="contradicts the file's 48000 Hz"):
+        jb.load_recording(tmp_path / "s.npz", fs=12_000.0)
+
+
+def test_diagnose_speed_whose_lines_leave_the_spectrum_is_an_error(files, capsys):
+    assert_one_line_error(capsys, ["diagnose", files / "12k_Drive_End_IR007_0_105.mat",
+                                   "--rpm", "1e6"], "above what fs = 12000 Hz resolves")
+    x = np.random.default_rng(2).normal(size=24_000)
+    with pytest.raises(ValueError, match="lowest fault line"):
+        jb.diagnose(x, 12_000.0, 1 / 60, CWRU)
+
+
+@pytest.mark.parametrize(
+    "kwargs, phrase",
+    [
+        ({"rpm": 1.0}, "shaft speed 1 rpm is outside the plausible range 60-60000 rpm"),
+        ({"rpm": 1e6}, "shaft speed 1e+06 rpm is outside the plausible range"),
+        ({"load": 0.0}, "no ball is loaded"),
+        ({"noise": 1e6}, "sensor noise 1e+06 m/s^2 is outside the plausible range 0-100"),
+        ({"fs": 2000.0}, "below twice the resonance"),
+    ],
+)
+def test_implausible_inputs_are_warned_with_the_plausible_range(kwargs, phrase):
+    model = jb.BearingModel.default(CWRU)
+    operating = jb.OperatingConditions.from_rpm(kwargs.get("rpm", 1797.0),
+                                                kwargs.get("load", 1000.0))
+    notes = jb.implausible(model, operating, kwargs.get("fs", 48_000.0),
+                           kwargs.get("noise", 0.0))
+    assert len(notes) == 1 and phrase in notes[0], notes
+    assert jb.implausible(model, jb.OperatingConditions.from_rpm(1797.0), 48_000.0, 0.1) == []
+
+
+def test_simulate_warns_and_the_cli_prints_one_warning_line(capsys, tmp_path):
+    model = jb.BearingModel.default(CWRU)
+    with pytest.warns(jb.ImplausibleInputWarning, match="no ball is loaded"):
+        jb.simulate(model, jb.OperatingConditions.from_rpm(1797.0, 0.0), duration=0.005,
+                    fs=48_000.0, key=jax.random.key(0))
+    rc, err, out = run_cli(capsys, "simulate", "--rpm", "1797", "--load", "0", "--duration",
+                           "0.005", "--out", tmp_path / "s.npz")
+    assert rc == 0 and "wrote" in out
+    assert err == [e for e in err if e.startswith("jaxbearing simulate: warning: ")]
+    assert len(err) == 1 and "no ball is loaded" in err[0]
+
+
+def test_spall_deeper_than_the_ball_is_an_error():
+    with pytest.raises(ValueError, match="deeper than the ball's diameter"):
+        jb.BearingModel.default(CWRU, (jb.OuterRaceFault(width=0.03, depth=1.0),))
+
+
+def test_negative_refine_steps_is_refused_at_parse_time(files, capsys):
+    assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
+                                   "--refine-steps=-1", "--out", files / "p.json"],
+                          "argument --refine-steps: must be an integer >= 0, got -1")
+
+
+def test_rul_on_a_falling_crack_series_is_an_error(files, capsys):
+    assert_one_line_error(capsys, ["rul", "--csv", files / "falling.csv", "--threshold",
+                                   "0.05"], "do not grow")
+
+
+@pytest.mark.parametrize("fn", ["ftf", "bpfo", "bpfi", "bsf", "fault_frequencies"])
+def test_fault_frequency_of_a_negative_speed_is_an_error(fn):
+    with pytest.raises(ValueError, match=r"shaft speed \(Hz\) must be >= 0, got -30"):
+        getattr(CWRU, fn)(-30.0)
+
+
+@pytest.mark.parametrize("band, phrase", [((7000, 8000), "above the Nyquist"),
+                                          ((3000, 1000), "empty or inverted"),
+                                          ((-100, 1000), "below 0 Hz")])
+def test_envelope_band_outside_the_spectrum_is_an_error(band, phrase):
+    with pytest.raises(ValueError, match=phrase):
+        jb.envelope_spectrum(np.random.default_rng(0).normal(size=1000), 12_000.0, band)
+
+
+@pytest.mark.parametrize("lo, hi, phrase", [(300.0, 100.0, "lo <= hi"),
+                                            (7000.0, 8000.0, "no spectral line")])
+def test_peak_in_band_outside_or_inverted_is_an_error(lo, hi, phrase):
+    f = np.fft.rfftfreq(1000, 1 / 12_000.0)
+    with pytest.raises(ValueError, match=phrase):
+        jb.peak_in_band(f, np.ones_like(f), lo, hi)
+
+
+@pytest.mark.parametrize("threshold, phrase", [(-0.05, "threshold must be > 0"),
+                                               (np.nan, "threshold must be finite")])
+def test_rul_samples_threshold_negative_or_nan_is_an_error(threshold, phrase):
+    with pytest.raises(ValueError, match=phrase):
+        jb.rul_samples(_posterior(), 1500.0, threshold, 75.0, key=jax.random.key(0))
+
+
+def test_from_rpm_zero_is_an_error_but_statics_at_rest_stay_legal():
+    with pytest.raises(ValueError, match=r"shaft speed \(rpm\) must be > 0"):
+        jb.OperatingConditions.from_rpm(0.0)
+    assert float(jb.OperatingConditions.constant(0.0, 1000.0).speed_hz(0.0)) == 0.0
+
+
+def test_make_problem_band_above_nyquist_is_an_error():
+    x = np.random.default_rng(0).normal(size=4096)
+    with pytest.raises(ValueError, match="above the Nyquist frequency 6000 Hz"):
+        jb.make_problem(jb.BearingModel.default(CWRU), jb.OperatingConditions.from_rpm(1797.0),
+                        x, 12_000.0, band=(3000.0, 9000.0), target_hz=107.4,
+                        key=jax.random.key(0))
+
+
+# --- outputs -------------------------------------------------------------------------------
+
+
+def test_outputs_are_checked_before_computing_and_folders_made(capsys, tmp_path):
+    # --plot into a missing folder: both folders are created, both files written.
+    rc, _, _ = run_cli(capsys, "simulate", "--rpm", "1797", "--duration", "0.01", "--out",
+                       tmp_path / "w" / "s.npz", "--plot", tmp_path / "missing" / "dir" / "s.png")
+    assert rc == 0
+    assert (tmp_path / "w" / "s.npz").is_file()
+    assert (tmp_path / "missing" / "dir" / "s.png").is_file()
+    # An unwritable --plot fails before the .npz is written.
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--duration", "0.01", "--out",
+                                   tmp_path / "v" / "s.npz", "--plot", blocker / "s.png"],
+                          "--plot", "cannot write there")
+    assert not (tmp_path / "v" / "s.npz").exists()
+
+
+def test_identify_unwritable_out_fails_before_computing(files, capsys):
+    blocker = files / "file"
+    blocker.write_text("")
+    assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
+                                   "--out", blocker / "p.json"], "cannot write there")
+
+
+def test_atomic_write_leaves_the_old_file_when_interrupted(tmp_path):
+    from jaxbearing._outputs import atomic_path
+
+    target = tmp_path / "r.json"
+    target.write_text(json.dumps({"old": 1}))
+    with pytest.raises(KeyboardInterrupt), atomic_path(target) as tmp:
+        tmp.write_text('{"new": ')  # half written
+        raise KeyboardInterrupt
+    assert json.loads(target.read_text()) == {"old": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary left
+
+
+def test_readme_plots_into_the_ignored_out_folder():
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    for line in readme.splitlines():
+        if line.startswith("jaxbearing ") and "--plot" in line:
+            target = line.split("--plot", 1)[1].split()[0]
+            assert target.startswith("out/"), line
+    assert "/out/" in (root / ".gitignore").read_text().split()
+
+
+def test_contact_forces_without_slip_table_means_no_slip():
+    model = jb.BearingModel.default(CWRU, slip=0.0)
+    operating = jb.OperatingConditions.constant(0.0, 1000.0)
+    q = np.asarray(jb.static_equilibrium(model, operating)[0])
+    fx, fy = model.contact_forces(0.0, q, operating, None)
+    assert float(fy) == pytest.approx(-1000.0, rel=1e-6)  # the balls carry the load
+    # with a slip amplitude of 0, any drawn table gives the same forces as None
+    table = jb.SlipTable.draw(CWRU.n_balls, key=jax.random.key(0))
+    fx2, fy2 = model.contact_forces(0.0, q, operating, table)
+    assert float(fy2) == pytest.approx(float(fy), rel=1e-12)
+    with pytest.raises(TypeError, match="slip must be a SlipTable or None"):
+        model.contact_forces(0.0, q, operating, 0.02)
