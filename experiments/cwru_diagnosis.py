@@ -29,7 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
-from jaxbearing._outputs import save_figure, write_text  # noqa: E402
+from jaxbearing._outputs import atomic_path, save_figure, write_text  # noqa: E402
 from jaxbearing.diagnosis._diagnose import LABELS  # noqa: E402
 from jaxbearing.plot import draw_ses_panel  # noqa: E402
 
@@ -95,7 +95,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         sim_duration = 0.5  # the shortest record `diagnose` accepts is 0.4 s
     out.mkdir(parents=True, exist_ok=True)
     rows, results = diagnose_all(pathlib.Path(data))
-    with (out / "diagnosis.csv").open("w", newline="") as fh:
+    with atomic_path(out / "diagnosis.csv") as tmp, tmp.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)

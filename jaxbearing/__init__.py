@@ -16,10 +16,13 @@ from . import (
     signal as signal,
 )
 from .data import (
+    EXAMPLES as EXAMPLES,
     FEMTO_FS as FEMTO_FS,
     FEMTO_LEARNING as FEMTO_LEARNING,
     FEMTO_TEST_RUL_S as FEMTO_TEST_RUL_S,
     Recording as Recording,
+    example_path as example_path,
+    example_recording as example_recording,
     femto_split as femto_split,
     fetch_cwru as fetch_cwru,
     load_cwru as load_cwru,

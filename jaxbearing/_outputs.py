@@ -3,7 +3,8 @@
 Every file the command line, the figures and the experiments write goes through
 `atomic_path`: the content is written to a temporary file in the target folder, which is
 renamed onto the target only once complete (`os.replace` is atomic on one file system). An
-interrupted run leaves the old file, or none, never a truncated one.
+interrupted run leaves the old file, or none, never a truncated one; a process killed
+outright (SIGKILL) can leave a hidden `.name.XXXX.suffix` temporary beside the target.
 
 `prepare_output` is called for every output path before any computing starts, so a run
 that cannot write its result fails in a second, not after minutes of simulation.
@@ -35,6 +36,12 @@ def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
     return path
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path` (same suffix, so writers that read the format
@@ -45,6 +52,12 @@ def atomic_path(path):
     os.close(fd)
     try:
         yield pathlib.Path(tmp)
+        with open(tmp, "rb+") as fh:  # on disk before the rename makes it visible
+            os.fsync(fh.fileno())
+        # mkstemp makes the file private (0600); give it the mode a plain open() would,
+        # or that of the file it replaces.
+        mode = path.stat().st_mode & 0o777 if path.exists() else 0o666 & ~_umask()
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

@@ -87,10 +87,13 @@ def test_simulate_with_an_integer_key_is_a_type_error():
                     fs=48_000.0, key=0)
 
 
-@pytest.mark.parametrize("values, message", [([], "empty"), ([1.0, np.nan], "NaN or inf")])
+@pytest.mark.parametrize("values, message", [([], "empty"), ([1.0, np.nan], "are NaN")])
 def test_percentiles_of_nothing_or_nan_is_a_value_error(values, message):
     with pytest.raises(ValueError, match=message):
         jb.percentiles(values)
+    # inf ("never fails within the horizon") is a value: the largest
+    assert jb.percentiles([1.0, 2.0, np.inf], qs=(0, 25, 50, 75, 100)) == {
+        "0": 1.0, "25": 1.5, "50": 2.0, "75": np.inf, "100": np.inf}
 
 
 def _posterior(n=64, a0=0.01):
@@ -99,9 +102,14 @@ def _posterior(n=64, a0=0.01):
             "s": np.full(n, 0.01), "a0": np.full(n, a0)}
 
 
-def test_rul_threshold_below_the_current_crack_is_a_value_error():
-    with pytest.raises(ValueError, match="the unit has failed already"):
-        jb.rul_samples(_posterior(), 1500.0, 0.005, 75.0, key=jax.random.key(0))
+def test_rul_threshold_below_the_current_crack_is_rul_zero():
+    # A threshold the crack has passed already: every sample has failed, RUL 0 (no
+    # traceback, no negative RUL), with and without noise; percentiles work on it.
+    for noise in (False, True):
+        rul = jb.rul_samples(_posterior(), 1500.0, 0.005, 75.0, key=jax.random.key(0),
+                             noise=noise)
+        assert np.all(rul == 0.0)
+        assert jb.percentiles(rul) == {"5": 0.0, "50": 0.0, "95": 0.0}
 
 
 def test_rul_with_a0_above_the_threshold_is_a_one_line_error(files, capsys):
@@ -203,7 +211,7 @@ def test_diagnose_speed_whose_lines_leave_the_spectrum_is_an_error(files, capsys
         ({"rpm": 1e6}, "shaft speed 1e+06 rpm is outside the plausible range"),
         ({"load": 0.0}, "no ball is loaded"),
         ({"noise": 1e6}, "sensor noise 1e+06 m/s^2 is outside the plausible range 0-100"),
-        ({"fs": 2000.0}, "below twice the resonance"),
+        ({"fs": 2000.0}, "below twice the model's resonance"),
     ],
 )
 def test_implausible_inputs_are_warned_with_the_plausible_range(kwargs, phrase):
@@ -214,6 +222,27 @@ def test_implausible_inputs_are_warned_with_the_plausible_range(kwargs, phrase):
                            kwargs.get("noise", 0.0))
     assert len(notes) == 1 and phrase in notes[0], notes
     assert jb.implausible(model, jb.OperatingConditions.from_rpm(1797.0), 48_000.0, 0.1) == []
+
+
+@pytest.mark.parametrize("option, value, phrase", [
+    ("--fs", "2000", "below twice the model's resonance"),
+    ("--noise", "1e6", "sensor noise 1e+06 m/s^2"),
+    ("--rpm", "1", "shaft speed 1 rpm"),
+    ("--rpm", "1e6", "shaft speed 1e+06 rpm"),
+])
+def test_cli_warns_once_on_implausible_values(capsys, tmp_path, option, value, phrase):
+    argv = {"--rpm": "1797", "--fs": "48000", "--noise": "0"} | {option: value}
+    rc, err, out = run_cli(capsys, "simulate", *[a for kv in argv.items() for a in kv],
+                           "--duration", "0.01", "--out", tmp_path / "s.npz")
+    assert rc == 0 and "wrote" in out
+    assert len(err) == 1 and err[0].startswith("jaxbearing simulate: warning: "), err
+    assert phrase in err[0]
+
+
+def test_depth_or_width_without_a_fault_is_an_error(capsys, tmp_path):
+    assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--depth", "1", "--out",
+                                   tmp_path / "s.npz"], "--depth without a fault")
+    assert not (tmp_path / "s.npz").exists()
 
 
 def test_simulate_warns_and_the_cli_prints_one_warning_line(capsys, tmp_path):
@@ -311,6 +340,22 @@ def test_identify_unwritable_out_fails_before_computing(files, capsys):
     blocker.write_text("")
     assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
                                    "--out", blocker / "p.json"], "cannot write there")
+
+
+def test_atomic_write_keeps_the_usual_file_mode(tmp_path):
+    import os
+    import stat
+
+    from jaxbearing._outputs import write_text
+
+    write_text(tmp_path / "new.json", "{}")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o666 & ~mask
+    (tmp_path / "old.json").write_text("{}")
+    (tmp_path / "old.json").chmod(0o640)
+    write_text(tmp_path / "old.json", "[]")
+    assert stat.S_IMODE((tmp_path / "old.json").stat().st_mode) == 0o640
 
 
 def test_atomic_write_leaves_the_old_file_when_interrupted(tmp_path):

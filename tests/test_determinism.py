@@ -2,6 +2,7 @@
 in a fresh one; a batch member equals its single run (tolerances in each test)."""
 
 import hashlib
+import os
 import subprocess
 import sys
 
@@ -36,8 +37,9 @@ def test_simulate_is_bitwise_reproducible_across_processes():
     again = _digest(jb.simulate(model, jb.OperatingConditions.from_rpm(1797.0),
                                 duration=0.01, fs=48_000.0, key=jax.random.key(7),
                                 noise_std=0.5).acceleration)
+    env = os.environ | {"JAX_PLATFORMS": "cpu"}
     fresh = subprocess.run([sys.executable, "-c", SNIPPET], capture_output=True, text=True,
-                           check=True, timeout=300).stdout.strip()
+                           check=True, timeout=300, env=env).stdout.strip()
     assert here == again == fresh
     other = jb.simulate(model, jb.OperatingConditions.from_rpm(1797.0), duration=0.01,
                         fs=48_000.0, key=jax.random.key(8), noise_std=0.5)

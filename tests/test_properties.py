@@ -130,35 +130,53 @@ DTYPES = st.sampled_from([np.float64, np.float32, np.int32])
 FREQS = num(-2e4, 4e4)
 
 
+def _valid_band(band, fs) -> bool:
+    return band is None or bool(np.all(np.isfinite(band)) and 0 <= band[0] < band[1]
+                                <= fs / 2)
+
+
 @FAST
-@example(n=4096, dtype=np.float64, fs=12_000.0, band=(1000.0, 3000.0), squared=True)
-@example(n=97, dtype=np.int32, fs=1.0, band=None, squared=False)
+@example(n=4096, dtype=np.float64, fs=12_000.0, band=(1000.0, 3000.0), squared=True,
+         poison=None)
+@example(n=97, dtype=np.int32, fs=1.0, band=None, squared=False, poison=None)
+@example(n=2**20 + 7, dtype=np.float32, fs=48_000.0, band=(2000.0, 20_000.0), squared=True,
+         poison=None)
 @given(n=LENGTHS, dtype=DTYPES, fs=st.sampled_from([0.0, -1.0, 1.0, 12_000.0, np.nan]),
-       band=st.one_of(st.none(), st.tuples(FREQS, FREQS)), squared=st.booleans())
-def test_envelope_spectrum_anywhere(n, dtype, fs, band, squared):
+       band=st.one_of(st.none(), st.tuples(FREQS, FREQS)), squared=st.booleans(),
+       poison=st.sampled_from([None, None, None, np.nan, np.inf]))
+def test_envelope_spectrum_anywhere(n, dtype, fs, band, squared, poison):
     x = (np.random.default_rng(n).normal(size=n) * 100).astype(dtype)
+    if poison is not None and n and dtype != np.int32:
+        x[n // 2] = poison
+    poisoned = not np.all(np.isfinite(x))
+    valid = n >= 3 and bool(np.isfinite(fs) and fs > 0) and _valid_band(band, fs)
     try:
         f, a = jb.envelope_spectrum(x, fs, band, squared=squared)
     except CLEAR:
-        valid_band = band is None or (np.all(np.isfinite(band)) and 0 <= band[0] < band[1]
-                                      <= fs / 2)
-        assert n < 2 or not (np.isfinite(fs) and fs > 0) or not valid_band
+        assert poisoned or not valid
         return
+    assert valid and not poisoned  # what is refused is exactly what is bad
     assert f.shape == a.shape == (n // 2 + 1,)
     assert np.all(np.isfinite(np.asarray(a))) and np.all(np.asarray(a) >= 0)
     assert f[0] == 0 and f[-1] <= fs / 2 + 1e-9
+    if band is not None and band[1] - band[0] > 4 * fs / n:
+        assert np.max(np.asarray(a)) > 0  # a noise band has an envelope
 
 
 @FAST
-@example(n=997, dtype=np.float32)
-@given(n=LENGTHS, dtype=DTYPES)
-def test_time_features_anywhere(n, dtype):
+@example(n=997, dtype=np.float32, poison=False)
+@given(n=LENGTHS, dtype=DTYPES, poison=st.booleans())
+def test_time_features_anywhere(n, dtype, poison):
     x = (np.random.default_rng(n).normal(size=n) * 10).astype(dtype)
+    if poison and n and dtype != np.int32:
+        x[0] = np.nan
+    bad = n < 2 or np.ptp(x) == 0 or not np.all(np.isfinite(x))
     try:
         feats = jb.time_features(jnp.asarray(x))
     except CLEAR:
-        assert n < 2 or np.ptp(x) == 0
+        assert bad
         return
+    assert not bad
     values = np.asarray([np.asarray(v) for v in feats.values()], dtype=float)
     assert np.all(np.isfinite(values)), feats
     assert float(feats["rms"]) == pytest.approx(np.sqrt(np.mean(x.astype(float) ** 2)),
@@ -172,10 +190,13 @@ def test_time_features_anywhere(n, dtype):
        level=st.integers(-1, 5))
 def test_kurtogram_anywhere(n, fs, level):
     x = np.random.default_rng(n).normal(size=n)
+    valid = level >= 0 and fs > 0 and n >= 12 * 2**level
     try:
         kg = jb.kurtogram(x, fs, max_level=level)
     except CLEAR:
+        assert not valid
         return
+    assert valid
     lo, hi = float(kg.best_lo), float(kg.best_hi)
     assert 0 <= lo < hi <= fs / 2 + 1e-9
     assert np.isfinite(float(kg.best_sk))
@@ -213,15 +234,22 @@ def _sphere(x):
 def test_pso_bounds_anywhere(lower, upper, log):
     import jax
 
+    lo, hi, lg = np.array(lower), np.array(upper), np.array(log)
+    valid = bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)
+                 and not np.any(lg & (lo <= 0)))
     try:
-        sol = jb.run_pso(_sphere, np.array(lower), np.array(upper),
-                         key=jax.random.key(0), n_iterations=2,
-                         swarm=jb.ParticleSwarm(n_particles=6), log_scale=np.array(log))
+        sol = jb.run_pso(_sphere, lo, hi, key=jax.random.key(0), n_iterations=2,
+                         swarm=jb.ParticleSwarm(n_particles=6), log_scale=lg)
     except CLEAR:
+        assert not valid
         return
+    assert valid
     x = np.asarray(sol.x)
     assert np.all(np.isfinite(x)) and np.isfinite(float(sol.value))
-    assert np.all(x >= np.array(lower) - 1e-9) and np.all(x <= np.array(upper) + 1e-9)
+    assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
+    # the reported value is the objective at the reported point, and the best seen
+    assert float(sol.value) == pytest.approx(float(_sphere(jnp.asarray(x))), rel=1e-12)
+    assert float(sol.value) <= min(sol.history_best) + 1e-12
 
 
 # --- Paris inputs ----------------------------------------------------------------------------
@@ -230,31 +258,70 @@ def test_pso_bounds_anywhere(lower, upper, log):
 @FAST
 @example(m=3.8, log_c=-22.33, dsigma=75.0, a0=0.01, cycles=1500.0)
 @example(m=2.0, log_c=-10.0, dsigma=75.0, a0=0.01, cycles=1e6)
-@given(m=num(-2, 8), log_c=st.floats(-40, 0),
-       dsigma=st.floats(-10, 200), a0=st.floats(-0.01, 0.1),
-       cycles=st.floats(-100, 1e6))
+@given(m=num(-2, 8), log_c=num(-40, 0), dsigma=num(-10, 200), a0=num(-0.01, 0.1),
+       cycles=num(-100, 1e6))
 def test_paris_crack_anywhere(m, log_c, dsigma, a0, cycles):
+    valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
+                 and np.isfinite(a0) and a0 > 0 and np.isfinite(cycles) and cycles >= 0)
     try:
         a = float(jb.paris_crack(cycles, m, np.exp(log_c), dsigma, a0))
     except CLEAR:
-        assert not (np.isfinite(m) and dsigma > 0 and a0 > 0 and cycles >= 0)
+        assert not valid
         return
-    assert not np.isnan(a)
+    assert valid and not np.isnan(a)
     assert a >= a0 * (1 - 1e-12) or a == np.inf
 
 
 @FAST
-@example(cycles=[0.0, 100.0, 200.0], crack=[0.01, 0.011, 0.013])
-@given(cycles=st.lists(num(-10, 1e4), min_size=0, max_size=12),
-       crack=st.lists(num(-0.01, 0.1),
-                      min_size=0, max_size=12))
-def test_paris_measurements_anywhere(cycles, crack):
+@example(m=3.8, log_c=-22.33, dsigma=75.0, a0=0.01, threshold=0.05)
+@given(m=num(1, 6), log_c=num(-30, -15), dsigma=num(-10, 200), a0=num(-0.01, 0.1),
+       threshold=num(-0.01, 0.2))
+def test_paris_cycles_to_anywhere(m, log_c, dsigma, a0, threshold):
+    valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
+                 and np.isfinite(a0) and a0 > 0 and np.isfinite(threshold) and threshold > 0)
     try:
-        c, a = jb.validate_measurements(cycles, crack, growing=True)
+        n = float(jb.paris_cycles_to(threshold, m, np.exp(log_c), dsigma, a0))
     except CLEAR:
+        assert not valid
         return
-    assert c.shape == a.shape and c.size >= 3
-    assert np.all(np.diff(c) > 0) and np.all(a > 0) and np.all(np.isfinite(a))
+    assert valid and not np.isnan(n)
+    if np.isfinite(n) and n > 0:  # the closed forms are each other's inverse
+        a = float(jb.paris_crack(n, m, np.exp(log_c), dsigma, a0))
+        # (checked in cycles: near the blow-up a(N) is too steep to compare sizes)
+        back = float(jb.paris_cycles_to(a, m, np.exp(log_c), dsigma, a0))
+        assert back == pytest.approx(n, rel=1e-9)
+
+
+@FAST
+@given(data=st.data(), size=st.integers(0, 12), shuffle=st.booleans())
+def test_paris_measurements_anywhere(data, size, shuffle):
+    cycles = sorted(data.draw(st.lists(num(-10, 1e4), min_size=size, max_size=size,
+                                       unique=True)))
+    crack = data.draw(st.lists(num(-0.01, 0.1), min_size=size, max_size=size))
+    if shuffle:
+        cycles = cycles[::-1]
+    _check_measurements(cycles, crack)
+
+
+@pytest.mark.parametrize("cycles, crack", [([0.0, 100.0, 200.0], [0.01, 0.011, 0.013]),
+                                           ([0.0, 100.0], [0.01, 0.02]),
+                                           ([0.0, 100.0, 200.0], [0.03, 0.02, 0.01])])
+def test_paris_measurements_examples(cycles, crack):
+    _check_measurements(cycles, crack)
+
+
+def _check_measurements(cycles, crack):
+    c, a = np.asarray(cycles, float), np.asarray(crack, float)
+    valid = bool(c.shape == a.shape and c.size >= 3 and np.all(np.isfinite(c))
+                 and np.all(np.isfinite(a)) and np.all(c >= 0) and np.all(np.diff(c) > 0)
+                 and np.all(a > 0) and np.polyfit(c, np.log(a), 1)[0] > 0)
+    try:
+        c2, a2 = jb.validate_measurements(cycles, crack, growing=True)
+    except CLEAR:
+        assert not valid
+        return
+    assert valid
+    assert np.array_equal(c2, c) and np.array_equal(a2, a)
 
 
 @FAST
@@ -267,9 +334,15 @@ def test_rul_samples_anywhere(threshold, now, step):
     n = 16
     post = {"m": np.full(n, 3.8), "log_c": np.full(n, -22.33), "s": np.full(n, 0.01),
             "a0": np.full(n, 0.01)}
+    valid = bool(np.isfinite(threshold) and threshold > 0 and now >= 0 and step > 0)
     try:
         rul = jb.rul_samples(post, now, threshold, 75.0, key=jax.random.key(0), step=step)
     except CLEAR:
+        assert not valid
         return
+    assert valid
     assert rul.shape == (n,)
     assert not np.any(np.isnan(rul)) and np.all(rul >= 0)
+    exact = jb.rul_samples(post, now, threshold, 75.0, noise=False)
+    if threshold <= 0.01:  # at or below a0: failed already
+        assert np.all(exact == 0)

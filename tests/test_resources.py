@@ -56,8 +56,11 @@ def test_rul_with_the_slowest_legal_growth_stays_bounded(tmp_path):
     a0 = max(a for _, a in rows)
     r = run_limited(["rul", "--csv", csv, "--threshold", "0.05", "--a0", f"{a0:.6f}",
                      "--samples", "200", "--chains", "2", "--json"], 300, tmp_path)
-    assert r.returncode in (0, 2), r.stderr[-2000:]
-    assert "Traceback" not in r.stderr and "MemoryError" not in r.stderr, r.stderr[-2000:]
+    import json
+
+    out = json.loads(r.stdout)
+    assert out["rul_percentiles"]["50"] > 10 * 1500  # the slowest growth: a long life
+    assert r.returncode == 0, r.stderr[-2000:]  # it computes, it is not refused
 
 
 def test_simulate_fast_shaft_and_diagnose_long_record_stay_bounded(tmp_path):

@@ -10,9 +10,14 @@ HELP = "Diagnose a recording (CWRU/Paderborn/Ottawa .mat, FEMTO .csv, simulated 
 
 
 def add_arguments(p):
+    from ..data._examples import EXAMPLES
     from ..dynamics._presets import BEARINGS
 
-    p.add_argument("file", type=pathlib.Path, help="the recording")
+    p.add_argument("file", type=pathlib.Path, nargs="?", default=None,
+                   help="the recording (or --example)")
+    p.add_argument("--example", choices=sorted(EXAMPLES), default=None,
+                   help="diagnose a real CWRU excerpt shipped with the package instead of a "
+                        "file (2 s at 12 kHz; normal: 1 s at 48 kHz)")
     p.add_argument("--channel", default=None,
                    help="channel: DE, FE or BA for CWRU (default DE); horizontal or "
                         "vertical for FEMTO; a channel name for Paderborn")
@@ -33,6 +38,10 @@ def run(args) -> int:
 
     from .._outputs import prepare_output
 
+    if (args.file is None) == (args.example is None):
+        raise ValueError("give a recording file or --example NAME (one of the two)")
+    if args.example is not None:
+        args.file = jb.example_path(args.example)
     if args.plot is not None:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     rec = jb.load_recording(args.file, args.channel, args.fs)

@@ -5,7 +5,7 @@ import pathlib
 
 import numpy as np
 
-from ._options import count, positive
+from ._options import count, integer, positive
 
 
 HELP = "Identify model parameters from a recording (particle swarm + gradient refinement)."
@@ -32,7 +32,7 @@ def add_arguments(p):
                    help="simulated seconds per evaluation (default 0.2)")
     p.add_argument("--width", type=positive, default=0.02,
                    help="spall width in rad, fixed (default 0.02)")
-    p.add_argument("--seed", type=count(0), default=0, help="PRNG seed (default 0)")
+    p.add_argument("--seed", type=integer, default=0, help="PRNG seed (default 0)")
     p.add_argument("--progress", action="store_true", help="show a progress bar")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output params.json")
 
@@ -57,6 +57,11 @@ def run(args) -> int:
         raise ValueError(f"{args.file.name}: shaft speed unknown: pass --rpm")
     geometry = jb.get_bearing(args.bearing or rec.bearing or "cwru-6205-de")
     measured = rec.signal / jb.G if rec.unit == "m/s^2" else rec.signal
+    if measured.size < 1024:
+        raise ValueError(f"{args.file.name}: {measured.size} samples; identify needs a record "
+                         "of at least 1024 (its Welch spectra use 1024-sample segments)")
+    if fs is None:
+        raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
     diagnosis = jb.diagnose(measured, fs, rpm / 60.0, geometry)
     fault = diagnosis.fault
     faults = ()

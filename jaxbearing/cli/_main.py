@@ -23,7 +23,10 @@ SUBCOMMANDS = {
 
 
 def build_parser() -> Parser:
+    from .. import __version__
+
     parser = Parser(prog="jaxbearing", description="Differentiable bearing physics in JAX.")
+    parser.add_argument("--version", action="version", version=f"jaxbearing {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
         module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
@@ -55,7 +58,7 @@ def main(argv=None) -> int:
         warnings.simplefilter("default")
         try:
             return SUBCOMMANDS[args.command].run(args)
-        except (ValueError, TypeError, OSError) as err:
+        except (ValueError, OSError) as err:  # a TypeError is a bug: traceback
             if os.environ.get("JAXBEARING_DEBUG"):  # developers: the full traceback
                 raise
             print(f"jaxbearing {args.command}: error: {_message(err)}", file=sys.stderr)

@@ -59,3 +59,11 @@ def count(minimum: int):
 
     parse.__name__ = f"integer >= {minimum}"
     return parse
+
+
+def integer(text: str) -> int:
+    """Any integer (a PRNG seed may be negative)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None

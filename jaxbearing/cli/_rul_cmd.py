@@ -6,7 +6,7 @@ import json
 import pathlib
 import warnings
 
-from ._options import count, positive
+from ._options import count, integer, positive
 
 
 HELP = "Remaining useful life from crack/damage measurements: Paris law + NumPyro NUTS."
@@ -31,7 +31,7 @@ def add_arguments(p):
     p.add_argument("--warmup", type=count(1), default=None,
                    help="warm-up draws (default: samples)")
     p.add_argument("--chains", type=count(1), default=4, help="chains (default 4)")
-    p.add_argument("--seed", type=count(0), default=0, help="PRNG seed (default 0)")
+    p.add_argument("--seed", type=integer, default=0, help="PRNG seed (default 0)")
     p.add_argument("--no-noise", action="store_true",
                    help="RUL of the noise-free predicted path (default: with measurement "
                         "noise, as the tutorial)")

@@ -5,7 +5,7 @@ import pathlib
 
 import numpy as np
 
-from ._options import count, nonnegative, positive
+from ._options import integer, nonnegative, positive
 
 
 HELP = "Simulate the accelerometer signal of a (faulty) bearing and save it as .npz."
@@ -50,7 +50,7 @@ def add_arguments(p):
                         "0-100)")
     p.add_argument("--dt-max", type=positive, default=1e-6,
                    help="largest integration step in s (default: 1e-6)")
-    p.add_argument("--seed", type=count(0), default=0,
+    p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
     p.add_argument("--plot", type=pathlib.Path, default=None,
@@ -97,6 +97,11 @@ def build_model(args):
     if identified not in (None, "outer", "inner", "ball"):
         identified = None  # "normal": no fault
     kind = args.fault or identified or "none"
+    if kind == "none":
+        given = [f"--{k}" for k in ("depth", "width") if getattr(args, k) is not None]
+        if given:
+            raise ValueError(f"{' and '.join(given)} without a fault: add --fault outer, "
+                             "inner or ball")
     # The identified fault's sizes and position are the defaults; options override them.
     sizes = {"width": DEFAULT_WIDTH.get(kind, 0.03), "depth": CWRU_EDM_DEPTH}
     if kind == identified:

@@ -6,6 +6,11 @@ Imports nothing from the other stages: a `Recording` is plain NumPy."""
 from ._auto import load_recording as load_recording
 from ._cwru import load_cwru as load_cwru, parse_cwru_name as parse_cwru_name
 from ._download import fetch_cwru as fetch_cwru
+from ._examples import (
+    EXAMPLES as EXAMPLES,
+    example_path as example_path,
+    example_recording as example_recording,
+)
 from ._femto import (
     FEMTO_FS as FEMTO_FS,
     FEMTO_LEARNING as FEMTO_LEARNING,

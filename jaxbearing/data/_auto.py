@@ -40,8 +40,11 @@ def _load_npz(path: pathlib.Path) -> Recording:
                                  f"{value:g}")
         label = {"outer": "outer_race", "inner": "inner_race", "ball": "ball",
                  "none": "normal"}.get(fault)
-        return Recording(signal, fs, rpm, "acceleration", "m/s^2", label, bearing,
-                         str(path))
+        # Measured excerpts (`example_recording`) state their label, unit and channel.
+        label = str(data["label"]) if "label" in data else label
+        unit = str(data["unit"]) if "unit" in data else "m/s^2"
+        channel = str(data["channel"]) if "channel" in data else "acceleration"
+        return Recording(signal, fs, rpm, channel, unit, label, bearing, str(path))
 
 
 def _agree(rec: Recording, fs: float | None, where: str) -> Recording:

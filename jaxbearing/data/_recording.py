@@ -60,6 +60,8 @@ def read_mat(path, **kwargs) -> dict:
         raise FileNotFoundError(f"no such file: {path}")
     try:
         return scipy.io.loadmat(path, **kwargs)
+    except MemoryError:
+        raise
     except Exception as err:  # scipy raises several types for corrupt files
         raise ValueError(f"{path}: cannot read as a MATLAB file ({err})") from None
 

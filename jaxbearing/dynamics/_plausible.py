@@ -45,9 +45,12 @@ def _outside(name, values, scale=1.0) -> str | None:
     return f"{name} {bad:g} {unit} is outside the plausible range {lo:g}-{hi:g} {unit}"
 
 
-def implausible(model, operating, fs: float | None = None, noise_std=None) -> list[str]:
+def implausible(model, operating, fs: float | None = None, noise_std=None, *,
+                states_only: bool = False) -> list[str]:
     """One message per input of a simulation outside its plausible range (`PLAUSIBLE`);
-    empty when all are plausible or not concrete."""
+    empty when all are plausible or not concrete. `states_only`: the caller reads the
+    states (`SimulationConfig(save_states=True)`), so a rate below the resonance's Nyquist
+    rate is no concern."""
     from .._checks import is_concrete
 
     notes = []
@@ -55,25 +58,31 @@ def implausible(model, operating, fs: float | None = None, noise_std=None) -> li
     turning = np.asarray(speed)[np.asarray(speed) != 0] if is_concrete(speed) else speed
     if is_concrete(speed) and (note := _outside("shaft speed", turning, 60.0)):
         notes.append(note)
-    if is_concrete(load) and (note := _outside("radial load", load)):
+    # A load profile may start at 0 N (a run-up); only one that never loads is warned.
+    peak_load = np.max(np.abs(np.asarray(load))) if is_concrete(load) else None
+    if peak_load is not None and (note := _outside("radial load", peak_load)):
         notes.append(note + ("; no ball is loaded and the record holds only noise"
-                             if np.max(np.asarray(load)) < 1.0 else ""))
+                             if peak_load < 1.0 else ""))
     if noise_std is not None and is_concrete(noise_std) and (
             note := _outside("sensor noise", noise_std)):
         notes.append(note + " (10 g buries every impact)")
     p = model.params
-    if fs is not None and all(is_concrete(getattr(p, k)) and np.ndim(getattr(p, k)) == 0
-                              for k in ("mp", "mr", "kp", "kr")):
+    scalars = all(is_concrete(getattr(p, k)) and np.ndim(getattr(p, k)) == 0
+                  for k in ("mp", "mr", "kp", "kr"))
+    if fs is not None and not states_only and scalars:
         resonance = float(np.max(model.linear_modes_hz()["pedestal_resonator_y"][1]))
         if fs < 2 * resonance:
             notes.append(
-                f"sampling rate {fs:g} Hz is below twice the resonance ({resonance:.0f} Hz, "
-                f"Nyquist {fs / 2:g} Hz): the record holds no impact ringing; use fs >= "
-                f"{math.ceil(2 * resonance):g} Hz for envelope analysis")
+                f"sampling rate {fs:g} Hz is below twice the model's resonance "
+                f"({resonance:.0f} Hz; Nyquist {fs / 2:g} Hz): the record holds no impact "
+                f"ringing, only the low-frequency response; for envelope analysis use fs >= "
+                f"{math.ceil(2 * resonance):g} Hz, or move the resonance (kr, mr) below "
+                f"{fs / 2:g} Hz")
     return notes
 
 
-def warn_implausible(model, operating, fs=None, noise_std=None, *, stacklevel: int = 3):
+def warn_implausible(model, operating, fs=None, noise_std=None, *, states_only=False,
+                     stacklevel: int = 3):
     """Emit one `ImplausibleInputWarning` per message of `implausible`."""
-    for note in implausible(model, operating, fs, noise_std):
+    for note in implausible(model, operating, fs, noise_std, states_only=states_only):
         warnings.warn(note, ImplausibleInputWarning, stacklevel=stacklevel)

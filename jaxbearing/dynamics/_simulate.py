@@ -157,7 +157,7 @@ def simulate(
     _validate(model, operating, duration, fs, config, band)
     check_key("key", key)
     check_nonnegative("noise_std", noise_std)
-    warn_implausible(model, operating, fs, noise_std)
+    warn_implausible(model, operating, fs, noise_std, states_only=config.save_states)
     if y0 is not None:
         y0 = jnp.asarray(y0, dtype=float)
         if y0.shape != (10,):

@@ -21,7 +21,8 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
     damage size at failure.
 
     Without `noise`, $N_{EOL}$ is the exact threshold crossing of the noise-free path
-    (`paris_cycles_to`). With `noise` (the tutorial's choice), each sample's predicted
+    (`paris_cycles_to`), and 0 for a sample whose path has passed `threshold` already.
+    With `noise` (the tutorial's choice), each sample's predicted
     path on a grid of `step` cycles is perturbed by its own lognormal measurement noise
     and $N_{EOL}$ is its first crossing (linear interpolation); `horizon` bounds the grid
     (default: 3x the noise-free RUL's 99th percentile). Paths that never cross within it
@@ -52,13 +53,9 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
     if m.ndim != 1 or m.size == 0:
         raise ValueError(f"samples must be 1-D and non-empty, got shape {m.shape}")
     c = jnp.exp(log_c)
-    now = paris_crack(jnp.asarray(float(current_cycle)), m, c, dsigma, a0)
-    if observe is None and float(jnp.nanmedian(now)) >= threshold:
-        raise ValueError(f"threshold {threshold:g} is at or below the damage the posterior "
-                         f"predicts now (median {float(jnp.nanmedian(now)):g} at cycle "
-                         f"{current_cycle:g}): the unit has failed already")
     eol = paris_cycles_to(threshold, m, c, dsigma, a0)
-    exact = np.asarray(eol - current_cycle)
+    # A sample whose path passed the threshold before now has failed: RUL 0.
+    exact = np.maximum(np.asarray(eol - current_cycle), 0.0)
     if not noise:
         return exact
     if key is None:
@@ -101,14 +98,26 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
 
 
 def percentiles(values, qs=(5, 50, 95)) -> dict[str, float]:
-    """Percentiles keyed by their number as a string (`"5"`, `"50"`, `"95"`)."""
+    """Percentiles keyed by their number as a string (`"5"`, `"50"`, `"95"`). `inf` (a
+    path that never fails within the horizon) counts as the largest value; NaN or no
+    values at all are a `ValueError`."""
     values = np.asarray(values, dtype=float).ravel()
     if values.size == 0:
         raise ValueError("no values to take percentiles of (empty)")
-    if not np.all(np.isfinite(values)):
-        raise ValueError(f"{int(np.sum(~np.isfinite(values)))} of {values.size} values are "
-                         "NaN or inf: drop or cap them first")
-    return {str(q): float(np.percentile(values, q)) for q in qs}
+    if np.any(np.isnan(values)):
+        raise ValueError(f"{int(np.sum(np.isnan(values)))} of {values.size} values are NaN")
+    if np.any(values == -np.inf):
+        raise ValueError("values contain -inf")
+    finite = values[np.isfinite(values)]
+    top = float(finite.max()) if finite.size else 0.0
+    # np.percentile interpolates inf - inf into NaN: stand inf in by a huge finite value,
+    # then any percentile above the largest finite value lies (partly) in the inf tail.
+    stand_in = np.where(np.isinf(values), 1e300, values)
+    out = {}
+    for q in qs:
+        v = float(np.percentile(stand_in, q))
+        out[str(q)] = np.inf if v > top else v
+    return out
 
 
 def relative_accuracy(true_rul: float, predicted_rul: float) -> float:

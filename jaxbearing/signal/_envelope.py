@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Complex, Float
 
-from .._checks import is_concrete
+from .._checks import is_concrete, show
 from ._filters import band_gain, check_spectrum_args
 
 
@@ -41,7 +41,7 @@ def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz
     **Returns:** `(freqs, amplitude)`: frequencies in Hz (NumPy) and amplitudes in the
     units of the envelope (or its square), with the same leading axes as `x`.
     """
-    check_spectrum_args(x, fs, band)
+    check_spectrum_args(x, fs, band, min_length=3)  # a Hann window of 2 is all zeros
     env = envelope(x, fs, band, edge_hz)
     env = env**2 if squared else env
     env = env - jnp.mean(env, axis=-1, keepdims=True)
@@ -79,11 +79,12 @@ def _check_in_spectrum(freqs, lo, hi):
         raise ValueError(f"freqs must be a 1-D grid of at least 3 frequencies, got shape "
                          f"{freqs.shape}")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)):
-        raise ValueError(f"band ({lo}, {hi}) Hz must be finite with lo <= hi")
+        raise ValueError(f"band ({show(lo)}, {show(hi)}) Hz must be finite with lo <= hi")
     inside = (freqs[None, :] >= np.atleast_1d(lo)[:, None]) & (
         freqs[None, :] <= np.atleast_1d(hi)[:, None])
     if not np.all(inside.any(axis=-1)):
-        raise ValueError(f"no spectral line between {lo} and {hi} Hz: the spectrum covers "
+        raise ValueError(f"no spectral line between {show(lo)} and {show(hi)} Hz: the "
+                         f"spectrum covers "
                          f"{freqs[0]:g}-{freqs[-1]:g} Hz in steps of {freqs[1] - freqs[0]:g} Hz")
 
 

@@ -9,13 +9,21 @@ from .._checks import is_concrete
 
 
 def _check(x, *, moments: bool = False):
-    """At least two samples; for the standardised moments, not constant (where
-    concrete: inside `jit` a constant record gives NaN)."""
+    """At least two finite samples; for the standardised moments, not constant (checked
+    where concrete; inside `jit` NaN in gives NaN out, and a constant record gives NaN)."""
     n = np.shape(x)[-1] if np.ndim(x) else 0
     if n < 2:
         raise ValueError(f"a time feature needs at least 2 samples, got {n}")
-    if moments and is_concrete(x) and np.any(np.ptp(np.asarray(x, dtype=float), axis=-1) == 0):
-        raise ValueError("signal is constant: its kurtosis and skewness are undefined")
+    if is_concrete(x):
+        arr = np.asarray(x, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("signal contains NaN or inf")
+        flat = np.ptp(arr, axis=-1) == 0
+        if moments and np.any(flat):
+            where = ("" if arr.ndim == 1 else
+                     f" (batch rows {np.argwhere(flat).tolist()[:5]}; drop them)")
+            raise ValueError(f"signal is constant{where}: its kurtosis and skewness are "
+                             "undefined")
 
 
 def rms(x: Float[Array, "... n"]) -> Float[Array, "..."]:

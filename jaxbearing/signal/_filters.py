@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from .._checks import check_band, is_concrete
+from .._checks import check_band, is_concrete, show
 
 
 def check_spectrum_args(x, fs, band=None, *, min_length: int = 2):
@@ -24,9 +24,11 @@ def check_spectrum_args(x, fs, band=None, *, min_length: int = 2):
     if is_concrete(fs):
         f = float(fs)
         if not (np.isfinite(f) and f > 0):
-            raise ValueError(f"sampling rate fs must be a positive number, got {fs!r}")
+            raise ValueError(f"sampling rate fs must be a positive number, got {show(fs)}")
     if band is not None and all(is_concrete(b) for b in band) and is_concrete(fs):
         check_band("band", band, float(fs))
+    if is_concrete(x) and not np.all(np.isfinite(np.asarray(x))):
+        raise ValueError("signal contains NaN or inf")
 
 
 def band_gain(freqs, lo, hi, edge_hz: float = 0.0):

@@ -14,6 +14,8 @@ vectorised, and the whole map is jittable and batchable over signals of one leng
     Mechanical Systems and Signal Processing 21 (2007) 108-124.
 """
 
+import operator
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -53,8 +55,13 @@ def _layout(n, fs, max_level):
 
 
 def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
-    if isinstance(max_level, bool) or not isinstance(max_level, int) or max_level < 0:
+    try:
+        level = operator.index(max_level)  # int or numpy integer, not 2.0 or True
+    except TypeError:
+        level = -1
+    if isinstance(max_level, bool) or level < 0:
         raise ValueError(f"max_level must be an integer >= 0, got {max_level!r}")
+    max_level = level
     check_spectrum_args(x, fs)
     for name, value in (("min_bandwidth", min_bandwidth), ("fmin", fmin), ("fmax", fmax)):
         if value is not None:
@@ -69,6 +76,7 @@ def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
             raise ValueError("signal contains NaN or inf")
         if np.any(np.std(arr, axis=-1) == 0):
             raise ValueError("signal is constant: its spectral kurtosis is undefined")
+    return max_level
 
 
 def kurtogram(
@@ -86,7 +94,7 @@ def kurtogram(
     (default `fmax` = Nyquist), are computed but not eligible for `best_*`. Needs at
     least `12 * 2**max_level` samples (two bins per band), finite and not constant.
     """
-    _validate(x, fs, max_level, min_bandwidth, fmin, fmax)
+    max_level = _validate(x, fs, max_level, min_bandwidth, fmin, fmax)
     n = x.shape[-1]
     fmax = fs / 2 if fmax is None else fmax
     spectrum = jnp.fft.fft(x - jnp.mean(x, axis=-1, keepdims=True), axis=-1)

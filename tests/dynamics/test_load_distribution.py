@@ -117,8 +117,6 @@ def test_theory_helper_is_right():
         assert j_r(epsilon) == pytest.approx(value, abs=1e-4)
 
 
-# A low fs on purpose: the test reads states, not the ringing the warning is about.
-@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_load_ramp_passes_through_the_balls(getkey):
     # A slow load ramp 500 -> 2000 N (quasi-static against the loaded bearing's lowest
     # mode, ~700 Hz): at every instant the balls carry W(t); only the dynamic part (the
@@ -146,8 +144,6 @@ def test_load_ramp_passes_through_the_balls(getkey):
     assert np.all(np.abs(ratio[1800:] - 1) < 1e-3)
 
 
-# A low fs on purpose: the test reads states, not the ringing the warning is about.
-@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_fast_load_change_is_not_amplified(getkey):
     # A 100 N step in 0.1 ms at 1 kN. The support point follows the load averaged over
     # 10 ms, so the step is shared with the support at first and passes to the balls over

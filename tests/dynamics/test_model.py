@@ -45,8 +45,6 @@ def test_energy_is_conserved_without_damping_at_zero_speed(getkey):
     assert float(jnp.min(sig.states[:, 1])) < -1e-5
 
 
-# A low fs on purpose: the test reads states, not the ringing the warning is about.
-@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_damped_system_settles_to_the_static_equilibrium(getkey):
     model = jb.BearingModel.default(CWRU, slip=0.0)  # the root solve uses nominal angles
     operating = jb.OperatingConditions.constant(0.0, 1000.0)

@@ -1,0 +1,32 @@
+"""Real measured excerpts shipped inside the package, so that the main jobs and the
+notebooks run on a fresh install with no data set around (`examples/README.md` gives
+their provenance and checksums). The full records come with `fetch_cwru`."""
+
+import pathlib
+
+from ._recording import Recording
+
+
+EXAMPLES_DIR = pathlib.Path(__file__).parent / "examples"
+EXAMPLES = {
+    "inner": "cwru_inner.npz",
+    "outer": "cwru_outer.npz",
+    "ball": "cwru_ball.npz",
+    "normal": "cwru_normal.npz",
+}
+
+
+def example_path(name: str) -> pathlib.Path:
+    """Path of the shipped excerpt `name` (one of `EXAMPLES`)."""
+    if name not in EXAMPLES:
+        raise ValueError(f"no example {name!r}; examples: {', '.join(EXAMPLES)}")
+    return EXAMPLES_DIR / EXAMPLES[name]
+
+
+def example_recording(name: str) -> Recording:
+    """A shipped excerpt of a real CWRU record, drive-end channel, in g: `"inner"`
+    (IR007, 0 hp), `"outer"` (OR007@6, 0 hp), `"ball"` (B021, 0 hp), 2 s at 12 kHz each,
+    and `"normal"` (the normal baseline, 0 hp), 1 s at 48 kHz."""
+    from ._auto import load_recording
+
+    return load_recording(example_path(name))
