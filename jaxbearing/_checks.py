@@ -18,6 +18,8 @@ def is_concrete(x) -> bool:
 def show(x) -> str:
     """A value as a user wrote it: `-1000` for a scalar of any array type, `[1, 2]` for a
     short vector; never `Array([...], dtype=float64)`."""
+    if x is None or isinstance(x, str):
+        return repr(x)
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
@@ -31,6 +33,8 @@ def show(x) -> str:
 def _values(name: str, x) -> np.ndarray | None:
     if not is_concrete(x):
         return None
+    if x is None or isinstance(x, str | bytes):
+        raise TypeError(f"{name} must be a number, got {x!r}")
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError):

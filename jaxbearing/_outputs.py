@@ -18,13 +18,21 @@ import tempfile
 
 def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
                    what: str = "output") -> pathlib.Path:
-    """Check that `path` can be written: the suffix is one of `suffixes`, it is not a
-    folder, its folder exists (it is created) and accepts a new file. Returns the path."""
+    """Check that `path` can be written: the name is not empty, its suffix is one of
+    `suffixes`, it is not a folder, no folder above it is a file, and its folder accepts a
+    new file (folders missing are created for the check and removed again; the write
+    creates them). Returns the path."""
+    if str(path).strip() in ("", "."):  # argparse turns "" into Path(".")
+        raise ValueError(f"{what} is empty: give a file name")
     path = pathlib.Path(path)
     if suffixes is not None and path.suffix.lower() not in suffixes:
         raise ValueError(f"{what} {path} must end in {' or '.join(suffixes)}")
     if path.is_dir():
         raise ValueError(f"{what} {path} is a folder, not a file name")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ValueError(f"{what} {path}: {parent} is a file, not a folder")
+    missing = [p for p in path.parents if not p.exists()]
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.",
@@ -33,6 +41,10 @@ def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
     except OSError as err:
         reason = err.strerror or str(err)
         raise ValueError(f"{what} {path}: cannot write there ({reason})") from None
+    finally:
+        for folder in missing:  # deepest first: leave no empty folder behind
+            with contextlib.suppress(OSError):
+                folder.rmdir()
     return path
 
 

@@ -331,7 +331,7 @@ def test_outputs_are_checked_before_computing_and_folders_made(capsys, tmp_path)
     blocker.write_text("")
     assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--duration", "0.01", "--out",
                                    tmp_path / "v" / "s.npz", "--plot", blocker / "s.png"],
-                          "--plot", "cannot write there")
+                          "--plot", "is a file, not a folder")
     assert not (tmp_path / "v" / "s.npz").exists()
 
 
@@ -339,7 +339,7 @@ def test_identify_unwritable_out_fails_before_computing(files, capsys):
     blocker = files / "file"
     blocker.write_text("")
     assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
-                                   "--out", blocker / "p.json"], "cannot write there")
+                                   "--out", blocker / "p.json"], "is a file, not a folder")
 
 
 def test_atomic_write_keeps_the_usual_file_mode(tmp_path):
@@ -394,3 +394,111 @@ def test_contact_forces_without_slip_table_means_no_slip():
     assert float(fy2) == pytest.approx(float(fy), rel=1e-12)
     with pytest.raises(TypeError, match="slip must be a SlipTable or None"):
         model.contact_forces(0.0, q, operating, 0.02)
+
+
+# --- found by a new user's trial ------------------------------------------------------------
+
+
+def test_params_with_an_unknown_fault_kind_or_a_text_position(capsys, tmp_path):
+    for fault, phrase in (({"kind": "banana"}, "fault kind 'banana'"),
+                          ({"kind": "outer_race", "position": "x"},
+                           "spall position must be a number")):
+        params = tmp_path / "p.json"
+        params.write_text(json.dumps({"parameters": {}, "fault": fault}))
+        assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--params", params,
+                                       "--out", tmp_path / "s.npz"], phrase)
+
+
+@pytest.mark.parametrize("extra", [["--duration", "1e9"], ["--dt-max", "1e-12"]])
+def test_runs_too_large_are_refused_before_they_start(capsys, tmp_path, extra):
+    assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--duration", "0.01", *extra,
+                                   "--out", tmp_path / "s.npz"], "integration steps",
+                          "the limit is")
+
+
+@pytest.mark.parametrize("argv, phrase", [
+    (["--seed", "99999999999999999999"], "argument --seed: must fit in 64 bits"),
+    (["--rpm", "1_797"], "argument --rpm: not a number"),
+    (["--dep", "1e-5"], "unrecognized arguments: --dep"),
+    (["--duration", "0.01", "--bogus"], "jaxbearing simulate: error: unrecognized arguments"),
+])
+def test_odd_command_lines(capsys, tmp_path, argv, phrase):
+    base = {"--rpm": "1797", "--out": str(tmp_path / "s.npz")}
+    extra = [a for k, v in base.items() if k not in argv for a in (k, v)]
+    assert_one_line_error(capsys, ["simulate", *argv, *extra], phrase)
+
+
+def test_empty_output_name_and_no_leftover_folder(capsys, tmp_path, files):
+    assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--out", ""], "--out is empty")
+    # A refused run leaves no folder it made for its outputs.
+    assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
+                                   "--duration", "0.02", "--out", tmp_path / "new" / "p.json"],
+                          "--duration 0.02 s is 240 samples", ">= 0.0853 s")
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_folder_as_the_recording(capsys, tmp_path):
+    assert_one_line_error(capsys, ["diagnose", tmp_path], "is a folder, not a recording file")
+
+
+def test_csv_with_a_ragged_row_or_no_final_line_end(capsys, tmp_path):
+    rows = "\n".join(f"{c},{a:.5f}" for c, a in TUTORIAL_ROWS)
+    ragged = tmp_path / "ragged.csv"
+    ragged.write_text("cycles,crack_m\n" + rows.replace("\n100,", "\n100,0.0101,5\n100,", 1)
+                      + "\n")
+    assert_one_line_error(capsys, ["rul", "--csv", ragged, "--threshold", "0.05"],
+                          "line 3: not the 2 fields of the header")
+    cut = tmp_path / "cut.csv"
+    cut.write_text("cycles,crack_m\n" + rows)  # no final newline
+    from jaxbearing.cli._rul_cmd import read_columns
+
+    with pytest.warns(UserWarning, match="the last line has no line end"):
+        read_columns(cut, "cycles", "crack_m")
+
+
+def test_api_type_errors_are_clear():
+    x = list(np.random.default_rng(0).normal(size=1000))
+    f, a = jb.envelope_spectrum(x, 12_000.0)  # a list is an array
+    assert a.shape == (501,)
+    with pytest.raises(TypeError, match="sampling rate fs must be a number"):
+        jb.envelope_spectrum(x, "12000")
+    with pytest.raises(ValueError, match="band must be two numbers"):
+        jb.envelope_spectrum(x, 12_000.0, band=2000)
+    with pytest.raises(TypeError, match="signal must be an array of numbers"):
+        jb.envelope_spectrum("abc", 12_000.0)
+    with pytest.raises(TypeError, match=r"shaft speed \(Hz\) must be a number, got '30'"):
+        CWRU.bpfo("30")
+    with pytest.raises(TypeError, match="got NoneType None"):
+        jb.simulate(jb.BearingModel.default(CWRU), jb.OperatingConditions.from_rpm(1797.0),
+                    duration=0.01, fs=48_000.0, key=None)
+    with pytest.raises(ValueError, match="fmax = 9000 Hz is above the Nyquist"):
+        jb.kurtogram(np.asarray(x * 10), 12_000.0, max_level=3, fmax=9000.0)
+
+
+def test_swarm_settings_and_an_all_nan_objective():
+    for kwargs, phrase in (({"inertia_start": np.nan}, "inertia_start must be a finite"),
+                           ({"social": -5.0}, "social must be a finite number >= 0"),
+                           ({"n_particles": 2.5}, "n_particles must be an integer")):
+        with pytest.raises(ValueError, match=phrase):
+            jb.ParticleSwarm(**kwargs)
+    with pytest.warns(RuntimeWarning, match="evaluations was NaN or inf"):
+        jb.run_pso(_nan_objective, np.zeros(2), np.ones(2), key=jax.random.key(0),
+                   n_iterations=1, swarm=jb.ParticleSwarm(n_particles=4))
+
+
+def _nan_objective(x):
+    return jax.numpy.nan * x[0]
+
+
+def test_rul_samples_bad_grid_or_ragged_samples():
+    with pytest.raises(ValueError, match="max_grid must be an integer >= 2"):
+        jb.rul_samples(_posterior(), 1500.0, 0.05, 75.0, key=jax.random.key(0), max_grid=0)
+    ragged = _posterior() | {"s": np.full(10, 0.01)}
+    with pytest.raises(ValueError, match="samples must all have one shape"):
+        jb.rul_samples(ragged, 1500.0, 0.05, 75.0, key=jax.random.key(0))
+
+
+def test_diagnose_warns_on_an_implausible_speed():
+    x = np.random.default_rng(3).normal(size=48_000)
+    with pytest.warns(jb.ImplausibleInputWarning, match="shaft speed 30 rpm"):
+        jb.diagnose(x, 12_000.0, 0.5, CWRU)

@@ -6,7 +6,8 @@ import pathlib
 from ._options import positive
 
 
-HELP = "Diagnose a recording (CWRU/Paderborn/Ottawa .mat, FEMTO .csv, simulated .npz)."
+HELP = ("Diagnose a recording (CWRU/Paderborn .mat, a simulated .npz; FEMTO .csv snapshots "
+        "load but are 0.1 s long, and diagnose needs at least 0.4 s).")
 
 
 def add_arguments(p):

@@ -62,6 +62,10 @@ def run(args) -> int:
                          "of at least 1024 (its Welch spectra use 1024-sample segments)")
     if fs is None:
         raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
+    if args.duration * fs < 1024:
+        raise ValueError(f"--duration {args.duration:g} s is {args.duration * fs:.0f} samples "
+                         f"at {fs:g} Hz; identify needs at least 1024 (--duration >= "
+                         f"{1024 / fs:.3g} s)")
     diagnosis = jb.diagnose(measured, fs, rpm / 60.0, geometry)
     fault = diagnosis.fault
     faults = ()

@@ -34,6 +34,9 @@ def build_parser() -> Parser:
 
 
 def _message(err: BaseException) -> str:
+    if isinstance(err, MemoryError) or "RESOURCE_EXHAUSTED" in str(err):
+        return ("out of memory: the run is too large for this machine (shorter --duration, "
+                "fewer --samples/--chains or --particles)")
     if isinstance(err, OSError) and err.strerror:  # "[Errno 2] ..." -> "x.json: No such file"
         where = f"{err.filename}: " if err.filename else ""
         return f"{where}{err.strerror.lower()}"
@@ -43,9 +46,13 @@ def _message(err: BaseException) -> str:
 def main(argv=None) -> int:
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
     except SystemExit as done:  # --help (0) or a refused option (2): return, not raise
         return done.code
+    if extra:
+        print(f"jaxbearing {args.command}: error: unrecognized arguments: {' '.join(extra)}",
+              file=sys.stderr)
+        return 2
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -58,8 +65,12 @@ def main(argv=None) -> int:
         warnings.simplefilter("default")
         try:
             return SUBCOMMANDS[args.command].run(args)
-        except (ValueError, OSError) as err:  # a TypeError is a bug: traceback
+        except (ValueError, TypeError, OSError, MemoryError, jax.errors.JaxRuntimeError) as err:
             if os.environ.get("JAXBEARING_DEBUG"):  # developers: the full traceback
                 raise
             print(f"jaxbearing {args.command}: error: {_message(err)}", file=sys.stderr)
             return 2
+        except KeyboardInterrupt:
+            print(f"jaxbearing {args.command}: interrupted (no output was left half-written)",
+                  file=sys.stderr)
+            return 130

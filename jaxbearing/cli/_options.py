@@ -11,6 +11,7 @@ class Parser(argparse.ArgumentParser):
     read as values, not options (argparse's default only knows `-1` and `-1.5`)."""
 
     def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)  # --dep is not --depth
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = re.compile(
             r"^-(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?$|^-(?:inf|nan)$", re.IGNORECASE)
@@ -20,6 +21,8 @@ class Parser(argparse.ArgumentParser):
 
 
 def _number(text: str) -> float:
+    if "_" in text:  # float() reads 1_797 as 1797: a typo more likely than a wish
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}")
     try:
         value = float(text)
     except ValueError:
@@ -62,8 +65,11 @@ def count(minimum: int):
 
 
 def integer(text: str) -> int:
-    """Any integer (a PRNG seed may be negative)."""
+    """An integer in the 64-bit range (a PRNG seed may be negative)."""
     try:
-        return int(text)
+        value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if not -(2**63) <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"must fit in 64 bits, got {text}")
+    return value

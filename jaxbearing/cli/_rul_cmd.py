@@ -4,6 +4,7 @@ import csv
 import io
 import json
 import pathlib
+import sys
 import warnings
 
 from ._options import count, integer, positive
@@ -42,6 +43,9 @@ def read_columns(path: pathlib.Path, x_col: str, y_col: str):
     from ..data._recording import read_text
 
     text = read_text(path)
+    if not text.endswith("\n"):
+        warnings.warn(f"{path.name}: the last line has no line end: a truncated file? Its last "
+                      "row is used as it stands", stacklevel=2)
     with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
         fields = reader.fieldnames or []
@@ -50,6 +54,9 @@ def read_columns(path: pathlib.Path, x_col: str, y_col: str):
                 raise ValueError(f"{path.name}: no column {col!r} (columns: {', '.join(fields)})")
         xs, ys = [], []
         for i, row in enumerate(reader, start=2):
+            if None in row or None in row.values():
+                raise ValueError(f"{path.name}, line {i}: not the {len(fields)} fields of the "
+                                 f"header ({', '.join(fields)})")
             try:
                 xs.append(float(row[x_col]))
                 ys.append(float(row[y_col]))
@@ -89,9 +96,10 @@ def run(args) -> int:
                          noise=not args.no_noise)
     finite = rul[np.isfinite(rul)]
     if finite.size == 0:
-        raise ValueError("no posterior path reaches the threshold within the horizon "
-                         f"({MAX_GRID} grid steps): the data show almost no "
-                         "growth; check --threshold and the columns")
+        raise ValueError(f"no posterior path reaches --threshold {args.threshold:g} within "
+                         f"{MAX_GRID} cycles of cycle {now:g}: the threshold lies far beyond "
+                         f"the measured growth (last measurement {crack[-1]:g}), or the data "
+                         "show almost none")
     out = {
         "rul_percentiles": jb.percentiles(finite),
         "rul_mean": float(np.mean(finite)),
@@ -116,6 +124,6 @@ def run(args) -> int:
         print(f"RUL at cycle {now:g}: median {p['50']:.0f} cycles (90 % interval "
               f"{p['5']:.0f}-{p['95']:.0f}); r_hat max {out['diagnostics']['max_r_hat']:.3f}, "
               f"{post.divergences} divergences")
-        for note in post.warnings:
-            print(f"warning: {note}")
+    for note in post.warnings:  # on stderr, as every warning of the tools
+        print(f"jaxbearing rul: warning: {note}", file=sys.stderr)
     return 0

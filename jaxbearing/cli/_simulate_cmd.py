@@ -94,8 +94,11 @@ def build_model(args):
     # `identify` names the fault as diagnosis does ("outer_race"); accept both spellings.
     identified = {"outer_race": "outer", "inner_race": "inner"}.get(
         fault_in.get("kind"), fault_in.get("kind"))
+    if identified == "normal":
+        identified = None  # no fault
     if identified not in (None, "outer", "inner", "ball"):
-        identified = None  # "normal": no fault
+        raise ValueError(f"--params {args.params}: fault kind {fault_in.get('kind')!r} is not "
+                         "one of outer_race, inner_race, ball, normal")
     kind = args.fault or identified or "none"
     if kind == "none":
         given = [f"--{k}" for k in ("depth", "width") if getattr(args, k) is not None]

@@ -59,6 +59,8 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
     """Load a CWRU, Paderborn or Ottawa `.mat`, a FEMTO `acc_*.csv` or a `jaxbearing
     simulate` `.npz`, recognised by extension and content."""
     path = pathlib.Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a recording file")
     if not path.is_file():
         raise FileNotFoundError(f"no such file: {path}")
     suffix = path.suffix.lower()

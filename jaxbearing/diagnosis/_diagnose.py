@@ -23,6 +23,7 @@ Pipeline, with one set of settings for every record (`DiagnosisSettings`):
 
 import dataclasses
 import math
+import warnings
 
 import equinox as eqx
 import jax
@@ -30,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..dynamics._geometry import BearingGeometry
+from ..dynamics._plausible import PLAUSIBLE, ImplausibleInputWarning
 from ..signal._cepstrum import prewhiten
 from ..signal._envelope import envelope_spectrum, parabolic_shift
 from ..signal._kurtogram import kurtogram
@@ -163,6 +165,14 @@ def _check_lines(fs, n, shaft_hz, geometry, settings):
             f"bins ({df:.3g} Hz each) of 0 Hz: record longer, or check the shaft speed")
 
 
+def _warn_speed(shaft_hz):
+    lo, hi, _ = PLAUSIBLE["shaft speed"]
+    if not lo <= shaft_hz * 60 <= hi:
+        warnings.warn(f"shaft speed {shaft_hz * 60:g} rpm is outside the plausible range "
+                      f"{lo:g}-{hi:g} rpm (rpm, not Hz?)", ImplausibleInputWarning,
+                      stacklevel=3)
+
+
 def _validate(x, fs, shaft_hz, settings):
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
@@ -212,6 +222,7 @@ def diagnose(
     geometry = as_geometry(geometry)
     _validate(x, float(fs), float(shaft_hz), settings)
     _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
+    _warn_speed(float(shaft_hz))
     orders, side_orders = family_lines(geometry)
     out = _diagnose_core(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, side_orders,
                          float(fs), settings)

@@ -62,7 +62,9 @@ def implausible(model, operating, fs: float | None = None, noise_std=None, *,
     peak_load = np.max(np.abs(np.asarray(load))) if is_concrete(load) else None
     if peak_load is not None and (note := _outside("radial load", peak_load)):
         notes.append(note + ("; no ball is loaded and the record holds only noise"
-                             if peak_load < 1.0 else ""))
+                             if peak_load == 0 else
+                             "; the balls are barely loaded and the shaft rattles in the "
+                             "clearance" if peak_load < 1.0 else ""))
     if noise_std is not None and is_concrete(noise_std) and (
             note := _outside("sensor noise", noise_std)):
         notes.append(note + " (10 g buries every impact)")

@@ -72,6 +72,7 @@ def _highest_mode_rad_s(model: BearingModel, xp=jnp):
 
 STABLE_STEP = 0.8  # largest omega * dt accepted (Tsit5 is stable to ~3 on the imaginary axis)
 RUNAWAY_M = 0.1  # a displacement beyond this is no bearing motion
+MAX_STEPS = 1e8  # integration steps of one simulation (their record: 0.8 GB of float64)
 
 
 def _validate(model, operating, duration, fs, config, band) -> None:
@@ -86,6 +87,13 @@ def _validate(model, operating, duration, fs, config, band) -> None:
             raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     if round(duration * fs) < 16:
         raise ValueError(f"duration * fs = {duration * fs:g} samples; need at least 16")
+    steps = duration / config.dt_max
+    if steps > MAX_STEPS:
+        raise ValueError(
+            f"{duration:g} s at a step of at most {config.dt_max:g} s is {steps:.3g} "
+            f"integration steps, each recorded before decimation ({8 * steps / 2**30:.3g} "
+            f"GiB); the limit is {MAX_STEPS:.0e} (simulate shorter pieces, or a larger "
+            "SimulationConfig.dt_max)")
     if band is not None:
         lo, hi = check_band("band", band)
         if hi > fs / 2:

@@ -133,6 +133,9 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
     if target_hz >= fs / 2:
         raise ValueError(f"target_hz = {target_hz:g} Hz is above the Nyquist frequency "
                          f"{fs / 2:g} Hz")
+    if duration * fs < nperseg:
+        raise ValueError(f"duration {duration:g} s is {duration * fs:.0f} samples at {fs:g} Hz; "
+                         f"the simulated record needs at least nperseg = {nperseg}")
     measured = np.asarray(measured, dtype=float)
     if measured.ndim != 1 or measured.size < nperseg:
         raise ValueError(f"measured must be 1-D with at least nperseg = {nperseg} samples, "

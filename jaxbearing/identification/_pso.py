@@ -12,6 +12,9 @@ Personal and global bests are seeded from the initial population. evosax's PSO i
 reported not to do this (peers.md).
 """
 
+import math
+import warnings
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -47,8 +50,13 @@ class ParticleSwarm(eqx.Module):
     vmax_fraction: float = eqx.field(static=True, default=0.06)
 
     def __check_init__(self):
-        if self.n_particles < 2:
-            raise ValueError(f"n_particles must be >= 2, got {self.n_particles}")
+        n = self.n_particles
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
+            raise ValueError(f"n_particles must be an integer >= 2, got {n!r}")
+        for name in ("inertia_start", "inertia_end", "cognitive", "social"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if not 0 < self.vmax_fraction <= 1:
             raise ValueError(f"vmax_fraction must lie in (0, 1], got {self.vmax_fraction}")
 
@@ -107,7 +115,7 @@ class SwarmSolution(eqx.Module):
 def _check_bounds(lower, upper, log_scale):
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
-    if lower.ndim != 1 or lower.shape != upper.shape:
+    if lower.ndim != 1 or lower.shape != upper.shape or lower.size == 0:
         raise ValueError(f"bounds must be 1-D of one length, got {lower.shape}, {upper.shape}")
     if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
         raise ValueError("bounds must be finite (NaN or inf found)")
@@ -185,6 +193,8 @@ def run_pso(
     lower, upper, log = _check_bounds(lower, upper, log_scale)
     if n_iterations < 0 or chunk < 1:
         raise ValueError("n_iterations must be >= 0 and chunk >= 1")
+    if tolerance is not None and not math.isfinite(tolerance):
+        raise ValueError(f"tolerance must be a finite number, got {tolerance!r}")
     to_u, _ = _transforms(log)
     lo_u, hi_u = to_u(jnp.asarray(lower)), to_u(jnp.asarray(upper))
     log_j = jnp.asarray(log)
@@ -214,6 +224,10 @@ def run_pso(
     if bar is not None:
         bar.close()
     i = jnp.argmin(state.best_f)
+    if float(state.best_f[i]) >= PENALTY:
+        warnings.warn(f"every one of the {int(state.evaluations)} evaluations was NaN or inf "
+                      "(scored as the penalty): the returned point is meaningless",
+                      RuntimeWarning, stacklevel=2)
     _, to_x = _transforms(log)
     return SwarmSolution(to_x(state.best_u[i]), state.best_f[i], np.asarray(hist_best),
                          np.asarray(hist_mean), int(state.evaluations), state)

@@ -12,6 +12,8 @@ def analytic_signal(x: Float[Array, "... n"], fs: float = 1.0, band=None, edge_h
                     ) -> Complex[Array, "... n"]:
     """Analytic signal of `x` (mean removed), optionally restricted to `band` = (lo, hi)
     Hz. Without a band it equals `scipy.signal.hilbert(x - mean)`."""
+    check_spectrum_args(x, fs, band)
+    x = jnp.asarray(x)
     n = x.shape[-1]
     x = x - jnp.mean(x, axis=-1, keepdims=True)
     spectrum = jnp.fft.fft(x, axis=-1)
@@ -42,6 +44,7 @@ def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz
     units of the envelope (or its square), with the same leading axes as `x`.
     """
     check_spectrum_args(x, fs, band, min_length=3)  # a Hann window of 2 is all zeros
+    x = jnp.asarray(x)
     env = envelope(x, fs, band, edge_hz)
     env = env**2 if squared else env
     env = env - jnp.mean(env, axis=-1, keepdims=True)

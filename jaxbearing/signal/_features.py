@@ -11,6 +11,8 @@ from .._checks import is_concrete
 def _check(x, *, moments: bool = False):
     """At least two finite samples; for the standardised moments, not constant (checked
     where concrete; inside `jit` NaN in gives NaN out, and a constant record gives NaN)."""
+    if isinstance(x, str | bytes):
+        raise TypeError(f"signal must be an array of numbers, got {type(x).__name__}")
     n = np.shape(x)[-1] if np.ndim(x) else 0
     if n < 2:
         raise ValueError(f"a time feature needs at least 2 samples, got {n}")

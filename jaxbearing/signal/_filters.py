@@ -17,16 +17,28 @@ def check_spectrum_args(x, fs, band=None, *, min_length: int = 2):
     """Validate what every spectral function takes: at least `min_length` samples on the
     last axis, a positive finite `fs`, and a band `(lo, hi)` with `0 <= lo < hi <= fs/2`.
     Traced values (inside `jit`) are not checked."""
+    if isinstance(x, str | bytes) or (is_concrete(x) and not np.issubdtype(
+            np.asarray(x).dtype, np.number)):
+        raise TypeError(f"signal must be an array of numbers, got {type(x).__name__}")
     n = np.shape(x)[-1] if np.ndim(x) else 0
     if n < min_length:
         raise ValueError(f"signal has {n} samples on its last axis; need at least "
                          f"{min_length}")
     if is_concrete(fs):
+        if isinstance(fs, str | bytes) or np.ndim(fs) != 0:
+            raise TypeError(f"sampling rate fs must be a number, got {fs!r}")
         f = float(fs)
         if not (np.isfinite(f) and f > 0):
             raise ValueError(f"sampling rate fs must be a positive number, got {show(fs)}")
-    if band is not None and all(is_concrete(b) for b in band) and is_concrete(fs):
-        check_band("band", band, float(fs))
+    if band is not None:
+        try:
+            pair = len(band) == 2
+        except TypeError:
+            pair = False
+        if not pair:
+            raise ValueError(f"band must be two numbers (lo, hi) in Hz, got {band!r}")
+        if all(is_concrete(b) for b in band) and is_concrete(fs):
+            check_band("band", band, float(fs))
     if is_concrete(x) and not np.all(np.isfinite(np.asarray(x))):
         raise ValueError("signal contains NaN or inf")
 

@@ -66,6 +66,10 @@ def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
     for name, value in (("min_bandwidth", min_bandwidth), ("fmin", fmin), ("fmax", fmax)):
         if value is not None:
             check_nonnegative(name, value)
+    if fmax is not None and is_concrete(fs) and fmax > fs / 2 * (1 + 1e-9):
+        raise ValueError(f"fmax = {fmax:g} Hz is above the Nyquist frequency {fs / 2:g} Hz")
+    if fmax is not None and fmin > fmax:
+        raise ValueError(f"fmin = {fmin:g} Hz is above fmax = {fmax:g} Hz")
     need = 12 * 2**max_level  # two bins in the narrowest (1/3-octave) band
     if x.shape[-1] < need:
         raise ValueError(f"a kurtogram to level {max_level} needs at least {need} samples, "
@@ -95,6 +99,7 @@ def kurtogram(
     least `12 * 2**max_level` samples (two bins per band), finite and not constant.
     """
     max_level = _validate(x, fs, max_level, min_bandwidth, fmin, fmax)
+    x = jnp.asarray(x)
     n = x.shape[-1]
     fmax = fs / 2 if fmax is None else fmax
     spectrum = jnp.fft.fft(x - jnp.mean(x, axis=-1, keepdims=True), axis=-1)
