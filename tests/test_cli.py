@@ -108,3 +108,13 @@ def test_diagnose_unknown_speed_or_rate_is_a_one_line_error(tmp_path, capsys):
     assert "shaft speed unknown" in err and "--rpm" in err
     assert main(["diagnose", str(path), "--fs", "12000", "--rpm", "1797", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["fault"] == "normal"
+
+
+def test_version_and_python_dash_m(capsys):
+    import jaxbearing as jb
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"jaxbearing {jb.__version__}"
+    out = subprocess.run([sys.executable, "-m", "jaxbearing", "--version"], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == f"jaxbearing {jb.__version__}"

@@ -23,10 +23,11 @@ SUBCOMMANDS = {
 
 
 def build_parser() -> Parser:
-    from .. import __version__
+    from importlib.metadata import version
 
     parser = Parser(prog="jaxbearing", description="Differentiable bearing physics in JAX.")
-    parser.add_argument("--version", action="version", version=f"jaxbearing {__version__}")
+    parser.add_argument("--version", action="version",
+                        version=f"jaxbearing {version('jaxbearing')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
         module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
