@@ -32,9 +32,14 @@ def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
     for parent in path.parents:
         if parent.exists() and not parent.is_dir():
             raise ValueError(f"{what} {path}: {parent} is a file, not a folder")
-    missing = [p for p in path.parents if not p.exists()]
+    created = []  # only folders this call made, made one level at a time
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        for folder in reversed(path.parents):
+            try:
+                os.mkdir(folder)
+                created.append(folder)
+            except FileExistsError:
+                pass
         with tempfile.NamedTemporaryFile(dir=path.parent, prefix=f".{path.name}.",
                                          suffix=".probe"):
             pass
@@ -42,16 +47,23 @@ def prepare_output(path, *, suffixes: tuple[str, ...] | None = None,
         reason = err.strerror or str(err)
         raise ValueError(f"{what} {path}: cannot write there ({reason})") from None
     finally:
-        for folder in missing:  # deepest first: leave no empty folder behind
+        for folder in reversed(created):  # deepest first: leave no empty folder behind
             with contextlib.suppress(OSError):
                 folder.rmdir()
     return path
 
 
-def _umask() -> int:
+def _read_umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+_UMASK = _read_umask()  # read once: os.umask can only be read by setting it
+
+
+def _umask() -> int:
+    return _UMASK
 
 
 @contextlib.contextmanager

@@ -110,6 +110,12 @@ def test_rul_threshold_below_the_current_crack_is_rul_zero():
                              noise=noise)
         assert np.all(rul == 0.0)
         assert jb.percentiles(rul) == {"5": 0.0, "50": 0.0, "95": 0.0}
+    # Between a0 (0.01) and the crack predicted now (about 0.016 at cycle 1500).
+    now = float(np.median(jb.paris_crack(1500.0, _posterior()["m"], np.exp(-22.33), 75.0,
+                                         0.01)))
+    assert 0.011 < now
+    rul = jb.rul_samples(_posterior(), 1500.0, 0.0105, 75.0, noise=False)
+    assert np.all(rul == 0.0)
 
 
 def test_rul_with_a0_above_the_threshold_is_a_one_line_error(files, capsys):
@@ -409,7 +415,8 @@ def test_params_with_an_unknown_fault_kind_or_a_text_position(capsys, tmp_path):
                                        "--out", tmp_path / "s.npz"], phrase)
 
 
-@pytest.mark.parametrize("extra", [["--duration", "1e9"], ["--dt-max", "1e-12"]])
+@pytest.mark.parametrize("extra", [["--duration", "1e9"], ["--dt-max", "1e-12"],
+                                   ["--fs", "1e7", "--duration", "50"]])
 def test_runs_too_large_are_refused_before_they_start(capsys, tmp_path, extra):
     assert_one_line_error(capsys, ["simulate", "--rpm", "1797", "--duration", "0.01", *extra,
                                    "--out", tmp_path / "s.npz"], "integration steps",
@@ -472,7 +479,10 @@ def test_api_type_errors_are_clear():
         jb.simulate(jb.BearingModel.default(CWRU), jb.OperatingConditions.from_rpm(1797.0),
                     duration=0.01, fs=48_000.0, key=None)
     with pytest.raises(ValueError, match="fmax = 9000 Hz is above the Nyquist"):
-        jb.kurtogram(np.asarray(x * 10), 12_000.0, max_level=3, fmax=9000.0)
+        jb.kurtogram(np.asarray(x), 12_000.0, max_level=3, fmax=9000.0)
+    assert float(jb.kurtogram(x, 12_000.0, max_level=3).best_hi) <= 6000.0  # a list
+    assert float(jb.rms(x)) == pytest.approx(float(np.sqrt(np.mean(np.square(x)))))
+    assert jb.bandpass(x, 12_000.0, 100.0, 2000.0).shape == (1000,)
 
 
 def test_swarm_settings_and_an_all_nan_objective():

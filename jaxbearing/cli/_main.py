@@ -23,11 +23,14 @@ SUBCOMMANDS = {
 
 
 def build_parser() -> Parser:
-    from importlib.metadata import version
+    from importlib.metadata import PackageNotFoundError, version
 
+    try:
+        installed = version("jaxbearing")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        installed = "(not installed)"
     parser = Parser(prog="jaxbearing", description="Differentiable bearing physics in JAX.")
-    parser.add_argument("--version", action="version",
-                        version=f"jaxbearing {version('jaxbearing')}")
+    parser.add_argument("--version", action="version", version=f"jaxbearing {installed}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
         module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
@@ -41,7 +44,8 @@ def _message(err: BaseException) -> str:
     if isinstance(err, OSError) and err.strerror:  # "[Errno 2] ..." -> "x.json: No such file"
         where = f"{err.filename}: " if err.filename else ""
         return f"{where}{err.strerror.lower()}"
-    return str(err)
+    lines = str(err).strip().splitlines()
+    return lines[0] if lines else type(err).__name__
 
 
 def main(argv=None) -> int:

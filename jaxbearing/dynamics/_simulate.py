@@ -75,6 +75,12 @@ RUNAWAY_M = 0.1  # a displacement beyond this is no bearing motion
 MAX_STEPS = 1e8  # integration steps of one simulation (their record: 0.8 GB of float64)
 
 
+def substeps(fs: float, dt_max: float) -> int:
+    """Integration steps per output sample: the fewest that keep the step <= `dt_max`
+    (at least one: at a rate above 1 / `dt_max` the step is the sample interval)."""
+    return max(1, math.ceil(1.0 / (fs * dt_max) - 1e-9))
+
+
 def _validate(model, operating, duration, fs, config, band) -> None:
     if not isinstance(model, BearingModel):
         raise ValueError(f"model must be a BearingModel, got {type(model).__name__}")
@@ -87,13 +93,13 @@ def _validate(model, operating, duration, fs, config, band) -> None:
             raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     if round(duration * fs) < 16:
         raise ValueError(f"duration * fs = {duration * fs:g} samples; need at least 16")
-    steps = duration / config.dt_max
+    steps = round(duration * fs) * substeps(fs, config.dt_max)
     if steps > MAX_STEPS:
         raise ValueError(
-            f"{duration:g} s at a step of at most {config.dt_max:g} s is {steps:.3g} "
-            f"integration steps, each recorded before decimation ({8 * steps / 2**30:.3g} "
-            f"GiB); the limit is {MAX_STEPS:.0e} (simulate shorter pieces, or a larger "
-            "SimulationConfig.dt_max)")
+            f"{duration:g} s at {fs:g} Hz with a step of at most {config.dt_max:g} s is "
+            f"{steps:.3g} integration steps, each recorded before decimation "
+            f"({8 * steps / 2**30:.3g} GiB); the limit is {MAX_STEPS:.0e} (simulate "
+            "shorter pieces, a lower fs or a larger SimulationConfig.dt_max)")
     if band is not None:
         lo, hi = check_band("band", band)
         if hi > fs / 2:
@@ -104,7 +110,7 @@ def _validate(model, operating, duration, fs, config, band) -> None:
     p = model.params
     if all(is_concrete(getattr(p, k)) for k in _STEP_FIELDS):
         w_max = float(np.max(_highest_mode_rad_s(model, np)))
-        dt = 1.0 / (fs * math.ceil(1.0 / (fs * config.dt_max)))
+        dt = 1.0 / (fs * substeps(fs, config.dt_max))
         if w_max * dt > STABLE_STEP:
             raise ValueError(
                 f"integration step {dt:.3g} s is too coarse for the model's highest mode "
@@ -171,7 +177,7 @@ def simulate(
         if y0.shape != (10,):
             raise ValueError(f"y0 must have shape (10,), got {y0.shape}")
         check_finite("y0", y0)
-    q = math.ceil(1.0 / (fs * config.dt_max) - 1e-9)
+    q = substeps(fs, config.dt_max)
     n_out = int(round(duration * fs))
     model, operating = as_float_arrays((model, operating))
     noise_std = jnp.asarray(noise_std, dtype=float)

@@ -44,13 +44,13 @@ def rul_samples(samples: dict, current_cycle: float, threshold: float, dsigma: f
     check_positive("threshold", threshold)
     check_positive("dsigma", dsigma)
     check_positive("step", step)
+    if isinstance(max_grid, bool) or not isinstance(max_grid, int) or max_grid < 2:
+        raise ValueError(f"max_grid must be an integer >= 2, got {max_grid!r}")
     if horizon is not None:
         check_positive("horizon", horizon)
         if horizon / step > max_grid:
             raise ValueError(f"horizon / step = {horizon / step:.3g} grid points exceeds "
                              f"max_grid = {max_grid}: use a coarser step")
-    if isinstance(max_grid, bool) or not isinstance(max_grid, int) or max_grid < 2:
-        raise ValueError(f"max_grid must be an integer >= 2, got {max_grid!r}")
     m, log_c, s, a0 = (jnp.asarray(samples[k]) for k in ("m", "log_c", "s", "a0"))
     shapes = {k: np.shape(samples[k]) for k in ("m", "log_c", "s", "a0")}
     if len(set(shapes.values())) != 1:

@@ -26,11 +26,12 @@ def _check(x, *, moments: bool = False):
                      f" (batch rows {np.argwhere(flat).tolist()[:5]}; drop them)")
             raise ValueError(f"signal is constant{where}: its kurtosis and skewness are "
                              "undefined")
+    return jnp.asarray(x)
 
 
 def rms(x: Float[Array, "... n"]) -> Float[Array, "..."]:
     """Root mean square $\\sqrt{\\overline{x^2}}$."""
-    _check(x)
+    x = _check(x)
     return jnp.sqrt(jnp.mean(x**2, axis=-1))
 
 
@@ -40,25 +41,25 @@ def _central(x, k):
 
 def kurtosis(x) -> Float[Array, "..."]:
     """Pearson kurtosis $m_4 / m_2^2$ (3 for a Gaussian)."""
-    _check(x, moments=True)
+    x = _check(x, moments=True)
     return _central(x, 4) / _central(x, 2) ** 2
 
 
 def skewness(x) -> Float[Array, "..."]:
     """Skewness $m_3 / m_2^{3/2}$."""
-    _check(x, moments=True)
+    x = _check(x, moments=True)
     return _central(x, 3) / _central(x, 2) ** 1.5
 
 
 def crest_factor(x) -> Float[Array, "..."]:
     """$\\max|x| / \\mathrm{RMS}$."""
-    _check(x)
+    x = _check(x)
     return jnp.max(jnp.abs(x), axis=-1) / rms(x)
 
 
 def peak_to_peak(x) -> Float[Array, "..."]:
     """$\\max x - \\min x$."""
-    _check(x)
+    x = _check(x)
     return jnp.max(x, axis=-1) - jnp.min(x, axis=-1)
 
 

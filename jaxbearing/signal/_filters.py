@@ -60,6 +60,7 @@ def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
 def bandpass(x: Float[Array, "... n"], fs: float, lo, hi, edge_hz: float = 0.0):
     """Zero-phase band-pass of `x` (sampled at `fs` Hz) to [lo, hi] Hz."""
     check_spectrum_args(x, fs, (lo, hi))
+    x = jnp.asarray(x)
     n = x.shape[-1]
     f = np.fft.rfftfreq(n, 1.0 / fs)
     spec = jnp.fft.rfft(x, axis=-1) * band_gain(f, lo, hi, edge_hz)

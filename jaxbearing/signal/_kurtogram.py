@@ -68,12 +68,12 @@ def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
             check_nonnegative(name, value)
     if fmax is not None and is_concrete(fs) and fmax > fs / 2 * (1 + 1e-9):
         raise ValueError(f"fmax = {fmax:g} Hz is above the Nyquist frequency {fs / 2:g} Hz")
-    if fmax is not None and fmin > fmax:
+    if fmax is not None and fmin is not None and fmin > fmax:
         raise ValueError(f"fmin = {fmin:g} Hz is above fmax = {fmax:g} Hz")
     need = 12 * 2**max_level  # two bins in the narrowest (1/3-octave) band
-    if x.shape[-1] < need:
+    if np.shape(x)[-1] < need:
         raise ValueError(f"a kurtogram to level {max_level} needs at least {need} samples, "
-                         f"got {x.shape[-1]}: lower max_level or give a longer record")
+                         f"got {np.shape(x)[-1]}: lower max_level or give a longer record")
     if is_concrete(x):
         arr = np.asarray(x, dtype=float)
         if not np.all(np.isfinite(arr)):
