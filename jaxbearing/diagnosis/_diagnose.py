@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..dynamics._geometry import BearingGeometry
-from ..dynamics._plausible import PLAUSIBLE, ImplausibleInputWarning
+from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
 from ..signal._envelope import envelope_spectrum, parabolic_shift
 from ..signal._kurtogram import kurtogram
@@ -166,11 +166,8 @@ def _check_lines(fs, n, shaft_hz, geometry, settings):
 
 
 def _warn_speed(shaft_hz):
-    lo, hi, _ = PLAUSIBLE["shaft speed"]
-    if not lo <= shaft_hz * 60 <= hi:
-        warnings.warn(f"shaft speed {shaft_hz * 60:g} rpm is outside the plausible range "
-                      f"{lo:g}-{hi:g} rpm (rpm, not Hz?)", ImplausibleInputWarning,
-                      stacklevel=3)
+    if note := outside("shaft speed", shaft_hz, 60.0):
+        warnings.warn(note + " (rpm, not Hz?)", ImplausibleInputWarning, stacklevel=3)
 
 
 def _validate(x, fs, shaft_hz, settings):
@@ -242,6 +239,7 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
     for x, s in zip(xs, speeds):
         _validate(x, float(fs), float(s), settings)
         _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
+        _warn_speed(float(s))
     orders, side_orders = family_lines(geometry)
     out = jax.vmap(lambda x, s: _diagnose_core(x, s, orders, side_orders, float(fs),
                                                settings))(jnp.asarray(xs), jnp.asarray(speeds))

@@ -36,7 +36,9 @@ PLAUSIBLE = {  # name: (low, high, unit), as the user states it
 }
 
 
-def _outside(name, values, scale=1.0) -> str | None:
+def outside(name, values, scale=1.0) -> str | None:
+    """The message for `values` (times `scale`, into the unit of `PLAUSIBLE[name]`) outside
+    the plausible range of `name`; None when all lie inside."""
     lo, hi, unit = PLAUSIBLE[name]
     arr = np.asarray(values, dtype=float).ravel() * scale
     if arr.size == 0 or (np.all(arr >= lo) and np.all(arr <= hi)):
@@ -56,17 +58,17 @@ def implausible(model, operating, fs: float | None = None, noise_std=None, *,
     notes = []
     speed, load = operating.speed_hz.values, operating.load_n.values
     turning = np.asarray(speed)[np.asarray(speed) != 0] if is_concrete(speed) else speed
-    if is_concrete(speed) and (note := _outside("shaft speed", turning, 60.0)):
+    if is_concrete(speed) and (note := outside("shaft speed", turning, 60.0)):
         notes.append(note)
     # A load profile may start at 0 N (a run-up); only one that never loads is warned.
     peak_load = np.max(np.abs(np.asarray(load))) if is_concrete(load) else None
-    if peak_load is not None and (note := _outside("radial load", peak_load)):
+    if peak_load is not None and (note := outside("radial load", peak_load)):
         notes.append(note + ("; no ball is loaded and the record holds only noise"
                              if peak_load == 0 else
                              "; the balls are barely loaded and the shaft rattles in the "
                              "clearance" if peak_load < 1.0 else ""))
     if noise_std is not None and is_concrete(noise_std) and (
-            note := _outside("sensor noise", noise_std)):
+            note := outside("sensor noise", noise_std)):
         notes.append(note + " (10 g buries every impact)")
     p = model.params
     scalars = all(is_concrete(getattr(p, k)) and np.ndim(getattr(p, k)) == 0
