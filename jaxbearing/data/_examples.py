@@ -8,19 +8,22 @@ from ._recording import Recording
 
 
 EXAMPLES_DIR = pathlib.Path(__file__).parent / "examples"
-EXAMPLES = {
+EXAMPLES = {  # the recordings
     "inner": "cwru_inner.npz",
     "outer": "cwru_outer.npz",
     "ball": "cwru_ball.npz",
     "normal": "cwru_normal.npz",
 }
+# and the Paris-law tutorial's crack measurements (cycles, crack_m), for `jaxbearing rul`
+_FILES = EXAMPLES | {"paris": "paris_tutorial.csv"}
 
 
 def example_path(name: str) -> pathlib.Path:
-    """Path of the shipped excerpt `name` (one of `EXAMPLES`)."""
-    if name not in EXAMPLES:
-        raise ValueError(f"no example {name!r}; examples: {', '.join(EXAMPLES)}")
-    return EXAMPLES_DIR / EXAMPLES[name]
+    """Path of the shipped file `name`: a recording of `EXAMPLES`, or `"paris"`, the
+    Paris-law tutorial's 16 crack measurements (CSV with columns `cycles`, `crack_m`)."""
+    if name not in _FILES:
+        raise ValueError(f"no example {name!r}; examples: {', '.join(_FILES)}")
+    return EXAMPLES_DIR / _FILES[name]
 
 
 def example_recording(name: str) -> Recording:
@@ -29,4 +32,6 @@ def example_recording(name: str) -> Recording:
     and `"normal"` (the normal baseline, 0 hp), 1 s at 48 kHz."""
     from ._auto import load_recording
 
+    if name not in EXAMPLES:
+        raise ValueError(f"no example recording {name!r}; recordings: {', '.join(EXAMPLES)}")
     return load_recording(example_path(name))

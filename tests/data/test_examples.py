@@ -61,5 +61,15 @@ def test_diagnose_example_names_the_fault(capsys, name, fault):
 def test_unknown_example_is_refused(capsys):
     assert main(["diagnose", "--example", "cage"]) == 2
     assert "invalid choice" in capsys.readouterr().err
-    with pytest.raises(ValueError, match="no example 'cage'"):
+    with pytest.raises(ValueError, match="no example recording 'cage'"):
         jb.example_recording("cage")
+
+
+def test_paris_tutorial_copy_is_documented_and_equals_the_source(data_dir):
+    path = jb.example_path("paris")
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    assert f"sha256 `{digest}`, {path.stat().st_size} bytes" in README.read_text()
+    source = data_dir / "paris_tutorial" / "crack_measurements.csv"
+    assert path.read_bytes() == source.read_bytes()
+    with pytest.raises(ValueError, match="no example recording 'paris'"):
+        jb.example_recording("paris")

@@ -1,0 +1,42 @@
+"""The README runs as written: its Python blocks, in order, in one namespace, from the
+repository root (the one block that reads the full CWRU set is skipped without it)."""
+
+import pathlib
+import re
+
+import pytest
+
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+def python_blocks() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
+
+
+def test_readme_has_the_tour():
+    blocks = python_blocks()
+    assert len(blocks) >= 5
+    assert "jb.simulate(" in blocks[0] and "jb.identify(" in "".join(blocks)
+
+
+@pytest.mark.slow
+def test_every_python_block_runs(monkeypatch):
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    ran = 0
+    for block in python_blocks():
+        needs = re.findall(r'"(\.\./shared/[^"]+)"', block)
+        if any(not (ROOT / path).exists() for path in needs):
+            continue  # the full data set is not at hand
+        exec(compile(block, "README.md", "exec"), namespace)
+        ran += 1
+    assert ran >= 4
+    # What the blocks claim, checked on what they computed.
+    assert float(namespace["bearing"].bpfo(1797 / 60)) == pytest.approx(107.36, abs=0.01)
+    fit = namespace["fit"]
+    assert fit.loss_refined <= fit.loss_swarm
+    pct = namespace["jb"].percentiles(namespace["rul"])
+    assert 1100 < pct["50"] < 1700
+    assert 0 < namespace["ind"].failure_size <= 3e-3
