@@ -60,6 +60,9 @@ def test_notebooks_execute(monkeypatch):
 
 
 @pytest.mark.slow
+# The smoke-size fit can put the resonance above the 12 kHz records' Nyquist frequency;
+# simulate then warns (ImplausibleInputWarning), rightly, and the run goes on.
+@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
 def test_identify_cwru_smoke(tmp_path, monkeypatch, data_dir):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("identify_cwru")

@@ -78,7 +78,7 @@ def test_simulate_fast_shaft_and_diagnose_long_record_stay_bounded(tmp_path):
 @pytest.mark.slow
 def test_identify_large_swarm_stays_bounded(tmp_path):
     npz = tmp_path / "or.npz"
-    assert run_limited(["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.3",
+    assert run_limited(["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.5",
                         "--out", npz], 300, tmp_path).returncode == 0
     r = run_limited(["identify", npz, "--particles", "64", "--iterations", "1",
                      "--refine-steps", "1", "--duration", "0.05", "--out",

@@ -32,6 +32,7 @@ the shaft speed.
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -47,6 +48,17 @@ from ._switches import Smoothing
 
 
 HERTZ_EXPONENT = 1.5  # ball bearings (10/9 for rollers)
+
+
+def _deeper_than(depth, diameter) -> bool:
+    """Whether a concrete spall depth exceeds a concrete ball diameter (False for traced
+    values: inside `jit` nothing is checked)."""
+    if not (is_concrete(depth) and is_concrete(diameter)):
+        return False
+    try:
+        return bool(np.any(np.asarray(depth, dtype=float) > float(np.asarray(diameter))))
+    except jax.errors.ConcretizationTypeError:  # a value that is traced after all
+        return False
 
 
 class BearingModel(eqx.Module):
@@ -80,7 +92,7 @@ class BearingModel(eqx.Module):
             if not isinstance(fault, AbstractFault):
                 raise ValueError(f"not a fault: {fault!r}")
             d, depth = self.geometry.ball_diameter, fault.depth
-            if is_concrete(d) and is_concrete(depth) and np.any(np.asarray(depth) > d):
+            if _deeper_than(depth, d):
                 raise ValueError(
                     f"spall depth {show(depth)} m is deeper than the ball's diameter "
                     f"({float(d) * 1e3:.3g} mm): no spall is that deep (plausible: 1 um to "
