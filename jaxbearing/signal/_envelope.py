@@ -13,7 +13,11 @@ def analytic_signal(x: Float[Array, "... n"], fs: float = 1.0, band=None, edge_h
     """Analytic signal of `x` (mean removed), optionally restricted to `band` = (lo, hi)
     Hz. Without a band it equals `scipy.signal.hilbert(x - mean)`."""
     check_spectrum_args(x, fs, band)
-    x = jnp.asarray(x)
+    return _analytic(jnp.asarray(x), fs, band, edge_hz)
+
+
+def _analytic(x, fs, band, edge_hz):
+    """`analytic_signal` of an array already checked."""
     n = x.shape[-1]
     x = x - jnp.mean(x, axis=-1, keepdims=True)
     spectrum = jnp.fft.fft(x, axis=-1)
@@ -45,7 +49,7 @@ def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz
     """
     check_spectrum_args(x, fs, band, min_length=3)  # a Hann window of 2 is all zeros
     x = jnp.asarray(x)
-    env = envelope(x, fs, band, edge_hz)
+    env = jnp.abs(_analytic(x, fs, band, edge_hz))  # checked once, above
     env = env**2 if squared else env
     env = env - jnp.mean(env, axis=-1, keepdims=True)
     n = x.shape[-1]
