@@ -34,12 +34,20 @@ class SimulationConfig(eqx.Module):
       and unloaded: the shaft at its support point, the pedestal and resonator one
       clearance above it; the shaft then falls onto the balls).
     - `save_states`: also return the 10 states at the sample times.
+    - `adjoint`: how diffrax differentiates the solve. The default,
+      `RecursiveCheckpointAdjoint`, serves reverse mode (`jax.grad`) in bounded memory;
+      `diffrax.ForwardMode()` serves forward mode (`jax.jvp`, `jax.jacfwd`), which is the
+      cheap way to a Jacobian with few inputs and many outputs (`identification`'s Fisher
+      information). Reverse mode does not run through `ForwardMode`, nor forward mode
+      through the default.
     """
 
     dt_max: float = eqx.field(static=True, default=1e-6)
     solver: diffrax.AbstractSolver = eqx.field(static=True, default=diffrax.Tsit5())
     initial: str = eqx.field(static=True, default="static")
     save_states: bool = eqx.field(static=True, default=False)
+    adjoint: diffrax.AbstractAdjoint = eqx.field(
+        static=True, default=diffrax.RecursiveCheckpointAdjoint())
 
     def __check_init__(self):
         if not self.dt_max > 0:
@@ -247,6 +255,7 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
         max_steps=n_steps,
+        adjoint=config.adjoint,
         throw=False,
     )
     fine, displacement = sol.ys[0]
