@@ -77,13 +77,17 @@ from .identification import (
     IdentificationResult as IdentificationResult,
     ParticleSwarm as ParticleSwarm,
     SwarmSolution as SwarmSolution,
+    Uncertainty as Uncertainty,
     feature_loss as feature_loss,
+    gauss_newton_uncertainty as gauss_newton_uncertainty,
     identify as identify,
+    loss_residuals as loss_residuals,
     make_problem as make_problem,
     refine as refine,
     run_pso as run_pso,
     signal_features as signal_features,
     spectral_loss as spectral_loss,
+    uncertainty as uncertainty,
     welch_log_psd as welch_log_psd,
 )
 from .prognosis import (

@@ -1,18 +1,16 @@
-"""Identification of model parameters from a measured signal: particle swarm, then
-gradient refinement (optax Adam) through the diffrax simulation.
-
-The refinement is a short `lax.scan` over optax rather than `optimistix.minimise`:
-optimistix returns the last iterate, while a fixed budget of Adam steps on a rough loss
-must return the best one seen, and must step over a failed simulation's NaN gradient."""
+"""Identification of model parameters from a measured signal: a particle swarm, then
+Levenberg-Marquardt refinement with Jacobians by forward mode through the diffrax
+simulation, both on **one objective** (`spectral_loss`, a sum of squared residuals), then
+the Gauss-Newton identifiability at the optimum (`_uncertainty.py`)."""
 
 import dataclasses
 import math
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from .._checks import check_band, check_finite, check_key, check_positive
 from .._custom_types import Key
@@ -21,21 +19,44 @@ from ..dynamics._operating import OperatingConditions
 from ..dynamics._parameters import PARAMETER_NAMES
 from ..dynamics._signal import G
 from ..dynamics._simulate import SimulationConfig, as_float_arrays, simulate
-from ._loss import FeatureTarget, feature_loss, spectral_loss
+from ._loss import FeatureTarget, feature_loss, loss_residuals
 from ._pso import PENALTY, ParticleSwarm, run_pso
+from ._uncertainty import Uncertainty, gauss_newton_uncertainty
 
 
 FAULT_FIELDS = ("depth", "width")
+# Not a model parameter: the standard deviation (m/s^2) of white sensor noise added to
+# every simulation, with the problem's fixed key. Everything in a measured record that
+# the model does not make (other machines, the sensor, electronics) raises the spectrum's
+# floor; without this nuisance parameter the resonance and damping would be bent to
+# imitate it.
+NUISANCE = ("noise",)
 # Default free parameters and search ranges: the resonator (frequency and damping), the
-# Hertzian contact constant, the clearance (load-zone width) and the spall depth. Masses
-# stay fixed: frequencies fix only k/m ratios (see `experiments/identify_cwru.py`). The
-# damping range reaches below the thesis's 2e3 so that 5 % damping of a 2-5 kHz resonance
-# (where CWRU's impacts ring) is inside it.
+# Hertzian contact constant, the clearance (load-zone width), the spall depth and the
+# sensor noise. Masses stay fixed: frequencies fix only k/m ratios. The damping range
+# reaches below the thesis's 2e3 so that 5 % damping of a 2-5 kHz resonance (where CWRU's
+# impacts ring) is inside it. The resonance the kr range spans with the default masses:
+# 2.1-21 kHz.
 DEFAULT_FREE = {
     "kr": (1e8, 1e10), "cr": (5e2, 1e4), "kb": (3e9, 3e10), "c": (1e-7, 1e-5),
-    "depth": (2e-7, 2e-5),
+    "depth": (2e-7, 2e-5), "noise": (1e-2, 30.0),
 }
-LOG_SCALE = {"kr", "kb", "c", "depth", "ks", "kp", "cs", "cp", "cr"}
+LOG_SCALE = {"kr", "kb", "c", "depth", "ks", "kp", "cs", "cp", "cr", "noise"}
+
+
+def resonance_hz(params) -> jax.Array:
+    """Upper mode (Hz) of the pedestal-resonator pair, differentiable (the closed form of
+    `BearingModel.linear_modes_hz`)."""
+    a = (params.kp + params.kr) / params.mp + params.kr / params.mr
+    b = params.kp * params.kr / (params.mp * params.mr)
+    w2 = 0.5 * (a + jnp.sqrt(a * a - 4.0 * b))
+    return jnp.sqrt(w2) / (2.0 * jnp.pi)
+
+
+def damping_ratio(params) -> jax.Array:
+    """The resonator's damping ratio $c_r / (2 \\sqrt{k_r m_r})$, as in
+    `ModelParameters.with_resonance`."""
+    return params.cr / (2.0 * jnp.sqrt(params.kr * params.mr))
 
 
 class IdentificationProblem(eqx.Module):
@@ -64,8 +85,9 @@ class IdentificationProblem(eqx.Module):
 
     def __check_init__(self):
         for name in self.names:
-            if name not in PARAMETER_NAMES and name not in FAULT_FIELDS:
-                raise ValueError(f"cannot identify {name!r}: not a parameter or fault field")
+            if name not in PARAMETER_NAMES + FAULT_FIELDS + NUISANCE:
+                raise ValueError(f"cannot identify {name!r}: not a parameter, fault field "
+                                 "or 'noise'")
             if name in FAULT_FIELDS and not self.model.faults:
                 raise ValueError(f"cannot identify {name!r}: the model has no fault")
         if not len(self.names) == len(self.lower) == len(self.upper) == len(self.log_scale):
@@ -101,33 +123,68 @@ class IdentificationProblem(eqx.Module):
 
         return to_x, to_z
 
-    def simulate_at(self, x):
-        return simulate(self.model_at(x), self.operating, duration=self.duration,
-                        fs=self.target.fs, key=self.key, config=self.config)
+    def noise_at(self, x):
+        """The sensor-noise standard deviation (m/s^2) at `x`: 0 unless `noise` is free."""
+        if "noise" in self.names:
+            return x[self.names.index("noise")]
+        return jnp.asarray(0.0)
 
-    def _loss(self, x, which):
+    def simulate_at(self, x, config: SimulationConfig | None = None):
+        return simulate(self.model_at(x), self.operating, duration=self.duration,
+                        fs=self.target.fs, key=self.key, noise_std=self.noise_at(x),
+                        config=config or self.config)
+
+    def residuals(self, x, config: SimulationConfig | None = None):
+        """`loss_residuals` at `x`: the objective is their sum of squares. NaN where the
+        simulation fails."""
+        sig = self.simulate_at(x, config)
+        r = loss_residuals(sig.acceleration / G, self.target)
+        return jnp.where(sig.ok, r, jnp.nan)
+
+    def loss(self, x):
+        """The objective at `x`, the one both the swarm and the refinement minimise
+        (`spectral_loss`); `PENALTY` when the simulation fails."""
+        value = jnp.sum(self.residuals(x) ** 2)
+        return jnp.where(jnp.isfinite(value), value, PENALTY)
+
+    def feature_loss(self, x):
+        """The thesis's feature-matching loss at `x` (penalty when the simulation fails),
+        reported beside the objective."""
         sig = self.simulate_at(x)
-        value = which(sig.acceleration / G, self.target)
+        value = feature_loss(sig.acceleration / G, self.target)
         return jnp.where(sig.ok & jnp.isfinite(value), value, PENALTY)
 
-    def swarm_loss(self, x):
-        """The thesis's feature-matching loss at `x` (penalty when the simulation fails)."""
-        return self._loss(x, feature_loss)
+    def search_coordinates(self):
+        """`(to_x, to_u)` between SI values and the search coordinates (log10 where
+        `log_scale`), unclipped."""
+        log = jnp.asarray(self.log_scale)
 
-    def refine_loss(self, x):
-        """The smooth spectral loss at `x`, for gradients."""
-        return self._loss(x, spectral_loss)
+        def to_x(u):
+            return jnp.where(log, 10.0 ** u, u)
+
+        def to_u(x):
+            x = jnp.asarray(x, dtype=float)
+            return jnp.where(log, jnp.log10(jnp.where(log, x, 1.0)), x)
+
+        return to_x, to_u
 
 
 def make_problem(model: BearingModel, operating: OperatingConditions, measured, fs: float,
                  *, band, target_hz: float, names=None, bounds=None, duration=0.2,
-                 dt_max=4e-6, key: Key, nperseg=1024) -> IdentificationProblem:
+                 dt_max=4e-6, key: Key, nperseg=None) -> IdentificationProblem:
     """An `IdentificationProblem` with the default free parameters (`DEFAULT_FREE`) unless
-    `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g."""
+    `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g.
+
+    `nperseg`, the Welch segment of both spectra, defaults to the largest power of two
+    that gives the simulated record at least 16 half-overlapping segments (256 for 0.2 s
+    at 12 kHz, 512 for 0.1 s at 48 kHz), at least 64: fewer segments make the simulated
+    spectrum too noisy to compare."""
     check_key("key", key)
     check_positive("fs", fs)
     check_positive("duration", duration)
     check_positive("dt_max", dt_max)
+    if nperseg is None:
+        nperseg = max(64, 2 ** int(math.floor(math.log2(max(duration * fs / 8.5, 1.0)))))
     band = check_band("band", band, float(fs))
     check_positive("target_hz", target_hz)
     if target_hz >= fs / 2:
@@ -156,11 +213,23 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
 
 @dataclasses.dataclass(frozen=True)
 class IdentificationResult:
-    """`parameters` (free parameters by name, SI), `loss_swarm` / `loss_refined` (the
-    refinement loss at the swarm's best and after refinement), `feature_loss_swarm` /
-    `feature_loss_refined` (the thesis's loss at both), `simulations` (forward
-    simulations: swarm evaluations plus one per refinement step, each with its gradient),
-    `history_best`, `history_mean` (swarm), `refine_steps` taken."""
+    """What `identify` found.
+
+    - `parameters`: the free parameters by name (SI) after refinement;
+      `swarm_parameters`: at the swarm's best.
+    - `loss_swarm`, `loss_refined`: **the objective** (`IdentificationProblem.loss`, the
+      one both phases minimise) at those two points; `loss_refined <= loss_swarm` by
+      construction (the refinement keeps its best iterate, the start included).
+    - `feature_loss_swarm`, `feature_loss_refined`: the thesis's feature loss at both
+      (reported, not minimised).
+    - `simulations`: forward simulations spent: swarm evaluations, one per
+      Levenberg-Marquardt evaluation (each with its forward-mode Jacobian, one tangent
+      per parameter), the two feature losses and the identifiability's.
+    - `refine_steps`: taken by the refinement whose result is kept (0 if none beat the
+      swarm); `history_best`, `history_mean`: the swarm's, per iteration;
+      `history_refine`: that refinement's best-so-far objective after each step.
+    - `uncertainty`: the `Uncertainty` at `parameters`, or None if not asked for.
+    """
 
     parameters: dict
     swarm_parameters: dict
@@ -172,80 +241,206 @@ class IdentificationResult:
     refine_steps: int
     history_best: np.ndarray
     history_mean: np.ndarray
+    history_refine: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    uncertainty: Uncertainty | None = None
 
 
 @eqx.filter_jit
-def _losses(problem, x):
-    return problem.refine_loss(x), problem.swarm_loss(x)
+def _loss_at(problem, x):
+    return problem.loss(x)
 
 
-def refine(problem: IdentificationProblem, x0, *, steps: int = 10,
-           learning_rate: float = 0.01):
-    """Gradient descent (optax Adam) on `refine_loss` from `x0`, in the unit box of the
-    search space (log10 where asked): `learning_rate` is a fraction of each range.
+@eqx.filter_jit
+def _feature_loss_at(problem, x):
+    return problem.feature_loss(x)
 
-    Every step evaluates the loss and its gradient once (one simulation through diffrax);
-    the best point seen is returned, so the result is never worse than `x0`. A non-finite
-    gradient (a failed simulation) is zeroed (`optax.zero_nans`) and Adam carries on from
-    its momentum; a non-finite loss never counts as best.
 
-    **Returns:** `(x, loss, steps_taken)`.
+def _box_coordinates(problem):
+    """`z -> x` from the unit box (unclipped: the caller keeps `z` in [0, 1]), and
+    `x -> z`."""
+    to_x_u, to_u = problem.search_coordinates()
+    log = np.asarray(problem.log_scale)
+    lo = np.where(log, np.log10(np.where(log, problem.lower, 1.0)), problem.lower)
+    hi = np.where(log, np.log10(np.where(log, problem.upper, 1.0)), problem.upper)
+    lo_j, span = jnp.asarray(lo), jnp.asarray(hi - lo)
+
+    def to_x(z):
+        return to_x_u(lo_j + span * z)
+
+    def to_z(x):
+        return (to_u(x) - lo_j) / span
+
+    return to_x, to_z
+
+
+@eqx.filter_jit
+def _linearised(problem, to_x, z):
+    """Residuals (a large finite stand-in where the simulation fails) and their Jacobian
+    in the unit box, by forward mode through diffrax."""
+    config = dataclasses.replace(problem.config, adjoint=diffrax.ForwardMode())
+
+    def fn(zz):
+        r = problem.residuals(to_x(zz), config)
+        return jnp.where(jnp.isfinite(r), r, np.sqrt(PENALTY))
+
+    r, jvp = jax.linearize(fn, z)
+    return r, jax.vmap(jvp, out_axes=1)(jnp.eye(z.shape[0], dtype=z.dtype))
+
+
+def refine(problem: IdentificationProblem, x0, *, steps: int = 10, damping: float = 1e-2,
+           progress: bool = False):
+    """Levenberg-Marquardt on the objective `problem.loss` (a sum of squared residuals)
+    from `x0`, in the unit box of the search space (log10 where asked).
+
+    Each step takes the Jacobian of the residuals by forward mode through the simulation
+    (one simulation with one tangent per free parameter), solves
+    $(J^\\top J + \\lambda\\,\\mathrm{diag}\\,J^\\top J)\\,\\delta = -J^\\top r$,
+    projects the step into the box and accepts it only if the loss falls ($\\lambda$
+    divided by 3; otherwise multiplied by 4 and the step retried from the same point).
+    So the point returned is the best one seen, `x0` included. A failed simulation's
+    residuals are a large finite stand-in, so such a step is refused, never taken.
+    `progress` shows a tqdm bar.
+
+    Written here rather than `optimistix.LevenbergMarquardt`: that solver has no bounds,
+    and a fixed budget of steps on a rough loss wants a visible, resumable loop that
+    reports every step's loss.
+
+    **Returns:** `(x, loss, steps_taken, history)`, `history` the loss after each step
+    (the best so far).
     """
     if not isinstance(steps, int) or isinstance(steps, bool) or steps < 0:
         raise ValueError(f"refine steps must be a non-negative integer, got {steps!r}")
-    to_x, to_z = problem.unit_box()
+    check_positive("damping", damping)
+    to_x, to_z = _box_coordinates(problem)
     x0 = jnp.asarray(x0, dtype=float)
-    start = float(_losses(problem, x0)[0])
     if steps == 0:
-        return x0, start, 0
-    z_best, best = _adam(problem, to_z(x0), to_x, steps, float(learning_rate))
-    best = float(best)
-    if not (math.isfinite(best) and best <= start):
-        return x0, start, steps
-    return to_x(z_best), best, steps
+        return x0, float(_loss_at(problem, x0)), 0, np.zeros(0)
+    z = jnp.clip(to_z(x0), 0.0, 1.0)
+    r, jac = (np.asarray(v) for v in _linearised(problem, to_x, z))
+    best = float(np.sum(r**2))
+    start_ok = best < PENALTY
+    lam = float(damping)
+    history = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, desc="Levenberg-Marquardt")
+    for _ in range(steps):
+        a = jac.T @ jac
+        g = jac.T @ r
+        scale = np.maximum(np.diag(a), 1e-12 * max(float(np.max(np.diag(a))), 1e-300))
+        try:
+            delta = np.linalg.solve(a + lam * np.diag(scale), -g)
+        except np.linalg.LinAlgError:
+            delta = np.zeros_like(g)
+        z_try = jnp.clip(z + jnp.asarray(delta), 0.0, 1.0)
+        r_try, jac_try = (np.asarray(v) for v in _linearised(problem, to_x, z_try))
+        value = float(np.sum(r_try**2))
+        if np.isfinite(value) and value < best and np.all(np.isfinite(jac_try)):
+            z, r, jac, best = z_try, r_try, jac_try, value
+            lam = max(lam / 3.0, 1e-9)
+        else:
+            lam = min(lam * 4.0, 1e9)
+        history.append(best)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{best:.4g}")
+    if bar is not None:
+        bar.close()
+    if not start_ok and best >= PENALTY:
+        return x0, float(PENALTY), steps, np.asarray(history)
+    return to_x(z), best, steps, np.asarray(history)
 
 
-@eqx.filter_jit
-def _adam(problem, z0, to_x, steps, learning_rate):
-    def loss(z):
-        return problem.refine_loss(to_x(z))
+def uncertainty(problem: IdentificationProblem, x, *, lag=None) -> Uncertainty:
+    """Gauss-Newton identifiability of the objective at `x` (`gauss_newton_uncertainty`):
+    the Jacobian of `problem.residuals` by forward mode through diffrax
+    (`diffrax.ForwardMode`, one tangent per free parameter), in the search coordinates
+    (log10 where `log_scale`). The PSD residuals are one correlated series; the feature
+    residuals count as independent. Also gives the resonance frequency (Hz) and damping
+    ratio the parameters imply."""
+    to_x, to_u = problem.search_coordinates()
+    config = dataclasses.replace(problem.config, adjoint=diffrax.ForwardMode())
+    fn = eqx.filter_jit(lambda u: problem.residuals(to_x(u), config))
+    n = len(problem.target.mask)
 
-    value_and_grad = jax.value_and_grad(loss)
-    optimiser = optax.chain(optax.zero_nans(), optax.adam(learning_rate))
+    def derived_of(which):
+        return lambda x_: which(problem.model_at(x_).params)
 
-    def step(carry, _):
-        z, state, z_best, best = carry
-        value, grad = value_and_grad(z)
-        better = jnp.isfinite(value) & (value < best)
-        z_best = jnp.where(better, z, z_best)
-        best = jnp.where(better, value, best)
-        updates, state = optimiser.update(grad, state, z)
-        z = jnp.clip(optax.apply_updates(z, updates), 0.0, 1.0)
-        return (z, state, z_best, best), value
+    derived = {"resonance_hz": derived_of(resonance_hz),
+               "damping_ratio": derived_of(damping_ratio)}
+    u = to_u(jnp.asarray(x, dtype=float))
+    return gauss_newton_uncertainty(fn, u, problem.names, problem.log_scale, to_x=to_x,
+                                    n_series=n, lag=lag, derived=derived)
 
-    init = (z0, optimiser.init(z0), z0, jnp.asarray(jnp.inf))
-    (_, _, z_best, best), _ = jax.lax.scan(step, init, None, length=steps)
-    return z_best, best
+
+def refine_starts(problem: IdentificationProblem, solution, count: int,
+                  min_distance: float = 0.1) -> list:
+    """Up to `count` starting points for refinement from a swarm's personal bests: its
+    best, then the next best that lie at least `min_distance` (in the unit search box)
+    from every one already chosen, so that each start explores another basin."""
+    _, to_z = problem.unit_box()
+    log = np.asarray(problem.log_scale)
+    best_u = np.asarray(solution.state.best_u)
+    best_f = np.asarray(solution.state.best_f)
+    xs = np.where(log, 10.0 ** best_u, best_u)
+    zs = np.asarray(jax.vmap(to_z)(jnp.asarray(xs)))
+    chosen = []
+    for i in np.argsort(best_f, kind="stable"):
+        if not np.isfinite(best_f[i]) or best_f[i] >= PENALTY:
+            continue
+        if all(np.linalg.norm(zs[i] - zs[j]) >= min_distance for j in chosen):
+            chosen.append(int(i))
+        if len(chosen) == count:
+            break
+    return [jnp.asarray(xs[i]) for i in chosen] or [solution.x]
 
 
 def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
-             n_iterations: int = 20, refine_steps: int = 10, progress: bool = False,
+             n_iterations: int = 20, refine_steps: int = 10, n_starts: int = 3,
+             progress: bool = False, with_uncertainty: bool = True,
              swarm: ParticleSwarm | None = None) -> IdentificationResult:
-    """Particle swarm on the feature loss (all particles in one vmapped simulation per
-    iteration), then `refine_steps` of gradient descent on the spectral loss from the
-    swarm's best."""
+    """Particle swarm on the objective (all particles in one vmapped simulation per
+    iteration), then `refine_steps` of Levenberg-Marquardt on the same objective from
+    each of `n_starts` distinct personal bests of the swarm (`refine_starts`, its best
+    first), keeping the best result, then (`with_uncertainty`) the identifiability
+    there. `progress` shows a tqdm bar per phase.
+
+    Several starts because one swarm of the default size does not always end in the
+    basin of the global optimum: on a recovery case (3 kHz resonance, seed 1 of
+    `experiments/identify_cwru.py`) the single start ended at loss 0.044 with the
+    resonance 6 % high, against 0.019 at the truth."""
     check_key("key", key)
+    if isinstance(n_starts, bool) or not isinstance(n_starts, int) or n_starts < 1:
+        raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}")
     swarm = swarm or ParticleSwarm(n_particles=n_particles)
-    sol = run_pso(problem.swarm_loss, np.asarray(problem.lower), np.asarray(problem.upper),
+    sol = run_pso(problem.loss, np.asarray(problem.lower), np.asarray(problem.upper),
                   key=key, n_iterations=n_iterations, swarm=swarm,
                   log_scale=np.asarray(problem.log_scale), progress=progress)
     x_swarm = sol.x
-    loss_swarm, feat_swarm = (float(v) for v in _losses(problem, x_swarm))
-    x, loss_ref, taken = refine(problem, x_swarm, steps=refine_steps)
-    feat_ref = float(_losses(problem, x)[1])
+    loss_swarm = float(sol.value)
+    x, loss_ref, taken, hist_ref = x_swarm, loss_swarm, 0, np.zeros(0)
+    refine_sims = 0
+    if refine_steps:
+        for start in refine_starts(problem, sol, n_starts):
+            x_s, loss_s, taken_s, hist_s = refine(problem, start, steps=refine_steps,
+                                                  progress=progress)
+            refine_sims += taken_s + 1
+            if loss_s < loss_ref:
+                x, loss_ref, taken, hist_ref = x_s, loss_s, taken_s, hist_s
+    feat_swarm = float(_feature_loss_at(problem, x_swarm))
+    feat_ref = float(_feature_loss_at(problem, x))
+    unc = None
+    if with_uncertainty:
+        if progress:
+            print("identifiability: Gauss-Newton information by forward mode "
+                  f"({len(problem.names)} tangents)", flush=True)
+        unc = uncertainty(problem, x)
     names = problem.names
     return IdentificationResult(
         {n: float(x[i]) for i, n in enumerate(names)},
         {n: float(x_swarm[i]) for i, n in enumerate(names)},
-        loss_swarm, loss_ref, feat_swarm, feat_ref, sol.evaluations + taken + 2, taken,
-        sol.history_best, sol.history_mean)
+        loss_swarm, loss_ref, feat_swarm, feat_ref,
+        sol.evaluations + refine_sims + 2 + (1 if with_uncertainty else 0), taken,
+        sol.history_best, sol.history_mean, hist_ref, unc)

@@ -8,8 +8,16 @@ spectral distance.
   by one frequency bin of the simulation where that is coarser.
 - `spectral_loss`: the mean squared difference of log10 Welch power spectra over a band
   (the resonances and the impact energy), plus `feature_loss` without the peak frequency,
-  whose argmax has no gradient. It is differentiable through `simulate` and is used for
-  the gradient refinement.
+  whose argmax has no gradient. It is differentiable through `simulate`, and it is **the
+  one objective** of identification: the swarm and the gradient refinement both minimise
+  it. It is the sum of squares of `loss_residuals`, whose Jacobian gives the Gauss-Newton
+  (Fisher) information (`_uncertainty.py`).
+
+The thesis's swarm minimised `feature_loss`. Four numbers (RMS, kurtosis, one envelope
+line and its frequency) do not say where the resonance is: on a record simulated with the
+resonance at 11.25 kHz the swarm on `feature_loss` returned 8.51 kHz, since the wrong
+resonance matches the four numbers as well. The spectrum pins it; `feature_loss` is still
+reported beside it.
 """
 
 import equinox as eqx
@@ -46,6 +54,20 @@ def signal_features(x, fs: float, band, target_hz, tol: float) -> Float[Array, "
     return jnp.stack([rms(x), kurtosis(x), ses[k], f[k]])
 
 
+def spectral_moments(log_psd, fs: float, nperseg: int, mask) -> Float[Array, "2"]:
+    """`[centroid, spread]` (Hz) of the power spectrum `10**log_psd` over the bins `mask`:
+    where the vibration energy sits, and how wide. Unlike the log-PSD difference, whose
+    landscape is flat once the simulated and measured resonances no longer overlap, the
+    centroid moves with the resonance across the whole search range, so the swarm is
+    drawn toward it from afar."""
+    f = jnp.asarray(np.fft.rfftfreq(nperseg, 1.0 / fs)[np.asarray(mask)])
+    power = 10.0 ** log_psd[jnp.asarray(np.asarray(mask))]
+    w = power / jnp.sum(power)
+    centroid = jnp.sum(w * f)
+    spread = jnp.sqrt(jnp.sum(w * (f - centroid) ** 2))
+    return jnp.stack([centroid, spread])
+
+
 class FeatureTarget(eqx.Module):
     """The measured side of the objectives.
 
@@ -55,6 +77,7 @@ class FeatureTarget(eqx.Module):
 
     features: Float[Array, "4"]
     log_psd: Float[Array, " m"]
+    moments: Float[Array, "2"]
     target_hz: Float[Array, ""]
     band: tuple = eqx.field(static=True)
     mask: tuple = eqx.field(static=True)
@@ -72,7 +95,9 @@ class FeatureTarget(eqx.Module):
         f = np.fft.rfftfreq(nperseg, 1 / fs)
         mask = tuple(np.nonzero((f >= lo) & (f <= hi))[0].tolist())
         band = (float(band[0]), float(band[1]))
-        return cls(signal_features(x, fs, band, target_hz, tol), welch_log_psd(x, nperseg),
+        log_psd = welch_log_psd(x, nperseg)
+        return cls(signal_features(x, fs, band, target_hz, tol), log_psd,
+                   spectral_moments(log_psd, fs, nperseg, mask),
                    jnp.asarray(float(target_hz)), band, mask, float(fs), tol, nperseg)
 
 
@@ -92,11 +117,33 @@ def feature_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
                                _relative(sim, target, 2), freq]) ** 2)
 
 
-def spectral_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
-    """Smooth objective for gradient refinement: mean squared log10-PSD difference over the
-    mask, plus the smooth part of `feature_loss` (RMS, kurtosis, peak amplitude)."""
+# The last residuals: relative errors of RMS, kurtosis, the envelope-line amplitude, the
+# spectral centroid and the spectral spread.
+N_FEATURE_RESIDUALS = 5
+
+
+def loss_residuals(x_sim, target: FeatureTarget) -> Float[Array, " m"]:
+    """The residuals whose sum of squares is `spectral_loss`: the log10-PSD differences
+    over the mask less their mean (the shape of the spectrum, whatever its level, so that
+    the resonance is found whatever the amplitude parameters), divided by the square root
+    of their number, then the relative errors
+    of RMS, kurtosis, the envelope-line amplitude, the spectral centroid and the spectral
+    spread (`spectral_moments`), divided by the square root of 5."""
     mask = jnp.asarray(np.asarray(target.mask))
-    diff = welch_log_psd(x_sim, target.nperseg)[mask] - target.log_psd[mask]
+    log_psd = welch_log_psd(x_sim, target.nperseg)
+    diff = log_psd[mask] - target.log_psd[mask]
+    diff = diff - jnp.mean(diff)  # the spectrum's shape; its level is the RMS residual's
     sim = signal_features(x_sim, target.fs, target.band, target.target_hz, target.tol)
-    smooth = jnp.stack([_relative(sim, target, k) for k in range(3)])
-    return jnp.mean(diff**2) + jnp.mean(smooth**2)
+    moments = spectral_moments(log_psd, target.fs, target.nperseg, target.mask)
+    smooth = jnp.concatenate([jnp.stack([_relative(sim, target, k) for k in range(3)]),
+                              moments / target.moments - 1.0])
+    return jnp.concatenate([diff / np.sqrt(diff.shape[0]),
+                            smooth / np.sqrt(N_FEATURE_RESIDUALS)])
+
+
+def spectral_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
+    """The objective of identification: mean squared log10-PSD difference over the mask,
+    plus the mean squared relative error of RMS, kurtosis, the envelope-line amplitude
+    (the smooth part of `feature_loss`), the spectral centroid and spread. Equal to
+    `sum(loss_residuals(...)**2)`."""
+    return jnp.sum(loss_residuals(x_sim, target) ** 2)

@@ -1,5 +1,6 @@
-"""Identification: losses, gradients through the simulation, refinement, the swarm on a
-synthetic record, and the `jaxbearing identify` contract."""
+"""Identification: the objective, derivatives through the simulation (reverse and forward
+mode), Levenberg-Marquardt refinement, the swarm on a synthetic record, identifiability,
+and the `jaxbearing identify` contract."""
 
 import json
 
@@ -15,7 +16,7 @@ import jaxbearing as jb
 
 FS = 12_000.0
 OPERATING = jb.OperatingConditions.from_rpm(RPM)
-TRUE = {"kr": 2.7408e8, "cr": 1516.6, "kb": 7e9, "c": 2e-6, "depth": 3e-6}
+TRUE = {"kr": 2.7408e8, "cr": 1516.6, "kb": 7e9, "c": 2e-6, "depth": 3e-6, "noise": 0.5}
 
 
 def _model(params, depth):
@@ -26,13 +27,14 @@ def _model(params, depth):
 
 @pytest.fixture(scope="module")
 def problem():
-    truth = _model({k: v for k, v in TRUE.items() if k != "depth"}, TRUE["depth"])
+    truth = _model({k: v for k, v in TRUE.items() if k not in ("depth", "noise")},
+                   TRUE["depth"])
     measured = jb.simulate(truth, OPERATING, duration=0.3, fs=FS, key=jax.random.key(42),
-                           config=jb.SimulationConfig(dt_max=4e-6))
+                           noise_std=TRUE["noise"], config=jb.SimulationConfig(dt_max=4e-6))
     template = _model({}, 5e-6)
     return jb.make_problem(template, OPERATING, measured.acceleration_g, FS,
                            band=(2500.0, 4500.0), target_hz=float(CWRU.bpfo(RPM / 60)),
-                           key=jax.random.key(0), duration=0.1, nperseg=512)
+                           key=jax.random.key(0), duration=0.1)
 
 
 def _x(problem, values):
@@ -41,43 +43,64 @@ def _x(problem, values):
 
 def test_losses_are_smallest_near_the_truth(problem):
     truth = _x(problem, TRUE)
-    off = truth * jnp.array([1.3, 1.5, 0.6, 2.0, 0.5])
-    assert float(problem.swarm_loss(truth)) < 0.5 * float(problem.swarm_loss(off))
-    assert float(problem.refine_loss(truth)) < 0.5 * float(problem.refine_loss(off))
+    off = truth * jnp.array([1.3, 1.5, 0.6, 2.0, 0.5, 3.0])
+    assert float(problem.feature_loss(truth)) < 0.5 * float(problem.feature_loss(off))
+    assert float(problem.loss(truth)) < 0.5 * float(problem.loss(off))
+    # The objective is the sum of squares of the residuals the Fisher information uses.
+    assert float(problem.loss(truth)) == pytest.approx(
+        float(jnp.sum(problem.residuals(truth) ** 2)), rel=1e-12)
     # A particle whose simulation blows up (absurd stiffness: the step is unstable) gets a
     # finite penalty. Traced, as in the swarm, so the pre-jit range check does not apply;
     # with concrete values `simulate` refuses the step with a ValueError instead.
     absurd = truth.at[0].set(1e16)
-    assert float(eqx.filter_jit(problem.swarm_loss)(absurd)) == jb.identification._pso.PENALTY
+    assert float(eqx.filter_jit(problem.loss)(absurd)) == jb.identification._pso.PENALTY
+    assert float(eqx.filter_jit(problem.feature_loss)(absurd)) == \
+        jb.identification._pso.PENALTY
     with pytest.raises(ValueError, match="too coarse"):
-        problem.swarm_loss(absurd)
+        problem.loss(absurd)
 
 
-def test_refinement_gradient_matches_finite_differences(problem):
-    x0 = _x(problem, TRUE) * jnp.array([1.1, 1.2, 0.9, 1.3, 0.8])
-    grad = jax.grad(problem.refine_loss)(x0)
+def test_derivatives_match_finite_differences(problem):
+    # Reverse mode (the loss's gradient, default adjoint) and forward mode (the residuals'
+    # Jacobian through diffrax.ForwardMode, used by Levenberg-Marquardt and the Fisher
+    # information) against central differences.
+    import diffrax
+
+    x0 = _x(problem, TRUE) * jnp.array([1.1, 1.2, 0.9, 1.3, 0.8, 1.2])
+    grad = jax.grad(problem.loss)(x0)
+    forward = jb.SimulationConfig(dt_max=problem.config.dt_max, adjoint=diffrax.ForwardMode())
+    _, jvp = jax.linearize(lambda x: problem.residuals(x, forward), x0)
     for i in range(len(problem.names)):
         fd = central_difference(
-            lambda v: float(problem.refine_loss(x0.at[i].set(v))), float(x0[i]), 1e-4)
+            lambda v: float(problem.loss(x0.at[i].set(v))), float(x0[i]), 1e-4)
         assert float(grad[i]) == pytest.approx(fd, rel=1e-3, abs=1e-12), problem.names[i]
+        column = np.asarray(jvp(jnp.zeros(len(x0)).at[i].set(1.0)))
+        h = 1e-4 * float(x0[i])
+        fd_col = (np.asarray(problem.residuals(x0.at[i].add(h)))
+                  - np.asarray(problem.residuals(x0.at[i].add(-h)))) / (2 * h)
+        np.testing.assert_allclose(column, fd_col, rtol=2e-3,
+                                   atol=2e-3 * np.max(np.abs(fd_col)),
+                                   err_msg=problem.names[i])
+    # Forward mode through the default (reverse-mode) adjoint is refused by diffrax.
+    with pytest.raises(TypeError, match="forward-mode"):
+        jax.jvp(problem.loss, (x0,), (jnp.ones(len(x0)),))
 
 
 def test_refinement_from_a_perturbed_optimum_returns_toward_the_truth(problem):
     to_x, to_z = problem.unit_box()
     truth = _x(problem, TRUE)
-    x0 = truth * jnp.array([1.15, 1.3, 0.8, 1.5, 0.8])
-    start = float(problem.refine_loss(x0))
-    x, value, steps = jb.refine(problem, x0, steps=6)
-    assert steps == 6
-    # Measured: 0.351 -> 0.051, against 0.046 at the truth.
+    x0 = truth * jnp.array([1.15, 1.3, 0.8, 1.5, 0.8, 1.5])
+    start = float(problem.loss(x0))
+    x, value, steps, history = jb.refine(problem, x0, steps=4)
+    assert steps == 4 and history.shape == (4,)
+    # Best-so-far: never rises, and the value returned is the objective at the point.
+    assert np.all(np.diff(history) <= 0)
+    assert value == pytest.approx(float(problem.loss(x)), rel=1e-9)
     assert value < 0.2 * start
-    assert value < 1.3 * float(problem.refine_loss(truth))
-    # In the unit search box, kr, cr, kb and the depth all move toward the truth
-    # (measured |dz| 0.030 -> 0.018, 0.088 -> 0.037, 0.097 -> 0.047, 0.048 -> 0.001); the
-    # clearance does not (0.088 -> 0.138): the loss hardly sees it (a sloppy direction).
+    assert value < 1.3 * float(problem.loss(truth))
     before = np.abs(np.asarray(to_z(x0) - to_z(truth)))
     after = np.abs(np.asarray(to_z(x) - to_z(truth)))
-    for name in ("kr", "cr", "kb", "depth"):
+    for name in ("kr", "cr", "kb", "depth", "noise"):
         i = problem.names.index(name)
         assert after[i] < 0.7 * before[i], name
     assert bool(jnp.all(x >= jnp.asarray(problem.lower))) and bool(
@@ -95,7 +118,7 @@ def test_refinement_survives_a_failed_simulation(problem):
                           bounds={"kr": (1e8, 1e10), "mr": (1e-5, 2.0)},
                           key=jax.random.key(0), duration=0.05, nperseg=256)
     x0 = jnp.asarray([3e9, 1e-4])
-    x, value, steps = jb.refine(bad, x0, steps=3)
+    x, value, steps, _ = jb.refine(bad, x0, steps=3)
     assert steps == 3
     assert value == jb.identification._pso.PENALTY
     np.testing.assert_allclose(np.asarray(x), np.asarray(x0), rtol=1e-12)
@@ -108,15 +131,16 @@ def test_identify_runs_swarm_then_refinement(problem):
     res = jb.identify(problem, key=jax.random.key(3), n_particles=8, n_iterations=3,
                       refine_steps=3)
     assert res.simulations >= 8 * 4
-    # The reported losses are the refinement loss at the reported points (bookkeeping that
-    # can be wrong: one objective, two phases), and the swarm's best is its feature loss.
+    # One objective, two phases: both reported losses are `problem.loss` at the reported
+    # points, and the swarm's best-so-far history ends at the swarm's loss.
     swarm_x = _x(problem, res.swarm_parameters)
     fit_x = _x(problem, res.parameters)
-    assert res.loss_swarm == pytest.approx(float(problem.refine_loss(swarm_x)), rel=1e-9)
-    assert res.loss_refined == pytest.approx(float(problem.refine_loss(fit_x)), rel=1e-9)
-    assert res.feature_loss_swarm == pytest.approx(float(problem.swarm_loss(swarm_x)),
+    assert res.loss_swarm == pytest.approx(float(problem.loss(swarm_x)), rel=1e-9)
+    assert res.loss_refined == pytest.approx(float(problem.loss(fit_x)), rel=1e-9)
+    assert res.feature_loss_swarm == pytest.approx(float(problem.feature_loss(swarm_x)),
                                                    rel=1e-9)
-    assert res.history_best[-1] == pytest.approx(res.feature_loss_swarm, rel=1e-9)
+    assert res.history_best[-1] == pytest.approx(res.loss_swarm, rel=1e-9)
+    assert res.uncertainty is not None and res.uncertainty.names == problem.names
     assert res.history_best.shape == (4,)
     for name, value in res.parameters.items():
         lo, hi = jb.identification._identify.DEFAULT_FREE[name]
@@ -141,8 +165,11 @@ def test_identify_cli_contract(tmp_path, capsys):
                  "--refine-steps", "1", "--duration", "0.1", "--out", str(out)]) == 0
     data = json.loads(out.read_text())
     assert set(data["parameters"]) == set(jb.PARAMETER_NAMES)
-    for key in ("loss_swarm", "loss_refined", "simulations"):
+    for key in ("loss_swarm", "loss_refined", "simulations", "smoothing", "fault",
+                "uncertainty", "noise_std"):
         assert key in data
+    assert set(data["uncertainty"]["standard_error"]) == set(data["identified"])
+    assert data["noise_std"] == data["identified"]["noise"]
     assert data["fault"]["kind"] == "outer_race"
     assert data["smoothing"] == {"sharpness": 0.05, "hard": False}
     # simulate --params replays it as it is: parameters, fault and smoothing.
@@ -155,6 +182,7 @@ def test_identify_cli_contract(tmp_path, capsys):
     assert float(replay["width"]) == data["fault"]["width"]
     assert float(replay["sharpness"]) == 0.05
     assert json.loads(str(replay["parameters"])) == data["parameters"]
+    assert float(replay["noise_std"]) == data["noise_std"]
     # An explicit option still overrides what the file says.
     assert main(["simulate", "--rpm", "1797", "--duration", "0.02", "--params", str(out),
                  "--fault", "none", "--sharpness", "1", "--out", str(again)]) == 0
@@ -169,5 +197,43 @@ def test_unit_box_round_trip(problem):
     to_x, to_z = problem.unit_box()
     x = _x(problem, TRUE)
     np.testing.assert_allclose(np.asarray(to_x(to_z(x))), np.asarray(x), rtol=1e-12)
-    np.testing.assert_allclose(np.asarray(to_x(jnp.zeros(5))), problem.lower, rtol=1e-12)
-    np.testing.assert_allclose(np.asarray(to_x(jnp.full(5, 2.0))), problem.upper, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(to_x(jnp.zeros(6))), problem.lower, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(to_x(jnp.full(6, 2.0))), problem.upper, rtol=1e-12)
+
+
+def test_small_recovery_without_the_inverse_crime():
+    # The measured record comes from another simulation than the search's: hard
+    # switches, a 4x finer step, its own slip draw, and noise at the CWRU records'
+    # signal-to-noise ratio (4). The envelope band comes from the kurtogram. Only kr, cr
+    # and the noise are free here (kb, clearance and depth fixed at the truth's), so the
+    # test stays small; the resonance must come back within 5 %.
+    # experiments/identify_cwru.py runs the full version: 3 resonances x 5 seeds, every
+    # parameter free.
+    params = jb.ModelParameters.from_dict(
+        {"kb": 7e9, "c": 2e-6}, base=jb.ModelParameters.for_bearing(CWRU).with_resonance(
+            3500.0, 0.05))
+    truth = jb.BearingModel(CWRU, params, (jb.OuterRaceFault(width=0.02, depth=3e-6),),
+                            jb.Smoothing(hard=True))
+    clean = jb.simulate(truth, OPERATING, duration=0.5, fs=FS, key=jax.random.key(7),
+                        config=jb.SimulationConfig(dt_max=1e-6))
+    a = np.asarray(clean.acceleration_g)
+    measured = a + np.std(a) / 4.0 * np.random.default_rng(0).normal(size=a.size)
+    band = jb.diagnose(measured, FS, RPM / 60, CWRU).band_hz
+    template = _model({"kb": 7e9, "c": 2e-6}, 3e-6)
+    problem = jb.make_problem(template, OPERATING, measured, FS, band=band,
+                              target_hz=float(CWRU.bpfo(RPM / 60)),
+                              names=("kr", "cr", "noise"), duration=0.1,
+                              key=jax.random.key(8))
+    res = jb.identify(problem, key=jax.random.key(9), n_particles=6, n_iterations=3,
+                      refine_steps=4)
+    found = problem.model_at(_x(problem, res.parameters)).params
+    f_found = float(jb.identification.resonance_hz(found))
+    f_true = float(jb.identification.resonance_hz(params))
+    assert f_true == pytest.approx(3500.0, rel=1e-9)
+    assert abs(f_found / f_true - 1) < 0.05, f_found
+    # The refinement did not raise the objective, and the uncertainty says the
+    # resonance is known to better than 5 %.
+    assert res.loss_refined <= res.loss_swarm
+    unc = res.uncertainty.derived["resonance_hz"]
+    assert unc["value"] == pytest.approx(f_found, rel=1e-9)
+    assert unc["relative_standard_error"] < 0.05
