@@ -27,13 +27,22 @@ def add_arguments(p):
     p.add_argument("--iterations", type=count(0), default=20,
                    help="swarm iterations (default 20)")
     p.add_argument("--refine-steps", type=count(0), default=10,
-                   help="gradient (Adam) steps after the swarm (default 10; 0: none)")
+                   help="Levenberg-Marquardt steps after the swarm, on the same objective "
+                        "(default 10; 0: none)")
     p.add_argument("--duration", type=positive, default=0.2,
                    help="simulated seconds per evaluation (default 0.2)")
     p.add_argument("--width", type=positive, default=0.02,
                    help="spall width in rad, fixed (default 0.02)")
     p.add_argument("--seed", type=integer, default=0, help="PRNG seed (default 0)")
-    p.add_argument("--progress", action="store_true", help="show a progress bar")
+    bar = p.add_mutually_exclusive_group()
+    bar.add_argument("--progress", action="store_true",
+                     help="show progress bars even when stdout is not a terminal "
+                          "(default: shown on a terminal)")
+    bar.add_argument("--quiet", action="store_true",
+                     help="no progress bars and no summary, only errors and warnings")
+    p.add_argument("--no-uncertainty", action="store_true",
+                   help="skip the identifiability analysis (Gauss-Newton information, "
+                        "standard errors, sloppy combinations)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output params.json")
 
 
@@ -43,6 +52,8 @@ TARGET = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf", "normal": 
 
 
 def run(args) -> int:
+    import sys
+
     import jax
 
     import jaxbearing as jb
@@ -80,10 +91,13 @@ def run(args) -> int:
                               band=diagnosis.band_hz, target_hz=ff[TARGET[fault]],
                               names=names, duration=args.duration,
                               key=jax.random.key(args.seed + 1))
+    progress = args.progress or (not args.quiet and sys.stdout.isatty())
     result = jb.identify(problem, key=jax.random.key(args.seed), n_particles=args.particles,
                          n_iterations=args.iterations, refine_steps=args.refine_steps,
-                         progress=args.progress)
-    model = problem.model_at(np.array([result.parameters[n] for n in problem.names]))
+                         progress=progress, with_uncertainty=not args.no_uncertainty)
+    x = np.array([result.parameters[n] for n in problem.names])
+    model = problem.model_at(x)
+    unc = result.uncertainty
     out = {
         "parameters": model.params.to_dict(),
         "loss_swarm": result.loss_swarm,
@@ -98,7 +112,11 @@ def run(args) -> int:
         # What `simulate --params` needs to replay exactly this model.
         "smoothing": {"sharpness": float(template.smoothing.sharpness),
                       "hard": template.smoothing.hard},
+        # The sensor noise identified beside the model (m/s^2): `simulate --noise`.
+        "noise_std": float(result.parameters.get("noise", 0.0)),
         "resonance_hz": float(model.linear_modes_hz()["pedestal_resonator_y"][1]),
+        "damping_ratio": float(jb.identification.damping_ratio(model.params)),
+        "uncertainty": None if unc is None else unc.to_dict(),
         "diagnosis": {"fault": fault, "band_hz": list(diagnosis.band_hz)},
         "rpm": rpm, "fs": fs, "bearing": geometry.name,
         "swarm": {"particles": args.particles, "iterations": args.iterations,
@@ -106,6 +124,10 @@ def run(args) -> int:
         "refine_steps": result.refine_steps, "seed": args.seed,
     }
     write_text(args.out, json.dumps(out, indent=2))
-    print(f"wrote {args.out}: loss {result.loss_swarm:.4g} (swarm) -> "
-          f"{result.loss_refined:.4g} (refined), {result.simulations} simulations")
+    if not args.quiet:
+        print(f"wrote {args.out}: loss {result.loss_swarm:.4g} (swarm) -> "
+              f"{result.loss_refined:.4g} (refined), {result.simulations} simulations")
+        if unc is not None:
+            print("identified (standard errors from the Gauss-Newton information):")
+            print(unc.summary())
     return 0

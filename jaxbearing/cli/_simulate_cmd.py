@@ -45,9 +45,9 @@ def add_arguments(p):
                         "ks, kp, kr, kb, cs, cp, cr, c, slip), SI units; or the output of "
                         "`jaxbearing identify`, whose parameters, fault and smoothing are "
                         "replayed")
-    p.add_argument("--noise", type=nonnegative, default=0.0,
-                   help="sensor noise standard deviation in m/s^2 (default: 0; plausible: "
-                        "0-100)")
+    p.add_argument("--noise", type=nonnegative, default=None,
+                   help="sensor noise standard deviation in m/s^2 (default: the noise_std "
+                        "`identify` wrote into --params, else 0; plausible: 0-100)")
     p.add_argument("--dt-max", type=positive, default=1e-6,
                    help="largest integration step in s (default: 1e-6)")
     p.add_argument("--seed", type=integer, default=0,
@@ -57,10 +57,11 @@ def add_arguments(p):
                    help="also draw waveform and envelope spectrum to this .png")
 
 
-def _read_params(path) -> tuple[dict, dict, dict]:
-    """(parameters, fault, smoothing) from a `--params` file; the last two may be empty."""
+def _read_params(path) -> tuple[dict, dict, dict, float | None]:
+    """(parameters, fault, smoothing, noise_std) from a `--params` file; the fault and
+    smoothing may be empty, the noise None."""
     if path is None:
-        return {}, {}, {}
+        return {}, {}, {}, None
     path = pathlib.Path(path)
     if not path.is_file():
         raise ValueError(f"--params {path}: no such file")
@@ -73,23 +74,27 @@ def _read_params(path) -> tuple[dict, dict, dict]:
     if not isinstance(values, dict):
         raise ValueError(f"--params {path}: expected a JSON object of symbol -> value")
     if "parameters" not in values or not isinstance(values["parameters"], dict):
-        return values, {}, {}
+        return values, {}, {}, None
     # `jaxbearing identify` output: replay its parameters, fault and smoothing.
     fault = values.get("fault") or {}
     smoothing = values.get("smoothing") or {}
     for name, part in (("fault", fault), ("smoothing", smoothing)):
         if not isinstance(part, dict):
             raise ValueError(f"--params {path}: '{name}' must be a JSON object")
-    return values["parameters"], fault, smoothing
+    noise = values.get("noise_std")
+    if noise is not None and (isinstance(noise, bool) or not isinstance(noise, int | float)
+                              or not noise >= 0):
+        raise ValueError(f"--params {path}: 'noise_std' must be a number >= 0, got {noise!r}")
+    return values["parameters"], fault, smoothing, noise
 
 
 def build_model(args):
     """The model of the command line, completed by `--params`; returns
-    `(model, fault kind, width, depth)` as simulated."""
+    `(model, fault kind, width, depth, noise_std)` as simulated."""
     import jaxbearing as jb
 
     geometry = jb.get_bearing(args.bearing)
-    values, fault_in, smoothing_in = _read_params(args.params)
+    values, fault_in, smoothing_in, noise_in = _read_params(args.params)
     params = jb.ModelParameters.from_dict(values, base=jb.ModelParameters.for_bearing(geometry))
     # `identify` names the fault as diagnosis does ("outer_race"); accept both spellings.
     identified = {"outer_race": "outer", "inner_race": "inner"}.get(
@@ -116,8 +121,9 @@ def build_model(args):
         "sharpness", 1.0)
     hard = bool(smoothing_in.get("hard", False)) and args.sharpness is None
     smoothing = jb.Smoothing(hard=True) if hard else jb.Smoothing(float(sharpness))
+    noise = args.noise if args.noise is not None else (noise_in or 0.0)
     return (jb.BearingModel(geometry, params, fault, smoothing), kind, sizes["width"],
-            sizes["depth"])
+            sizes["depth"], float(noise))
 
 
 def run(args) -> int:
@@ -130,11 +136,11 @@ def run(args) -> int:
     prepare_output(args.out, suffixes=(".npz",), what="--out")
     if args.plot is not None:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
-    model, kind, width, depth = build_model(args)
+    model, kind, width, depth, noise = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
     try:
         signal = jb.simulate(model, operating, duration=args.duration, fs=args.fs,
-                             key=jax.random.key(args.seed), noise_std=args.noise,
+                             key=jax.random.key(args.seed), noise_std=noise,
                              config=jb.SimulationConfig(dt_max=args.dt_max))
     except ValueError as err:  # the library names its fields; say the options
         raise ValueError(str(err).replace("SimulationConfig.dt_max", "--dt-max")
@@ -144,7 +150,7 @@ def run(args) -> int:
     accel = np.asarray(signal.acceleration, dtype=np.float64)
     params = model.params.to_dict()
     with atomic_path(args.out) as tmp, tmp.open("wb") as fh:
-        _save(fh, args, accel, signal, kind, depth, width, model, params)
+        _save(fh, args, accel, signal, kind, depth, width, model, params, noise)
     if args.plot is not None:
         from ..plot._figures import default_band, plot_waveform_and_envelope
 
@@ -159,7 +165,7 @@ def run(args) -> int:
     return 0
 
 
-def _save(fh, args, accel, signal, kind, depth, width, model, params):
+def _save(fh, args, accel, signal, kind, depth, width, model, params, noise):
     np.savez(
         fh,
         acceleration=accel,
@@ -174,7 +180,9 @@ def _save(fh, args, accel, signal, kind, depth, width, model, params):
         sharpness=np.float64(model.smoothing.sharpness),
         hard_switches=np.bool_(model.smoothing.hard),
         seed=np.int64(args.seed),
+        noise_std=np.float64(noise),
         dt=np.float64(signal.dt),
         parameters=np.str_(json.dumps(params)),
-        units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad"),
+        units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad; "
+                      "noise_std: m/s^2"),
     )
