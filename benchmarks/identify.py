@@ -1,12 +1,14 @@
 """Benchmark: time per particle-swarm iteration, and the cost of a gradient.
 
-- jaxbearing: `run_pso` on `IdentificationProblem.swarm_loss` (every particle's simulation
+- jaxbearing: `run_pso` on `IdentificationProblem.loss` (every particle's simulation
   in one vmapped call), at 25 and 256 particles.
-- peer: pyswarms `GlobalBestPSO` driving the same feature loss through the NumPy/SciPy
+- peer: pyswarms `GlobalBestPSO` driving the same objective through the NumPy/SciPy
   simulator (`solve_ivp` RK45, `max_step = dt`, `reference_model.rhs_numpy`), with the
   same anti-alias filter and features, measured in the same run.
-- the cost of one gradient of the spectral loss (reverse mode through diffrax) relative to
-  one forward evaluation.
+- the cost of one gradient of the objective (reverse mode through diffrax) and of the
+  residuals' Jacobian (forward mode, `diffrax.ForwardMode`, one tangent per parameter,
+  as Levenberg-Marquardt and the Fisher information use it) relative to one forward
+  evaluation.
 
 Each evaluation simulates `--duration` s (short, so that the SciPy peer finishes). One core.
 
@@ -34,6 +36,7 @@ def main(argv=None):
     pin_cores(args.cores)
     import dataclasses
 
+    import diffrax
     import equinox as eqx
     import jax
     import jax.numpy as jnp
@@ -71,11 +74,11 @@ def main(argv=None):
     for n in args.particles:
         swarm = jb.ParticleSwarm(n_particles=n)
         t0 = time.perf_counter()
-        jb.run_pso(problem.swarm_loss, lower, upper, key=jax.random.key(0), n_iterations=1,
+        jb.run_pso(problem.loss, lower, upper, key=jax.random.key(0), n_iterations=1,
                    swarm=swarm, log_scale=log)
         first = time.perf_counter() - t0
         t0 = time.perf_counter()
-        sol = jb.run_pso(problem.swarm_loss, lower, upper, key=jax.random.key(0),
+        sol = jb.run_pso(problem.loss, lower, upper, key=jax.random.key(0),
                          n_iterations=3, swarm=swarm, log_scale=log)
         jax.block_until_ready(sol.value)
         total = time.perf_counter() - t0
@@ -115,7 +118,7 @@ def main(argv=None):
             y = sol.y
             accel = (-k[9] * (y[9] - y[8]) - k[5] * (y[4] - y[3])) / k[2]
             out = np.convolve(accel, taps, mode="same")[::q][:n_out] / jb.G
-            return float(jb.feature_loss(jnp.asarray(out), target))
+            return float(jb.spectral_loss(jnp.asarray(out), target))
 
         def swarm_objective(xs):  # pyswarms passes the whole swarm (n, d)
             return np.array([numpy_loss(np.where(log, 10.0**row, row)) for row in xs])
@@ -135,13 +138,21 @@ def main(argv=None):
             print(f"pyswarms {n:4d} particles: {per_iteration:.3f} s/iteration", flush=True)
 
     # --- gradient cost against one forward evaluation
-    gp = problem_for(args.grad_duration, 1024)
+    gp = problem_for(args.grad_duration, None)
     x0 = jnp.asarray([(lo + hi) / 2 if not lg else np.sqrt(lo * hi)
                       for lo, hi, lg in zip(gp.lower, gp.upper, gp.log_scale)])
-    fwd = eqx.filter_jit(gp.refine_loss)
-    grad = eqx.filter_jit(jax.grad(gp.refine_loss))
+    fwd = eqx.filter_jit(gp.loss)
+    grad = eqx.filter_jit(jax.grad(gp.loss))
+    forward_mode = dataclasses.replace(gp.config, adjoint=diffrax.ForwardMode())
+
+    @eqx.filter_jit
+    def jacobian(x):
+        r, jvp = jax.linearize(lambda v: gp.residuals(v, forward_mode), x)
+        return r, jax.vmap(jvp, out_axes=1)(jnp.eye(x.shape[0]))
+
     fwd(x0).block_until_ready()
     grad(x0).block_until_ready()
+    jax.block_until_ready(jacobian(x0))
 
     def best_of(fn, k=3):
         times = []
@@ -151,16 +162,19 @@ def main(argv=None):
             times.append(time.perf_counter() - t0)
         return min(times)
 
-    t_fwd, t_grad = best_of(fwd), best_of(grad)
+    t_fwd, t_grad, t_jac = best_of(fwd), best_of(grad), best_of(jacobian)
     summary = {"results": results, "duration_s": args.duration, "fs": fs,
                "gradient": {"duration_s": args.grad_duration, "forward_s": t_fwd,
                             "gradient_s": t_grad, "ratio": t_grad / t_fwd,
+                            "jacobian_forward_mode_s": t_jac,
+                            "jacobian_ratio": t_jac / t_fwd,
                             "parameters": len(gp.names)},
                "cores": args.cores}
     by = {(r["impl"], r["particles"]): r["s_per_iteration"] for r in results}
     summary["ratios"] = {f"pyswarms/jax at {n} particles": by[("pyswarms+scipy", n)] /
                          by[("jax", n)] for n in args.particles if ("pyswarms+scipy", n) in by}
-    print(f"gradient/forward: {t_grad / t_fwd:.2f} ({t_grad:.2f} s vs {t_fwd:.2f} s)")
+    print(f"gradient/forward: {t_grad / t_fwd:.2f} ({t_grad:.2f} s vs {t_fwd:.2f} s); "
+          f"forward-mode Jacobian/forward: {t_jac / t_fwd:.2f}")
     for k, v in summary["ratios"].items():
         print(f"{k}: {v:.1f}x")
     write_json(args.json, summary)

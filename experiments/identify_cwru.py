@@ -1,25 +1,40 @@
 # %% [markdown]
-# # Identification on CWRU records, recovery of known parameters, and a budget comparison
+# # Identification: recovery without the inverse crime, identifiability, and CWRU out of sample
 #
-# 1. **Real data.** Identify the model on the CWRU normal baseline (decimated to 12 kHz)
-#    and on an outer- and an inner-race record at 0 hp: a particle swarm on the thesis's
-#    feature loss, then gradient refinement of the spectral loss through the simulation.
-#    The characteristic-frequency accuracy is reported before (default parameters) and
-#    after identification, with simulated vs measured envelope spectra and waveforms.
-# 2. **Recovery.** A record simulated with known, non-default parameters is identified.
-#    The relative error is reported per parameter, with the resonance each implies.
-# 3. **Budget.** Swarm + refinement against gradient descent alone from random starts,
-#    at an equal number of simulations: loss against simulations spent.
+# 1. **Recovery.** The "measured" record comes from a deliberately different simulation
+#    than the one identification runs: hard contact and spall switches (the search uses
+#    the smoothed ones, sharpness 0.05), a 4x finer step (1 us against 4 us), another
+#    slip draw, a shaft 0.3 % faster than the search assumes (CWRU's rpm is
+#    hand-recorded), real noise (a segment of the CWRU normal-baseline record, 48 kHz,
+#    scaled to the CWRU records' signal-to-noise ratio; the search's noise model is
+#    white), and the resonance at 3, 6.5 or 11.25 kHz (the template starts at 15 kHz;
+#    the swarm starts uniform over 2.1-21 kHz). The envelope band comes from the
+#    kurtogram of the measured record (`diagnose`), not from the truth. Five seeds per
+#    resonance; each seed draws its own measured record (slip, noise segment),
+#    simulation key and swarm. Still shared with the search: the geometry, masses,
+#    shaft and pedestal springs and dampers, the load, the fault's kind, width and
+#    position, the simulator's code.
+# 2. **Identifiability.** At every optimum the Gauss-Newton information and its sandwich
+#    covariance (`jb.uncertainty`) predict a standard error per parameter; the scatter of
+#    the five seeds' estimates is the check.
+# 3. **CWRU, out of sample.** The model is identified on one record at 0 hp (OR007@6,
+#    IR007) and then simulated at the speeds of the 1, 2 and 3 hp records, which it never
+#    saw: RMS, kurtosis, the fault family's envelope lines and where the vibration energy
+#    sits are compared with those records. The normal record has no other load at hand:
+#    it is identified on its first half and compared with its second half.
 #
-#     python experiments/identify_cwru.py --out out/identify_cwru
+#     python experiments/identify_cwru.py --out out/identify_cwru [--quick]
 #
-# `SMOKE_TEST=1` shrinks every size (used by the tests).
+# `--quick` (or `SMOKE_TEST=1`) shrinks every size (used by the tests). Each case is
+# written to `OUT/cases/` as it finishes; a rerun skips what is there unless `--force`.
 
 # %%
 import argparse
 import json
+import math
 import os
 import pathlib
+import time
 
 import jax
 import jax.numpy as jnp
@@ -32,296 +47,474 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
 from jaxbearing._outputs import save_figure, write_text  # noqa: E402
-from jaxbearing.identification._identify import DEFAULT_FREE  # noqa: E402
 
 
-SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
-RECORDS = ("normal_baseline/normal_0_97.mat", "12k_drive_end/12k_Drive_End_OR007@6_0_130.mat",
-           "12k_drive_end/12k_Drive_End_IR007_0_105.mat")
+WIDTH = 0.02  # rad, the spall width: fixed in the search and in the truth
+RPM = 1797.0
+FS_RECOVERY = 48_000.0
+FS_CWRU = 12_000.0
+CASES = ((3000.0, 0.06), (6500.0, 0.05), (11250.0, 0.04))  # resonance (Hz), damping ratio
+TRUE_KB, TRUE_C, TRUE_DEPTH = 7e9, 2e-6, 3e-6
+RPM_ERROR = 0.003  # the truth's shaft runs this much faster than the search assumes
+DEFAULT_SNR = 4.0  # used when the CWRU records are not at hand
+SNR_RECORDS = ("12k_drive_end/12k_Drive_End_OR007@6_0_130.mat",
+               "12k_drive_end/12k_Drive_End_IR007_0_105.mat",
+               "12k_drive_end/12k_Drive_End_B007_0_118.mat")
+NORMAL = "normal_baseline/normal_0_97.mat"
+# Identified at 0 hp, then compared at the other loads.
+FAMILIES = {
+    "outer_race": ("12k_drive_end/12k_Drive_End_OR007@6_{}_{}.mat", (130, 131, 132, 133)),
+    "inner_race": ("12k_drive_end/12k_Drive_End_IR007_{}_{}.mat", (105, 106, 107, 108)),
+}
 FAULT = {"outer_race": jb.OuterRaceFault, "inner_race": jb.InnerRaceFault}
-WIDTH = 0.02
-FS = 12_000.0
+ORDER = {"outer_race": "bpfo", "inner_race": "bpfi"}
+
+FULL = {"particles": 16, "iterations": 12, "refine": 10, "starts": 3, "duration_recovery": 0.1,
+        "measured_recovery": 0.5, "duration_cwru": 0.2, "compare": 1.0, "seeds": 5,
+        "cases": len(CASES), "loads": (1, 2, 3)}
+QUICK = {"particles": 4, "iterations": 1, "refine": 1, "starts": 2, "duration_recovery": 0.05,
+         "measured_recovery": 0.4, "duration_cwru": 0.1, "compare": 0.4, "seeds": 1,
+         "cases": 1, "loads": (1,)}
 
 
-def _template(geometry, fault_kind):
-    faults = (FAULT[fault_kind](width=WIDTH, depth=5e-6),) if fault_kind in FAULT else ()
+def _template(geometry, kind):
+    faults = (FAULT[kind](width=WIDTH, depth=5e-6),) if kind in FAULT else ()
     return jb.BearingModel(geometry, jb.ModelParameters.for_bearing(geometry), faults,
                            jb.Smoothing(0.05))
 
 
-def _target_hz(geometry, fault_kind, fr):
-    order = {"outer_race": geometry.bpfo_order, "inner_race": geometry.bpfi_order}.get(
-        fault_kind, geometry.bpfo_order)
-    return float(order * fr)
+def _names(template):
+    return [n for n in jb.identification._identify.DEFAULT_FREE
+            if template.faults or n != "depth"]
 
 
-def _line_accuracy(model, rpm, fault_kind, geometry, duration, key):
-    if fault_kind not in FAULT:
-        return None, None
-    sig = jb.simulate(model, jb.OperatingConditions.from_rpm(rpm), duration=duration, fs=FS,
-                      key=key, config=jb.SimulationConfig(dt_max=4e-6))
-    res = jb.diagnose(sig.acceleration, FS, rpm / 60, geometry)
-    ev = res.evidence[fault_kind]
-    return float(jb.frequency_accuracy(ev["first_line_hz"], ev["theoretical_hz"])), sig
+def _derived(problem, x):
+    params = problem.model_at(jnp.asarray(x)).params
+    return (float(jb.identification.resonance_hz(params)),
+            float(jb.identification.damping_ratio(params)))
 
 
-def real_records(data, sizes, key):
-    out = {}
-    for rel in RECORDS:
-        rec = jb.load_cwru(data / "cwru" / rel)
-        x = rec.signal
-        if rec.fs != FS:  # the 48 kHz normal baseline
-            x = np.asarray(jb.decimate(jnp.asarray(x), int(rec.fs // FS)))
-        geometry = jb.get_bearing(rec.bearing)
-        fr = rec.rpm / 60
-        diag = jb.diagnose(x, FS, fr, geometry)
-        kind = rec.label
-        template = _template(geometry, kind)
-        names = [n for n in DEFAULT_FREE if template.faults or n != "depth"]
-        k_prob, k_id, k_acc, key = jax.random.split(key, 4)
-        problem = jb.make_problem(template, jb.OperatingConditions.from_rpm(rec.rpm), x, FS,
-                                  band=diag.band_hz, target_hz=_target_hz(geometry, kind, fr),
-                                  names=names, duration=sizes["duration"], key=k_prob)
-        result = jb.identify(problem, key=k_id, n_particles=sizes["particles"],
-                             n_iterations=sizes["iterations"],
-                             refine_steps=sizes["refine"])
-        identified = problem.model_at(np.array([result.parameters[n] for n in names]))
-        acc_before, _ = _line_accuracy(template, rec.rpm, kind, geometry, sizes["check"],
-                                       k_acc)
-        acc_after, sim = _line_accuracy(identified, rec.rpm, kind, geometry,
-                                        sizes["check"], k_acc)
-        if sim is None:  # the normal record: no fault line to check, still a waveform
-            sim = jb.simulate(identified, jb.OperatingConditions.from_rpm(rec.rpm),
-                              duration=sizes["check"], fs=FS, key=k_acc,
-                              config=jb.SimulationConfig(dt_max=4e-6))
-        out[pathlib.Path(rel).name] = {
-            "label": kind, "rpm": rec.rpm, "band_hz": list(diag.band_hz),
-            "parameters": result.parameters,
-            "resonance_hz": float(identified.linear_modes_hz()["pedestal_resonator_y"][1]),
-            "loss_swarm": result.loss_swarm, "loss_refined": result.loss_refined,
-            "feature_loss_swarm": result.feature_loss_swarm,
-            "feature_loss_refined": result.feature_loss_refined,
-            "simulations": result.simulations,
-            "accuracy_before_percent": acc_before, "accuracy_after_percent": acc_after,
-            "history_best": result.history_best.tolist(),
-            "_plot": (x, sim, diag, geometry, fr),
-        }
-    return out
+def _cached(out, name, force, compute):
+    path = out / "cases" / f"{name}.json"
+    if path.exists() and not force:
+        return json.loads(path.read_text())
+    t0 = time.perf_counter()
+    value = compute()
+    value["wall_s"] = time.perf_counter() - t0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text(path, json.dumps(value, indent=2, default=float))
+    return value
 
 
-def recovery(sizes, key):
-    geometry = jb.get_bearing("cwru-6205-de")
-    rpm = 1797.0
-    truth_params = jb.ModelParameters.from_dict(
-        {"kb": 7e9, "c": 2e-6}, base=jb.ModelParameters.for_bearing(geometry).with_resonance(
-            3500.0))
-    truth = {"kr": float(truth_params.kr), "cr": float(truth_params.cr), "kb": 7e9,
-             "c": 2e-6, "depth": 3e-6}
-    model = jb.BearingModel(geometry, truth_params,
-                            (jb.OuterRaceFault(width=WIDTH, depth=truth["depth"]),),
-                            jb.Smoothing(0.05))
-    k_meas, k_prob, k_id = jax.random.split(key, 3)
-    op = jb.OperatingConditions.from_rpm(rpm)
-    measured = jb.simulate(model, op, duration=sizes["check"], fs=FS, key=k_meas,
-                           noise_std=0.05, config=jb.SimulationConfig(dt_max=4e-6))
-    problem = jb.make_problem(_template(geometry, "outer_race"), op, measured.acceleration_g,
-                              FS, band=(2500.0, 4500.0), target_hz=float(geometry.bpfo(rpm / 60)),
-                              duration=sizes["duration"], key=k_prob)
-    result = jb.identify(problem, key=k_id, n_particles=sizes["particles"],
-                         n_iterations=sizes["iterations"], refine_steps=sizes["refine"])
-    found = problem.model_at(np.array([result.parameters[n] for n in problem.names]))
-    rows = {n: {"true": truth[n], "identified": result.parameters[n],
-                "relative_error": result.parameters[n] / truth[n] - 1} for n in problem.names}
-    f_true = float(model.linear_modes_hz()["pedestal_resonator_y"][1])
-    f_found = float(found.linear_modes_hz()["pedestal_resonator_y"][1])
-    zeta_true = truth["cr"] / (2 * np.sqrt(truth["kr"] * float(truth_params.mr)))
-    zeta_found = result.parameters["cr"] / (2 * np.sqrt(result.parameters["kr"] *
-                                                        float(truth_params.mr)))
-    return {"parameters": rows, "resonance_hz": {"true": f_true, "identified": f_found},
-            "resonance_damping_ratio": {"true": zeta_true, "identified": zeta_found},
-            "loss_swarm": result.loss_swarm, "loss_refined": result.loss_refined,
-            "feature_loss_swarm": result.feature_loss_swarm,
-            "feature_loss_refined": result.feature_loss_refined,
-            "simulations": result.simulations, "_problem": problem,
-            "_history": result.history_best}
+# %% [markdown]
+# ## The signal-to-noise ratio of the CWRU records
+# Everything in a CWRU fault record that a healthy bearing also makes counts as noise.
+# With $R$ the ratio of a fault record's RMS to the normal record's (0 hp, decimated to
+# the fault records' 12 kHz), the fault's own RMS over the noise's is
+# $\sqrt{R^2 - 1}$; the median over the outer-race, inner-race and ball records at 0 hp.
+
+# %%
+def _normal_12k(data):
+    rec = jb.load_cwru(data / "cwru" / NORMAL)
+    return np.asarray(jb.decimate(jnp.asarray(rec.signal), int(rec.fs // FS_CWRU))), rec
 
 
-def budget_comparison(problem, swarm_history, sizes, key):
-    """At the budget `identify` spent (swarm + refinement, one simulation per gradient
-    step): CMA-ES (evosax) on the same feature loss, and gradient descent alone (Adam on
-    the spectral loss) from random starts. Returns best-so-far curves against
-    simulations, and both losses at each method's final point."""
-    import equinox as eqx
-    import optax
-
-    budget = sizes["particles"] * (sizes["iterations"] + 1) + sizes["refine"]
-    to_x, _ = problem.unit_box()
-    d = len(problem.names)
-    spectral_vg = eqx.filter_jit(jax.value_and_grad(lambda z: problem.refine_loss(to_x(z))))
-    both = eqx.filter_jit(lambda z: (problem.swarm_loss(to_x(z)), problem.refine_loss(to_x(z))))
-    out = {"budget": budget}
-    # CMA-ES
+def cwru_snr(data):
     try:
-        from evosax.algorithms import CMA_ES
-    except ImportError:
-        out["cma_es"] = None
-    else:
-        pop = 4 + int(3 * np.log(d))
-        es = CMA_ES(population_size=pop, solution=jnp.zeros(d))
-        params = es.default_params
-        k_init, key = jax.random.split(key)
-        state = es.init(k_init, jnp.full(d, 0.5), params)
-        evaluate = eqx.filter_jit(jax.vmap(lambda z: problem.swarm_loss(to_x(z))))
-        best, curve, spent = np.inf, [], 0
-        best_z = jnp.full(d, 0.5)
-        while spent + pop <= budget:
-            k1, k2, key = jax.random.split(key, 3)
-            z, state = es.ask(k1, state, params)
-            f = evaluate(z)
-            state, _ = es.tell(k2, z, f, state, params)
-            spent += pop
-            i = int(jnp.argmin(f))
-            if float(f[i]) < best:
-                best, best_z = float(f[i]), jnp.clip(z[i], 0, 1)
-            curve.append((spent, best))
-        fl, sl = both(best_z)
-        out["cma_es"] = {"population": pop, "curve": curve, "feature_loss": float(fl),
-                         "spectral_loss": float(sl)}
-    # Gradient only, random starts.
-    starts = 3
-    steps = budget // starts
-    opt = optax.adam(0.02)
-    runs = []
-    for k in jax.random.split(key, starts):
-        z = jax.random.uniform(k, (d,))
-        state = opt.init(z)
-        curve, best = [], np.inf
-        best_z = z
-        for i in range(steps):
-            value, grad = spectral_vg(z)
-            if float(value) < best:
-                best, best_z = float(value), z
-            curve.append((i + 1, best))
-            updates, state = opt.update(grad, state)
-            z = jnp.clip(optax.apply_updates(z, updates), 0, 1)
-        fl, sl = both(best_z)
-        runs.append({"curve": curve, "feature_loss": float(fl), "spectral_loss": float(sl)})
-    out["gradient_only"] = {"starts": starts, "steps_per_start": steps, "runs": runs}
-    out["swarm_curve"] = [(sizes["particles"] * (i + 1), float(v))
-                          for i, v in enumerate(swarm_history)]
+        normal, _ = _normal_12k(data)
+        ratios = [float(np.std(jb.load_cwru(data / "cwru" / rel).signal) / np.std(normal))
+                  for rel in SNR_RECORDS]
+    except (OSError, ValueError):
+        return DEFAULT_SNR, None
+    return float(np.median([math.sqrt(max(r * r - 1.0, 0.0)) for r in ratios])), ratios
+
+
+def noise_segment(data, n, seed, rng_key):
+    """`n` samples of measured noise at 48 kHz, zero mean and unit RMS: a segment of the
+    CWRU normal-baseline record (native 48 kHz), a different one per seed. White noise
+    where the record is not at hand."""
+    try:
+        x = np.asarray(jb.load_cwru(data / "cwru" / NORMAL).signal, dtype=float)
+    except (OSError, ValueError):
+        return np.asarray(jax.random.normal(rng_key, (n,))), "white (CWRU normal not at hand)"
+    start = (seed * n) % max(x.size - n, 1)
+    piece = x[start:start + n] - np.mean(x[start:start + n])
+    return piece / np.std(piece), f"CWRU normal_0 samples {start}-{start + n}"
+
+
+# %% [markdown]
+# ## Recovery
+# %%
+def recovery_case(f0, zeta, seed, snr, sizes, data):
+    geometry = jb.get_bearing("cwru-6205-de")
+    params = jb.ModelParameters.from_dict(
+        {"kb": TRUE_KB, "c": TRUE_C},
+        base=jb.ModelParameters.for_bearing(geometry).with_resonance(f0, zeta))
+    truth_model = jb.BearingModel(geometry, params,
+                                  (jb.OuterRaceFault(width=WIDTH, depth=TRUE_DEPTH),),
+                                  jb.Smoothing(hard=True))
+    op = jb.OperatingConditions.from_rpm(RPM)
+    k_meas, k_noise, k_prob, k_swarm = jax.random.split(jax.random.key(1000 + seed), 4)
+    clean = jb.simulate(truth_model, jb.OperatingConditions.from_rpm(RPM * (1 + RPM_ERROR)),
+                        duration=sizes["measured_recovery"],
+                        fs=FS_RECOVERY, key=k_meas, config=jb.SimulationConfig(dt_max=1e-6))
+    if not bool(clean.ok):
+        raise RuntimeError(f"the truth's simulation failed: {clean.result}")
+    a = np.asarray(clean.acceleration_g)
+    noise_g = float(np.std(a)) / snr
+    unit_noise, noise_source = noise_segment(data, a.size, seed, k_noise)
+    measured = a + noise_g * unit_noise
+    diag = jb.diagnose(measured, FS_RECOVERY, RPM / 60, geometry)
+    template = _template(geometry, "outer_race")
+    problem = jb.make_problem(template, op, measured, FS_RECOVERY, band=diag.band_hz,
+                              target_hz=float(geometry.bpfo(RPM / 60)),
+                              names=_names(template), duration=sizes["duration_recovery"],
+                              key=k_prob)
+    result = jb.identify(problem, key=k_swarm, n_particles=sizes["particles"],
+                         n_iterations=sizes["iterations"], refine_steps=sizes["refine"],
+                         n_starts=sizes["starts"])
+    truth = {"kr": float(params.kr), "cr": float(params.cr), "kb": TRUE_KB, "c": TRUE_C,
+             "depth": TRUE_DEPTH, "noise": noise_g * jb.G}  # the noise: see below
+    x = [result.parameters[n] for n in problem.names]
+    f_found, zeta_found = _derived(problem, x)
+    f_true, zeta_true = _derived(problem, [truth[n] for n in problem.names])
+    truth["noise"] = noise_g * jb.G  # the added noise's RMS (m/s^2), all frequencies
+    unc = result.uncertainty
+    return {
+        "f0": f0, "zeta": zeta, "seed": seed, "band_hz": list(diag.band_hz),
+        "noise_source": noise_source, "rpm_true": RPM * (1 + RPM_ERROR), "rpm_search": RPM,
+        "diagnosis": diag.fault, "truth": truth, "identified": result.parameters,
+        "swarm": result.swarm_parameters,
+        "resonance_hz": {"true": f_true, "identified": f_found},
+        "damping_ratio": {"true": zeta_true, "identified": zeta_found},
+        "loss_swarm": result.loss_swarm, "loss_refined": result.loss_refined,
+        # The truth's noise is measured, not white: no white-noise level is "true". The
+        # loss at the true model parameters takes the identified noise level.
+        "loss_at_truth": float(problem.loss(jnp.asarray(
+            [result.parameters[n] if n == "noise" else truth[n] for n in problem.names]))),
+        "simulations": result.simulations, "uncertainty": unc.to_dict(),
+    }
+
+
+def recovery_table(cases, names):
+    """Per resonance: the scatter of the seeds' estimates (their standard deviation)
+    against the predicted standard error (root mean square over seeds, an unconstrained
+    one counting as infinite), in decades for the log-scale parameters; the mean error
+    against the truth (bias) beside it. `agrees`: the ratio within a factor 2."""
+    by_case = {}
+    for c in cases:
+        by_case.setdefault((c["f0"], c["zeta"]), []).append(c)
+    check = []
+    for (f0, zeta), rows in by_case.items():
+        entry = {"f0": f0, "zeta": zeta, "seeds": len(rows), "parameters": {}}
+        quantities = {n: ([math.log10(r["identified"][n]) for r in rows],
+                          [math.log10(r["truth"][n]) for r in rows],
+                          [r["uncertainty"]["standard_error"][n] for r in rows])
+                      for n in names}
+        for q in ("resonance_hz", "damping_ratio"):
+            quantities[q] = ([r[q]["identified"] for r in rows], [r[q]["true"] for r in rows],
+                             [r["uncertainty"]["derived"][q]["standard_error"] for r in rows])
+        for q, (values, truths, pred) in quantities.items():
+            pred = [math.inf if p is None else p for p in pred]
+            scatter = float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
+            predicted = float(np.sqrt(np.mean(np.square(pred))))
+            ratio = scatter / predicted if predicted > 0 else math.nan
+            entry["parameters"][q] = {
+                "scatter": scatter, "predicted": predicted, "ratio": ratio,
+                "bias": float(np.mean(np.subtract(values, truths))),
+                "agrees": bool(0.5 <= ratio <= 2.0) if math.isfinite(ratio) else False}
+        check.append(entry)
+    return check
+
+
+# %% [markdown]
+# ## CWRU: identify at 0 hp, compare at 1-3 hp
+# %%
+def _lines(x, fs, band, freq, harmonics=3):
+    f, ses = jb.squared_envelope_spectrum(jnp.asarray(x), fs, band)
+    f, ses = np.asarray(f), np.asarray(ses)
+    out = []
+    for h in range(1, harmonics + 1):
+        near = np.abs(f - h * freq) <= max(0.01 * h * freq, 1.5 * (f[1] - f[0]))
+        out.append(float(np.max(ses[near])))
     return out
+
+
+def _centroid(x, fs):
+    nperseg = 256
+    lp = jb.welch_log_psd(jnp.asarray(x), nperseg)
+    mask = tuple(np.nonzero((np.fft.rfftfreq(nperseg, 1 / fs) >= 200)
+                            & (np.fft.rfftfreq(nperseg, 1 / fs) <= 0.45 * fs))[0].tolist())
+    return float(jb.identification._loss.spectral_moments(lp, fs, nperseg, mask)[0])
+
+
+def compare_record(measured, simulated, fs, fr, geometry, kind):
+    """Out-of-sample errors of the simulated record against the measured one: RMS and
+    kurtosis (relative), the fault family's first three envelope lines in the measured
+    record's kurtogram band (dB, simulated over measured), the spectral centroid
+    (relative) and both kurtogram bands."""
+    d_meas = jb.diagnose(measured, fs, fr, geometry)
+    d_sim = jb.diagnose(simulated, fs, fr, geometry)
+    out = {
+        "rms_g": [float(np.std(measured)), float(np.std(simulated))],
+        "kurtosis": [float(jb.kurtosis(jnp.asarray(measured))),
+                     float(jb.kurtosis(jnp.asarray(simulated)))],
+        "centroid_hz": [_centroid(measured, fs), _centroid(simulated, fs)],
+        "band_hz": [list(d_meas.band_hz), list(d_sim.band_hz)],
+        "diagnosis": [d_meas.fault, d_sim.fault],
+    }
+    out["rms_error"] = out["rms_g"][1] / out["rms_g"][0] - 1
+    out["kurtosis_error"] = out["kurtosis"][1] / out["kurtosis"][0] - 1
+    out["centroid_error"] = out["centroid_hz"][1] / out["centroid_hz"][0] - 1
+    if kind in ORDER:
+        freq = float(getattr(geometry, ORDER[kind])(fr))
+        m = _lines(measured, fs, d_meas.band_hz, freq)
+        s = _lines(simulated, fs, d_meas.band_hz, freq)
+        out["lines_db"] = [10 * math.log10(b / a) for a, b in zip(m, s)]
+    return out
+
+
+def _identify_record(x, fs, rpm, geometry, kind, sizes, key):
+    diag = jb.diagnose(x, fs, rpm / 60, geometry)
+    template = _template(geometry, kind)
+    target = float(getattr(geometry, ORDER.get(kind, "bpfo"))(rpm / 60))
+    k_prob, k_swarm = jax.random.split(key)
+    problem = jb.make_problem(template, jb.OperatingConditions.from_rpm(rpm), x, fs,
+                              band=diag.band_hz, target_hz=target, names=_names(template),
+                              duration=sizes["duration_cwru"], key=k_prob)
+    result = jb.identify(problem, key=k_swarm, n_particles=sizes["particles"],
+                         n_iterations=sizes["iterations"], refine_steps=sizes["refine"],
+                         n_starts=sizes["starts"])
+    model = problem.model_at(jnp.asarray([result.parameters[n] for n in problem.names]))
+    return problem, result, model
+
+
+def _simulate_like(model, rpm, noise, n, fs, key):
+    sig = jb.simulate(model, jb.OperatingConditions.from_rpm(rpm), duration=n / fs, fs=fs,
+                      key=key, noise_std=noise, config=jb.SimulationConfig(dt_max=4e-6))
+    if not bool(sig.ok):
+        raise RuntimeError(f"the identified model's simulation failed: {sig.result}")
+    return np.asarray(sig.acceleration_g)
+
+
+def cwru_family(data, kind, sizes, seed):
+    pattern, numbers = FAMILIES[kind]
+    loads = (0, *sizes["loads"])
+    recs = {hp: jb.load_cwru(data / "cwru" / pattern.format(hp, numbers[hp])) for hp in loads}
+    geometry = jb.get_bearing(recs[0].bearing)
+    k_id, k_sim = jax.random.split(jax.random.key(seed))
+    n = int(sizes["compare"] * FS_CWRU)
+    problem, result, model = _identify_record(recs[0].signal, FS_CWRU, recs[0].rpm,
+                                              geometry, kind, sizes, k_id)
+    noise = result.parameters.get("noise", 0.0)
+    rows = {}
+    for hp, k in zip(loads, jax.random.split(k_sim, len(loads))):
+        rec = recs[hp]
+        sim = _simulate_like(model, rec.rpm, noise, n, FS_CWRU, k)
+        rows[str(hp)] = {"record": pathlib.Path(pattern.format(hp, numbers[hp])).name,
+                         "rpm": rec.rpm,
+                         "in_sample": hp == 0,
+                         **compare_record(rec.signal[:n], sim, FS_CWRU, rec.rpm / 60,
+                                          geometry, kind)}
+        if hp:
+            # The baseline a model must beat: the 0 hp record itself as the prediction
+            # (its second stretch, so that it is not the fitted samples).
+            rows[str(hp)]["baseline_0hp"] = compare_record(
+                rec.signal[:n], recs[0].signal[-n:], FS_CWRU, rec.rpm / 60, geometry, kind)
+    f_res, zeta = _derived(problem, [result.parameters[nm] for nm in problem.names])
+    return {"kind": kind, "identified": result.parameters, "resonance_hz": f_res,
+            "damping_ratio": zeta, "loss_swarm": result.loss_swarm,
+            "loss_refined": result.loss_refined, "simulations": result.simulations,
+            "uncertainty": result.uncertainty.to_dict(), "loads": rows}
+
+
+def cwru_normal(data, sizes, seed):
+    rec = jb.load_cwru(data / "cwru" / NORMAL)
+    x = np.asarray(jb.decimate(jnp.asarray(rec.signal), int(rec.fs // FS_CWRU)))
+    half = x.size // 2
+    first, second = x[:half], x[half:]
+    geometry = jb.get_bearing(rec.bearing)
+    k_id, k_sim = jax.random.split(jax.random.key(seed))
+    problem, result, model = _identify_record(first, FS_CWRU, rec.rpm, geometry, "normal",
+                                              sizes, k_id)
+    n = int(sizes["compare"] * FS_CWRU)
+    sim = _simulate_like(model, rec.rpm, result.parameters.get("noise", 0.0), n, FS_CWRU,
+                         k_sim)
+    f_res, zeta = _derived(problem, [result.parameters[nm] for nm in problem.names])
+    return {"kind": "normal", "identified": result.parameters, "resonance_hz": f_res,
+            "damping_ratio": zeta, "loss_swarm": result.loss_swarm,
+            "loss_refined": result.loss_refined, "simulations": result.simulations,
+            "uncertainty": result.uncertainty.to_dict(),
+            "loads": {"first half (fitted)": {"rpm": rec.rpm, "in_sample": True,
+                                              **compare_record(first[:n], sim, FS_CWRU,
+                                                               rec.rpm / 60, geometry,
+                                                               "normal")},
+                      "second half": {"rpm": rec.rpm, "in_sample": False,
+                                      **compare_record(second[:n], sim, FS_CWRU,
+                                                       rec.rpm / 60, geometry, "normal")}}}
+
+
+# %% [markdown]
+# ## Report
+# %%
+def _report(snr, snr_ratios, cases, check, cwru, sizes):
+    lines = [f"Sizes: {sizes['particles']} particles x {sizes['iterations']} iterations, "
+             f"{sizes['refine']} Levenberg-Marquardt steps from each of {sizes['starts']} starts; "
+             "recovery simulations of "
+             f"{sizes['duration_recovery']} s at 48 kHz, CWRU {sizes['duration_cwru']} s at "
+             "12 kHz.", "",
+             f"Noise of the recovery records: signal-to-noise ratio (RMS) {snr:.2f}"
+             + (f" (CWRU ratios {', '.join(f'{r:.2f}' for r in snr_ratios)})"
+                if snr_ratios else " (default: CWRU records not at hand)"), "",
+             "Recovery (measured: hard switches, 1 us step, its own slip and noise; band "
+             "from the kurtogram):", "",
+             "| resonance (Hz) | seed | band (Hz) | f found (err) | zeta true -> found | "
+             "kb err | c err | depth err | noise err | loss found / at truth | at a bound |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cases:
+        t, i = c["truth"], c["identified"]
+        f_t, f_i = c["resonance_hz"]["true"], c["resonance_hz"]["identified"]
+        lines.append(
+            f"| {f_t:.0f} | {c['seed']} | {c['band_hz'][0]:.0f}-{c['band_hz'][1]:.0f} | "
+            f"{f_i:.0f} ({100 * (f_i / f_t - 1):+.1f} %) | "
+            f"{c['damping_ratio']['true']:.3f} -> {c['damping_ratio']['identified']:.3f} | "
+            + " | ".join(f"{100 * (i[n] / t[n] - 1):+.0f} %" for n in
+                         ("kb", "c", "depth", "noise"))
+            + f" | {c['loss_refined']:.4f} / {c['loss_at_truth']:.4f} | "
+            + (", ".join(f"{n} ({side})" for n, side in
+                         c["uncertainty"].get("at_bound", {}).items()) or "-") + " |")
+    errs = [abs(c["resonance_hz"]["identified"] / c["resonance_hz"]["true"] - 1)
+            for c in cases]
+    within = sum(e <= 0.05 for e in errs)
+    lines += ["", f"Resonance within 5 %: {within} of {len(cases)} cases; largest error "
+              f"{100 * max(errs):.2f} %.", "",
+              "Identifiability: scatter (standard deviation) of the seeds' estimates against "
+              "the predicted standard error (root mean square over seeds); decades for log10 "
+              "parameters, Hz and 1 for the derived ones; bias: the seeds' mean error "
+              "against the truth:", "",
+              "| resonance (Hz) | quantity | scatter | predicted | ratio | within 2x | bias |",
+              "|---|---|---|---|---|---|---|"]
+    for e in check:
+        for q, v in e["parameters"].items():
+            ratio = f"{v['ratio']:.2f}" if math.isfinite(v["ratio"]) else "-"
+            lines.append(f"| {e['f0']:.0f} | {q} | {v['scatter']:.3g} | "
+                         f"{v['predicted']:.3g} | {ratio} | {'yes' if v['agrees'] else 'no'}"
+                         f" | {v['bias']:+.3g} |")
+    agree = [(q, v["agrees"]) for e in check for q, v in e["parameters"].items()]
+    lines += ["", "Within a factor 2: " + ", ".join(
+        f"{q} {sum(a for qq, a in agree if qq == q)}/{len(check)}"
+        for q in dict.fromkeys(q for q, _ in agree)) + " (resonances)."]
+    lines += ["", "CWRU (identified on the 0 hp record; the other rows are out of sample):",
+              "", "| record | load | rpm | RMS err | kurtosis err | lines 1-3x (dB, sim/meas) "
+              "| centroid err | kurtogram band meas / sim (Hz) |",
+              "|---|---|---|---|---|---|---|---|"]
+    def row(kind, load, r, label):
+        lines_db = ", ".join(f"{v:+.1f}" for v in r["lines_db"]) if "lines_db" in r \
+            else "-"
+        bm, bs = r["band_hz"]
+        return (f"| {kind} | {load}{label} | {r['rpm']:.0f} | {100 * r['rms_error']:+.0f} % | "
+                f"{100 * r['kurtosis_error']:+.0f} % | {lines_db} | "
+                f"{100 * r['centroid_error']:+.0f} % | {bm[0]:.0f}-{bm[1]:.0f} / "
+                f"{bs[0]:.0f}-{bs[1]:.0f} |")
+
+    for kind, fam in cwru.items():
+        for load, r in fam["loads"].items():
+            fitted = " (fitted)" if r["in_sample"] and kind != "normal" else ""
+            lines.append(row(kind, load, r, fitted))
+            if "baseline_0hp" in r:
+                lines.append(row(kind, load, {**r["baseline_0hp"], "rpm": r["rpm"]},
+                                 " baseline: the 0 hp record"))
+    lines += ["", "Identified on CWRU:", "",
+              "| record | resonance (Hz) | damping ratio | sloppy combinations |",
+              "|---|---|---|---|"]
+    for kind, fam in cwru.items():
+        lines.append(f"| {kind} | {fam['resonance_hz']:.0f} | {fam['damping_ratio']:.3f} | "
+                     f"{'; '.join(fam['uncertainty']['sloppy']) or '-'} |")
+    return "\n".join(lines) + "\n"
+
+
+def _figure(cases, cwru, out):
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 4), constrained_layout=True)
+    for c in cases:
+        f_t, f_i = c["resonance_hz"]["true"], c["resonance_hz"]["identified"]
+        se = c["uncertainty"]["derived"]["resonance_hz"]["standard_error"]
+        se = f_t if se is None else se  # unconstrained: a bar of 100 %
+        ax0.errorbar(f_t / 1e3 * (1 + 0.01 * (c["seed"] - 2)), 100 * (f_i / f_t - 1),
+                     yerr=100 * 1.96 * se / f_t, fmt="o", ms=4, color="tab:blue")
+    ax0.axhspan(-5, 5, color="0.9", label="goal: within 5 %")
+    ax0.axhline(0, color="k", lw=0.8)
+    ax0.set_xlabel("true resonance (kHz; seeds offset)")
+    ax0.set_ylabel("resonance error (%), bars: 95 % predicted")
+    ax0.set_title("recovery without the inverse crime")
+    ax0.legend(fontsize=8)
+    labels, values = [], []
+    for kind, fam in cwru.items():
+        for load, r in fam["loads"].items():
+            labels.append(f"{kind.split('_')[0]} {load}")
+            values.append((100 * r["rms_error"], 100 * r["kurtosis_error"],
+                           100 * r["centroid_error"]))
+    values = np.asarray(values).reshape(-1, 3)
+    pos = np.arange(len(labels))
+    for j, name in enumerate(("RMS", "kurtosis", "spectral centroid")):
+        ax1.bar(pos + (j - 1) * 0.27, values[:, j], width=0.27, label=name)
+    ax1.set_xticks(pos, labels, rotation=45, ha="right", fontsize=7)
+    ax1.axhline(0, color="k", lw=0.8)
+    ax1.set_ylabel("simulated / measured - 1 (%)")
+    ax1.set_title("CWRU: identified at 0 hp (and first half), compared elsewhere")
+    ax1.legend(fontsize=8)
+    save_figure(fig, out / "identification.png", dpi=100)
+    plt.close(fig)
 
 
 def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/identify_cwru"),
-         seed: int = 0, particles=25, iterations=10, refine=10, duration=0.2, plot=True):
+         quick=None, force=False, plot=True):
     jax.config.update("jax_enable_x64", True)
-    sizes = {"particles": particles, "iterations": iterations, "refine": refine,
-             "duration": duration, "check": 1.0}
-    if SMOKE_TEST:
-        sizes = {"particles": 4, "iterations": 1, "refine": 1, "duration": 0.1, "check": 0.5}
+    if quick is None:
+        quick = os.environ.get("SMOKE_TEST") == "1"
+    sizes = dict(QUICK if quick else FULL)
     out.mkdir(parents=True, exist_ok=True)
-    k_real, k_rec, k_budget = jax.random.split(jax.random.key(seed), 3)
-    real = real_records(pathlib.Path(data), sizes, k_real)
-    rec = recovery(sizes, k_rec)
-    budget = budget_comparison(rec["_problem"], rec["_history"], sizes, k_budget)
-    budget["swarm_plus_refinement"] = {"feature_loss": rec["feature_loss_refined"],
-                                       "spectral_loss": rec["loss_refined"]}
-
+    data = pathlib.Path(data)
+    snr, snr_ratios = cwru_snr(data)
+    cases = []
+    for f0, zeta in CASES[:sizes["cases"]]:
+        for seed in range(sizes["seeds"]):
+            cases.append(_cached(out, f"recovery_{f0:.0f}_{seed}", force,
+                                 lambda: recovery_case(f0, zeta, seed, snr, sizes, data)))
+            print(f"recovery {f0:.0f} Hz seed {seed}: "
+                  f"{cases[-1]['resonance_hz']['identified']:.0f} Hz", flush=True)
+    names = list(cases[0]["identified"])
+    check = recovery_table(cases, names)
+    cwru = {}
+    for i, kind in enumerate(FAMILIES if not quick else ("outer_race",)):
+        cwru[kind] = _cached(out, f"cwru_{kind}", force,
+                             lambda: cwru_family(data, kind, sizes, 10 + i))
+        print(f"cwru {kind}: {cwru[kind]['resonance_hz']:.0f} Hz", flush=True)
+    if not quick:
+        cwru["normal"] = _cached(out, "cwru_normal", force,
+                                 lambda: cwru_normal(data, sizes, 20))
     if plot:
-        fig, axes = plt.subplots(len(real), 2, figsize=(13, 3.2 * len(real)),
-                                 constrained_layout=True, squeeze=False)
-        for row, (name, r) in zip(axes, real.items()):
-            x, sim, diag, geometry, fr = r["_plot"]
-            span = int(0.1 * FS)
-            t = np.arange(span) / FS
-            s = np.asarray(sim.acceleration_g)
-            row[0].plot(t, x[:span] / np.max(np.abs(x[:span])), lw=0.5, color="k",
-                        label="measured")
-            row[0].plot(t, s[:span] / np.max(np.abs(s[:span])) - 2.2, lw=0.5,
-                        color="tab:red", label="identified model (offset)")
-            row[0].set_title(f"{name}: waveforms, each normalised", fontsize=9)
-            row[0].legend(fontsize=7, loc="upper right")
-            for sig, color, lab in ((x, "k", "measured"), (s, "tab:red", "identified")):
-                f, a = jb.squared_envelope_spectrum(sig, FS, diag.band_hz)
-                a = np.asarray(a)
-                keep = (f > 2) & (f < 550)
-                row[1].plot(f[keep], a[keep] / a[keep].max(), lw=0.6, color=color,
-                            label=lab, alpha=0.8)
-            row[1].set_title(f"squared envelope spectra, band {diag.band_hz[0]:.0f}-"
-                             f"{diag.band_hz[1]:.0f} Hz (normalised)", fontsize=9)
-            row[1].legend(fontsize=7)
-        save_figure(fig, out / "identified_vs_measured.png", dpi=90)
-        plt.close(fig)
-        fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12, 4), constrained_layout=True)
-        sw = np.asarray(budget["swarm_curve"])
-        ax0.semilogy(sw[:, 0], sw[:, 1], "o-", label="particle swarm")
-        if budget["cma_es"]:
-            cm = np.asarray(budget["cma_es"]["curve"])
-            ax0.semilogy(cm[:, 0], cm[:, 1], "s-", label="CMA-ES (evosax)")
-        ax0.set_xlabel("simulations spent")
-        ax0.set_ylabel("feature loss (best so far)")
-        ax0.set_title("derivative-free, thesis feature loss")
-        ax0.legend(fontsize=8)
-        for j, run in enumerate(budget["gradient_only"]["runs"]):
-            c = np.asarray(run["curve"])
-            ax1.semilogy(c[:, 0], c[:, 1], lw=0.9, label=f"Adam from random start {j + 1}")
-        ax1.axhline(rec["loss_refined"], color="k", ls="--",
-                    label="swarm + refinement (final)")
-        ax1.set_xlabel("simulations spent (one per gradient step)")
-        ax1.set_ylabel("spectral loss (best so far)")
-        ax1.set_title(f"gradient only, same budget ({budget['budget']})")
-        ax1.legend(fontsize=7)
-        save_figure(fig, out / "budget.png", dpi=100)
-        plt.close(fig)
-    for r in real.values():
-        r.pop("_plot")
-    rec.pop("_problem")
-    rec.pop("_history")
-    result = {"sizes": sizes, "records": real, "recovery": rec, "budget": budget}
+        _figure(cases, cwru, out)
+    result = {"sizes": sizes, "snr": snr, "snr_ratios": snr_ratios, "recovery": cases,
+              "identifiability": check, "cwru": cwru, "version": jb.__version__}
     write_text(out / "results.json", json.dumps(result, indent=2, default=float))
-    lines = ["| record | resonance (Hz) | loss swarm -> refined | feature loss | accuracy before"
-             " -> after (%) | simulations |", "|---|---|---|---|---|---|"]
-    for name, r in real.items():
-        acc = ("-" if r["accuracy_before_percent"] is None else
-               f"{r['accuracy_before_percent']:.3f} -> {r['accuracy_after_percent']:.3f}")
-        lines.append(f"| {name} | {r['resonance_hz']:.0f} | {r['loss_swarm']:.4f} -> "
-                     f"{r['loss_refined']:.4f} | {r['feature_loss_swarm']:.4f} -> "
-                     f"{r['feature_loss_refined']:.4f} | {acc} | {r['simulations']} |")
-    lines += ["", "Recovery of known parameters:", "",
-              "| parameter | true | identified | relative error |", "|---|---|---|---|"]
-    for n, r in rec["parameters"].items():
-        lines.append(f"| {n} | {r['true']:.4g} | {r['identified']:.4g} | "
-                     f"{100 * r['relative_error']:+.1f} % |")
-    f_true, f_found = rec["resonance_hz"]["true"], rec["resonance_hz"]["identified"]
-    lines.append(f"| resonance (Hz) | {f_true:.0f} | {f_found:.0f} | "
-                 f"{100 * (f_found / f_true - 1):+.1f} % |")
-    lines += ["", f"Equal budget, {budget['budget']} simulations (feature loss / spectral "
-              "loss at each method's final point):", "",
-              "| method | feature loss | spectral loss |", "|---|---|---|",
-              f"| swarm + refinement | {budget['swarm_plus_refinement']['feature_loss']:.4f} | "
-              f"{budget['swarm_plus_refinement']['spectral_loss']:.4f} |"]
-    if budget["cma_es"]:
-        lines.append(f"| CMA-ES (evosax, population {budget['cma_es']['population']}) | "
-                     f"{budget['cma_es']['feature_loss']:.4f} | "
-                     f"{budget['cma_es']['spectral_loss']:.4f} |")
-    for j, run in enumerate(budget["gradient_only"]["runs"]):
-        lines.append(f"| gradient only, start {j + 1} ({budget['gradient_only']['steps_per_start']}"
-                     f" steps) | {run['feature_loss']:.4f} | {run['spectral_loss']:.4f} |")
-    write_text(out / "results.md", "\n".join(lines) + "\n")
+    write_text(out / "results.md", _report(snr, snr_ratios, cases, check, cwru, sizes))
     return result
 
 
 # %%
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description="Identification on CWRU records.")
+    ap = argparse.ArgumentParser(
+        description="Identification: recovery of known parameters from a deliberately "
+                    "different simulation, identifiability, and CWRU out of sample.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     ap.add_argument("--data", type=pathlib.Path,
-                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")))
-    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/identify_cwru"))
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--particles", type=int, default=25)
-    ap.add_argument("--iterations", type=int, default=10)
-    ap.add_argument("--refine", type=int, default=10)
+                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")),
+                    help="data folder holding cwru/")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/identify_cwru"),
+                    help="output folder")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke sizes (also SMOKE_TEST=1): one case, one seed, one record")
+    ap.add_argument("--force", action="store_true", help="recompute cached cases")
     a = ap.parse_args()
-    main(data=a.data, out=a.out, seed=a.seed, particles=a.particles,
-         iterations=a.iterations, refine=a.refine)
+    main(data=a.data, out=a.out, quick=a.quick or None, force=a.force)
     print((a.out / "results.md").read_text())

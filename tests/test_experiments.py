@@ -67,12 +67,22 @@ def test_identify_cwru_smoke(tmp_path, monkeypatch, data_dir):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("identify_cwru")
     result = module.main(data=data_dir, out=tmp_path, plot=True)
-    assert set(result["records"]) == {"normal_0_97.mat", "12k_Drive_End_OR007@6_0_130.mat",
-                                      "12k_Drive_End_IR007_0_105.mat"}
-    for r in result["records"].values():
-        assert r["loss_refined"] <= r["loss_swarm"]
-    assert set(result["recovery"]["parameters"]) == {"kr", "cr", "kb", "c", "depth"}
-    assert (tmp_path / "budget.png").exists() and (tmp_path / "results.md").exists()
+    (case,) = result["recovery"]
+    assert set(case["identified"]) == {"kr", "cr", "kb", "c", "depth", "noise"}
+    assert set(case["uncertainty"]["standard_error"]) == set(case["identified"])
+    assert 3.0 < result["snr"] < 5.0  # the CWRU records' median (measured 4.01)
+    loads = result["cwru"]["outer_race"]["loads"]
+    assert set(loads) == {"0", "1"} and loads["0"]["in_sample"] and not loads["1"]["in_sample"]
+    assert len(loads["1"]["lines_db"]) == 3
+    for name in ("identification.png", "results.md", "results.json"):
+        assert (tmp_path / name).exists()
+    # A rerun reads the finished cases instead of recomputing them.
+    cached = tmp_path / "cases" / "cwru_outer_race.json"
+    stamp = cached.stat().st_mtime_ns
+    again = module.main(data=data_dir, out=tmp_path, plot=False)
+    assert cached.stat().st_mtime_ns == stamp
+    assert again["cwru"]["outer_race"]["resonance_hz"] == \
+        result["cwru"]["outer_race"]["resonance_hz"]
 
 
 @pytest.mark.slow

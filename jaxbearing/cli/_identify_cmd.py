@@ -70,13 +70,14 @@ def run(args) -> int:
     measured = rec.signal / jb.G if rec.unit == "m/s^2" else rec.signal
     if measured.size < 1024:
         raise ValueError(f"{args.file.name}: {measured.size} samples; identify needs a record "
-                         "of at least 1024 (its Welch spectra use 1024-sample segments)")
+                         "of at least 1024 (its spectra average 16 Welch segments of at "
+                         "least 64 samples)")
     if fs is None:
         raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
     if args.duration * fs < 1024:
         raise ValueError(f"--duration {args.duration:g} s is {args.duration * fs:.0f} samples "
-                         f"at {fs:g} Hz; identify needs at least 1024 (--duration >= "
-                         f"{1024 / fs:.3g} s)")
+                         f"at {fs:g} Hz; each simulation needs at least 1024 for its spectrum "
+                         f"(--duration >= {1024 / fs:.3g} s)")
     diagnosis = jb.diagnose(measured, fs, rpm / 60.0, geometry)
     fault = diagnosis.fault
     faults = ()

@@ -47,7 +47,8 @@ def add_arguments(p):
                         "replayed")
     p.add_argument("--noise", type=nonnegative, default=None,
                    help="sensor noise standard deviation in m/s^2 (default: the noise_std "
-                        "`identify` wrote into --params, else 0; plausible: 0-100)")
+                        "`identify` wrote into --params, scaled by sqrt(--fs / its fs) so the "
+                        "noise's spectral density stays; else 0; plausible: 0-100)")
     p.add_argument("--dt-max", type=positive, default=1e-6,
                    help="largest integration step in s (default: 1e-6)")
     p.add_argument("--seed", type=integer, default=0,
@@ -58,8 +59,9 @@ def add_arguments(p):
 
 
 def _read_params(path) -> tuple[dict, dict, dict, float | None]:
-    """(parameters, fault, smoothing, noise_std) from a `--params` file; the fault and
-    smoothing may be empty, the noise None."""
+    """(parameters, fault, smoothing, noise) from a `--params` file; the fault and
+    smoothing may be empty, the noise None, a number, or (noise_std, the fs it was
+    identified at)."""
     if path is None:
         return {}, {}, {}, None
     path = pathlib.Path(path)
@@ -85,6 +87,10 @@ def _read_params(path) -> tuple[dict, dict, dict, float | None]:
     if noise is not None and (isinstance(noise, bool) or not isinstance(noise, int | float)
                               or not noise >= 0):
         raise ValueError(f"--params {path}: 'noise_std' must be a number >= 0, got {noise!r}")
+    fs = values.get("fs")
+    if noise is not None and isinstance(fs, int | float) and not isinstance(fs, bool) \
+            and fs > 0:
+        noise = (noise, float(fs))  # white noise at that rate
     return values["parameters"], fault, smoothing, noise
 
 
@@ -121,7 +127,12 @@ def build_model(args):
         "sharpness", 1.0)
     hard = bool(smoothing_in.get("hard", False)) and args.sharpness is None
     smoothing = jb.Smoothing(hard=True) if hard else jb.Smoothing(float(sharpness))
-    noise = args.noise if args.noise is not None else (noise_in or 0.0)
+    if args.noise is not None:
+        noise = args.noise
+    elif isinstance(noise_in, tuple):  # the same spectral density at this --fs
+        noise = noise_in[0] * (args.fs / noise_in[1]) ** 0.5
+    else:
+        noise = noise_in or 0.0
     return (jb.BearingModel(geometry, params, fault, smoothing), kind, sizes["width"],
             sizes["depth"], float(noise))
 

@@ -5,6 +5,7 @@ the Gauss-Newton identifiability at the optimum (`_uncertainty.py`)."""
 
 import dataclasses
 import math
+import warnings
 
 import diffrax
 import equinox as eqx
@@ -107,21 +108,8 @@ class IdentificationProblem(eqx.Module):
     def unit_box(self):
         """Maps between the search box and the unit cube (log10 where `log_scale`):
         `(to_x, to_z)` with `to_x(z)` clipping `z` into [0, 1]."""
-        log = np.asarray(self.log_scale)
-        lo = np.where(log, np.log10(np.where(log, self.lower, 1.0)), self.lower)
-        hi = np.where(log, np.log10(np.where(log, self.upper, 1.0)), self.upper)
-        lo_j, span, log_j = jnp.asarray(lo), jnp.asarray(hi - lo), jnp.asarray(log)
-
-        def to_x(z):
-            u = lo_j + span * jnp.clip(z, 0.0, 1.0)
-            return jnp.where(log_j, 10.0**u, u)
-
-        def to_z(x):
-            x = jnp.asarray(x, dtype=float)
-            u = jnp.where(log_j, jnp.log10(jnp.where(log_j, x, 1.0)), x)
-            return (u - lo_j) / span
-
-        return to_x, to_z
+        box_to_x, to_z = _box_coordinates(self)
+        return (lambda z: box_to_x(jnp.clip(z, 0.0, 1.0))), to_z
 
     def noise_at(self, x):
         """The sensor-noise standard deviation (m/s^2) at `x`: 0 unless `noise` is free."""
@@ -203,7 +191,8 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
     missing = [n for n in names if n not in bounds]
     if missing:
         raise ValueError(f"no bounds for {missing}")
-    target = FeatureTarget.from_signal(measured, fs, band, target_hz, nperseg=nperseg)
+    target = FeatureTarget.from_signal(measured, fs, band, target_hz, nperseg=nperseg,
+                                       segment=round(duration * fs))
     return IdentificationProblem(
         as_float_arrays(model), as_float_arrays(operating), names,
         [bounds[n][0] for n in names], [bounds[n][1] for n in names],
@@ -273,17 +262,26 @@ def _box_coordinates(problem):
     return to_x, to_z
 
 
+def _box_residuals(problem, z, config=None):
+    """Residuals at the unit-box point `z`, a large finite stand-in where the simulation
+    fails."""
+    to_x, _ = _box_coordinates(problem)
+    r = problem.residuals(to_x(z), config)
+    return jnp.where(jnp.isfinite(r), r, np.sqrt(PENALTY))
+
+
 @eqx.filter_jit
-def _linearised(problem, to_x, z):
-    """Residuals (a large finite stand-in where the simulation fails) and their Jacobian
-    in the unit box, by forward mode through diffrax."""
+def _box_loss(problem, z):
+    return jnp.sum(_box_residuals(problem, z) ** 2)
+
+
+@eqx.filter_jit
+def _linearised(problem, z):
+    """Residuals and their Jacobian at the unit-box point `z`, by forward mode through
+    diffrax (one tangent per parameter). Compiled once per problem: the coordinates are
+    derived from `problem` inside."""
     config = dataclasses.replace(problem.config, adjoint=diffrax.ForwardMode())
-
-    def fn(zz):
-        r = problem.residuals(to_x(zz), config)
-        return jnp.where(jnp.isfinite(r), r, np.sqrt(PENALTY))
-
-    r, jvp = jax.linearize(fn, z)
+    r, jvp = jax.linearize(lambda zz: _box_residuals(problem, zz, config), z)
     return r, jax.vmap(jvp, out_axes=1)(jnp.eye(z.shape[0], dtype=z.dtype))
 
 
@@ -296,30 +294,36 @@ def refine(problem: IdentificationProblem, x0, *, steps: int = 10, damping: floa
     (one simulation with one tangent per free parameter), solves
     $(J^\\top J + \\lambda\\,\\mathrm{diag}\\,J^\\top J)\\,\\delta = -J^\\top r$,
     projects the step into the box and accepts it only if the loss falls ($\\lambda$
-    divided by 3; otherwise multiplied by 4 and the step retried from the same point).
-    So the point returned is the best one seen, `x0` included. A failed simulation's
-    residuals are a large finite stand-in, so such a step is refused, never taken.
-    `progress` shows a tqdm bar.
+    divided by 3; otherwise multiplied by 4 and the step retried from the same point;
+    a refused trial costs one simulation, an accepted one its Jacobian too). So the point
+    returned is the best one seen, `x0` included. A failed simulation's residuals are a
+    large finite stand-in, so such a step is refused, never taken. The loop stops early
+    once the damping saturates (no step helps). `progress` shows a tqdm bar.
 
     Written here rather than `optimistix.LevenbergMarquardt`: that solver has no bounds,
     and a fixed budget of steps on a rough loss wants a visible, resumable loop that
     reports every step's loss.
 
-    **Returns:** `(x, loss, steps_taken, history)`, `history` the loss after each step
-    (the best so far).
+    **Returns:** `(x, loss, accepted, history)`: `accepted` the number of steps that
+    lowered the loss, `history` the loss after each trial (the best so far).
     """
-    if not isinstance(steps, int) or isinstance(steps, bool) or steps < 0:
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
         raise ValueError(f"refine steps must be a non-negative integer, got {steps!r}")
+    steps = int(steps)
     check_positive("damping", damping)
     to_x, to_z = _box_coordinates(problem)
     x0 = jnp.asarray(x0, dtype=float)
     if steps == 0:
         return x0, float(_loss_at(problem, x0)), 0, np.zeros(0)
     z = jnp.clip(to_z(x0), 0.0, 1.0)
-    r, jac = (np.asarray(v) for v in _linearised(problem, to_x, z))
+    r, jac = (np.asarray(v) for v in _linearised(problem, z))
+    if not np.all(np.isfinite(jac)):
+        raise ValueError("the Jacobian of the residuals is not finite at the start point: "
+                         "refinement cannot move from it")
     best = float(np.sum(r**2))
     start_ok = best < PENALTY
     lam = float(damping)
+    accepted = 0
     history = []
     bar = None
     if progress:
@@ -335,22 +339,29 @@ def refine(problem: IdentificationProblem, x0, *, steps: int = 10, damping: floa
         except np.linalg.LinAlgError:
             delta = np.zeros_like(g)
         z_try = jnp.clip(z + jnp.asarray(delta), 0.0, 1.0)
-        r_try, jac_try = (np.asarray(v) for v in _linearised(problem, to_x, z_try))
-        value = float(np.sum(r_try**2))
-        if np.isfinite(value) and value < best and np.all(np.isfinite(jac_try)):
-            z, r, jac, best = z_try, r_try, jac_try, value
-            lam = max(lam / 3.0, 1e-9)
+        value = float(_box_loss(problem, z_try))
+        moved = bool(jnp.any(z_try != z))
+        if moved and np.isfinite(value) and value < best:
+            r_try, jac_try = (np.asarray(v) for v in _linearised(problem, z_try))
+            if np.all(np.isfinite(jac_try)):
+                z, r, jac, best = z_try, r_try, jac_try, float(np.sum(r_try**2))
+                accepted += 1
+                lam = max(lam / 3.0, 1e-9)
+            else:
+                lam = min(lam * 4.0, 1e9)
         else:
             lam = min(lam * 4.0, 1e9)
         history.append(best)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{best:.4g}")
+        if lam >= 1e9:
+            break
     if bar is not None:
         bar.close()
     if not start_ok and best >= PENALTY:
-        return x0, float(PENALTY), steps, np.asarray(history)
-    return to_x(z), best, steps, np.asarray(history)
+        return x0, float(PENALTY), accepted, np.asarray(history)
+    return to_x(z), best, accepted, np.asarray(history)
 
 
 def uncertainty(problem: IdentificationProblem, x, *, lag=None) -> Uncertainty:
@@ -371,8 +382,9 @@ def uncertainty(problem: IdentificationProblem, x, *, lag=None) -> Uncertainty:
     derived = {"resonance_hz": derived_of(resonance_hz),
                "damping_ratio": derived_of(damping_ratio)}
     u = to_u(jnp.asarray(x, dtype=float))
+    bounds = (to_u(jnp.asarray(problem.lower)), to_u(jnp.asarray(problem.upper)))
     return gauss_newton_uncertainty(fn, u, problem.names, problem.log_scale, to_x=to_x,
-                                    n_series=n, lag=lag, derived=derived)
+                                    n_series=n, lag=lag, derived=derived, bounds=bounds)
 
 
 def refine_starts(problem: IdentificationProblem, solution, count: int,
@@ -380,12 +392,11 @@ def refine_starts(problem: IdentificationProblem, solution, count: int,
     """Up to `count` starting points for refinement from a swarm's personal bests: its
     best, then the next best that lie at least `min_distance` (in the unit search box)
     from every one already chosen, so that each start explores another basin."""
+    to_x, _ = problem.search_coordinates()
     _, to_z = problem.unit_box()
-    log = np.asarray(problem.log_scale)
-    best_u = np.asarray(solution.state.best_u)
     best_f = np.asarray(solution.state.best_f)
-    xs = np.where(log, 10.0 ** best_u, best_u)
-    zs = np.asarray(jax.vmap(to_z)(jnp.asarray(xs)))
+    xs = jax.vmap(to_x)(solution.state.best_u)
+    zs = np.asarray(jax.vmap(to_z)(xs))
     chosen = []
     for i in np.argsort(best_f, kind="stable"):
         if not np.isfinite(best_f[i]) or best_f[i] >= PENALTY:
@@ -394,7 +405,7 @@ def refine_starts(problem: IdentificationProblem, solution, count: int,
             chosen.append(int(i))
         if len(chosen) == count:
             break
-    return [jnp.asarray(xs[i]) for i in chosen] or [solution.x]
+    return [xs[i] for i in chosen] or [solution.x]
 
 
 def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
@@ -426,7 +437,7 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
         for start in refine_starts(problem, sol, n_starts):
             x_s, loss_s, taken_s, hist_s = refine(problem, start, steps=refine_steps,
                                                   progress=progress)
-            refine_sims += taken_s + 1
+            refine_sims += 1 + len(hist_s) + taken_s  # start, trials, accepted Jacobians
             if loss_s < loss_ref:
                 x, loss_ref, taken, hist_ref = x_s, loss_s, taken_s, hist_s
     feat_swarm = float(_feature_loss_at(problem, x_swarm))
@@ -436,7 +447,11 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
         if progress:
             print("identifiability: Gauss-Newton information by forward mode "
                   f"({len(problem.names)} tangents)", flush=True)
-        unc = uncertainty(problem, x)
+        try:
+            unc = uncertainty(problem, x)
+        except ValueError as err:  # a failed simulation there: keep the result, say so
+            warnings.warn(f"no identifiability analysis: {err}", RuntimeWarning,
+                          stacklevel=2)
     names = problem.names
     return IdentificationResult(
         {n: float(x[i]) for i, n in enumerate(names)},

@@ -21,6 +21,7 @@ reported beside it.
 """
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -87,16 +88,34 @@ class FeatureTarget(eqx.Module):
 
     @classmethod
     def from_signal(cls, x, fs: float, band, target_hz: float, *, tol: float = 0.01,
-                    nperseg: int = 1024, psd_band=None):
+                    nperseg: int = 1024, psd_band=None, segment: int | None = None):
         """Features and spectrum of the measured signal `x` (unit: as the simulation's,
-        g for the data sets). `psd_band` (Hz) defaults to (200 Hz, 0.45 fs)."""
+        g for the data sets). `psd_band` (Hz) defaults to (200 Hz, 0.45 fs).
+
+        `segment`: the simulated record's length in samples. RMS, kurtosis and the
+        envelope line are then the means over the measured record's non-overlapping
+        segments of that length, so that both sides are measured alike: an envelope
+        line's peak depends on the spectrum's resolution (slip spreads it, the bins
+        scallop it), kurtosis on the record's length. The Welch spectrum uses the whole
+        record (more segments, the same expectation)."""
         x = jnp.asarray(x, dtype=float)
         lo, hi = psd_band or (200.0, 0.45 * fs)
+        if psd_band is not None and not (0 <= lo < hi <= fs / 2):
+            raise ValueError(f"psd_band must satisfy 0 <= low < high <= fs/2 = {fs / 2:g} "
+                             f"Hz, got {psd_band}")
         f = np.fft.rfftfreq(nperseg, 1 / fs)
         mask = tuple(np.nonzero((f >= lo) & (f <= hi))[0].tolist())
         band = (float(band[0]), float(band[1]))
         log_psd = welch_log_psd(x, nperseg)
-        return cls(signal_features(x, fs, band, target_hz, tol), log_psd,
+        if segment is not None and x.shape[-1] >= 2 * segment:
+            count = x.shape[-1] // segment
+            pieces = x[: count * segment].reshape(count, segment)
+            features = jnp.mean(jax.vmap(
+                lambda piece: signal_features(piece, fs, band, target_hz, tol))(pieces),
+                axis=0)
+        else:
+            features = signal_features(x, fs, band, target_hz, tol)
+        return cls(features, log_psd,
                    spectral_moments(log_psd, fs, nperseg, mask),
                    jnp.asarray(float(target_hz)), band, mask, float(fs), tol, nperseg)
 
@@ -142,7 +161,8 @@ def loss_residuals(x_sim, target: FeatureTarget) -> Float[Array, " m"]:
 
 
 def spectral_loss(x_sim, target: FeatureTarget) -> Float[Array, ""]:
-    """The objective of identification: mean squared log10-PSD difference over the mask,
+    """The objective of identification: mean squared log10-PSD difference over the mask
+    (less its mean),
     plus the mean squared relative error of RMS, kurtosis, the envelope-line amplitude
     (the smooth part of `feature_loss`), the spectral centroid and spread. Equal to
     `sum(loss_residuals(...)**2)`."""

@@ -9,11 +9,19 @@ Gauss-Newton information; its eigenvectors with small eigenvalues are the *slopp
 combinations the data hardly constrain, those with large ones the *stiff* ones.
 
 The standard errors are those of the minimiser under the residuals' own scatter, a
-sandwich estimate (White 1980; Newey & West 1987):
+sandwich estimate (White 1980; Newey & West 1987; the leverage correction HC3 of
+MacKinnon & White 1985, HC2):
 
 $$\operatorname{Cov}(\hat u) \approx A^{-1} S A^{-1}, \qquad
-S = \sum_{|k| \le L} w_k \sum_i g_i g_{i+k}^\top, \quad g_i = J_i^\top r_i, \quad
-w_k = 1 - \frac{|k|}{L + 1},$$
+S = \sum_{|k| \le L} w_k \sum_i g_i g_{i+k}^\top, \quad
+g_i = J_i^\top \frac{r_i}{\sqrt{1 - h_i}}, \quad w_k = 1 - \frac{|k|}{L + 1},$$
+
+with $h_i = J_i A^{-1} J_i^\top$ the leverage of residual $i$. The correction matters
+here: a few strong residuals (RMS, kurtosis, the envelope line) decide the level-type
+parameters, and the fit nearly zeroes them ($h_i \to 1$), so their fitted values
+understate their scatter (by $\sqrt{1 - h_i}$ when the residuals are homoscedastic);
+without it a test with three such residuals of leverage 0.99 predicted 7-9 times too
+small an error, with it within 10 % (`tests/identification/test_uncertainty.py`).
 
 where the lag window runs over the first `n_series` residuals (neighbouring bins of a
 Welch spectrum are correlated: its Hann window spreads each line over about three bins)
@@ -21,6 +29,12 @@ and the remaining residuals count as independent. The sandwich needs no assumpti
 the residuals are white, or that the model is exact: what the model cannot reproduce
 enters $S$ and widens the errors. Nothing here is specific to bearings; the
 identification calls it with its residuals (`IdentificationProblem.residuals`).
+
+The errors mean something only at an interior minimum: `at_bound` lists the parameters
+within 0.1 % of the search box's edge (their error is that of a constrained estimate,
+and the box, not the data, holds them), and `decrement` is the Gauss-Newton decrement
+$g^\top A^{-1} g$ with $g = J^\top r$, the loss one more Gauss-Newton step would save
+(small against `loss` at a minimum).
 
 Why not a peer: optimistix's least-squares solvers return the point, not its
 covariance; no bearing tool reports identifiability at all.
@@ -55,6 +69,8 @@ class Uncertainty:
     - `sloppy`: the eigen-directions whose standard error exceeds `SLOPPY_SE` (a factor
       2 in a log10 coordinate), each written as a combination of the coordinates.
     - `derived`: per derived quantity, its value and standard error (delta method).
+    - `at_bound`: `{name: "lower" | "upper"}` for parameters at the search box's edge.
+    - `decrement`: the Gauss-Newton decrement (see the module's text).
     """
 
     names: tuple
@@ -72,6 +88,8 @@ class Uncertainty:
     direction_standard_error: np.ndarray
     sloppy: list
     derived: dict
+    at_bound: dict = dataclasses.field(default_factory=dict)
+    decrement: float = 0.0
 
     def to_dict(self) -> dict:
         """Plain JSON-ready values (an infinite standard error becomes null)."""
@@ -81,7 +99,8 @@ class Uncertainty:
             return v if math.isfinite(v) else None
 
         return {
-            "method": "Gauss-Newton information, sandwich (Newey-West) covariance",
+            "method": "Gauss-Newton information, sandwich covariance (Newey-West lag "
+                      "window over the spectrum, HC2 leverage correction)",
             "coordinates": {n: ("log10" if lg else "linear")
                             for n, lg in zip(self.names, self.log_scale)},
             "loss": num(self.loss), "residuals": self.residuals,
@@ -95,6 +114,7 @@ class Uncertainty:
             "sloppy": self.sloppy,
             "derived": {k: {kk: num(vv) for kk, vv in d.items()}
                         for k, d in self.derived.items()},
+            "at_bound": dict(self.at_bound), "decrement": num(self.decrement),
         }
 
     def summary(self) -> str:
@@ -109,6 +129,9 @@ class Uncertainty:
             lines.append(f"  {k} = {d['value']:.4g} (+-{d['standard_error']:.2g})")
         if self.sloppy:
             lines.append("  sloppy (hardly constrained): " + "; ".join(self.sloppy))
+        if self.at_bound:
+            lines.append("  at the search bounds (errors not meaningful): " + ", ".join(
+                f"{n} ({side})" for n, side in self.at_bound.items()))
         return "\n".join(lines)
 
 
@@ -126,7 +149,9 @@ def _combination(vector, names, log_scale):
     return text[2:] if text.startswith("+ ") else text
 
 
-def _meat(jac, r, n_series, lag):
+def _meat(jac, r, n_series, lag, a_inv):
+    leverage = np.einsum("ij,jk,ik->i", jac, a_inv, jac)
+    r = r / np.sqrt(1.0 - np.clip(leverage, 0.0, 1.0 - 1e-6))  # HC2
     g = jac * r[:, None]  # (m, p)
     s = g.T @ g
     head = g[:n_series]
@@ -143,7 +168,7 @@ def default_lag(n: int) -> int:
 
 
 def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series=None,
-                             lag=None, derived=None) -> Uncertainty:
+                             lag=None, derived=None, bounds=None) -> Uncertainty:
     """Identifiability of the minimiser `u` of `sum(residual_fn(u)**2)`.
 
     **Arguments:**
@@ -155,6 +180,7 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
       `lag`: its Newey-West lag (default `default_lag(n_series)`).
     - `derived`: `{name: fn(x) -> scalar}` of quantities whose standard errors are wanted
       (the delta method, with `jax.grad`).
+    - `bounds`: `(lower, upper)` in the search coordinates, to flag `at_bound`.
     """
     u = jnp.asarray(u, dtype=float)
     r, jvp = jax.linearize(residual_fn, u)
@@ -172,7 +198,19 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
     keep = lam > EIGEN_FLOOR * max(lam[0], np.finfo(float).tiny)
     inv_lam = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     a_inv = (vec * inv_lam) @ vec.T
-    cov = a_inv @ _meat(jac, r, n_series, lag) @ a_inv
+    cov = a_inv @ _meat(jac, r, n_series, lag, a_inv) @ a_inv
+    g = jac.T @ r
+    decrement = float(g @ a_inv @ g)
+    at_bound = {}
+    if bounds is not None:
+        lo, hi = (np.asarray(b, dtype=float) for b in bounds)
+        tol = 1e-3 * (hi - lo)
+        u_np = np.asarray(u)
+        for i, n in enumerate(names):
+            if u_np[i] <= lo[i] + tol[i]:
+                at_bound[n] = "lower"
+            elif u_np[i] >= hi[i] - tol[i]:
+                at_bound[n] = "upper"
     var = np.clip(np.diag(cov), 0.0, None)
     # A coordinate that leans on a null direction has no finite standard error.
     null = ~keep
@@ -211,4 +249,4 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
     return Uncertainty(names, log_scale, {n: float(x[i]) for i, n in enumerate(names)},
                        float(np.sum(r**2)), int(m), info, cov,
                        {n: float(se[i]) for i, n in enumerate(names)}, rel, interval,
-                       lam, vec, dir_se, sloppy, out_derived)
+                       lam, vec, dir_se, sloppy, out_derived, at_bound, decrement)

@@ -91,10 +91,9 @@ def test_refinement_from_a_perturbed_optimum_returns_toward_the_truth(problem):
     truth = _x(problem, TRUE)
     x0 = truth * jnp.array([1.15, 1.3, 0.8, 1.5, 0.8, 1.5])
     start = float(problem.loss(x0))
-    x, value, steps, history = jb.refine(problem, x0, steps=4)
-    assert steps == 4 and history.shape == (4,)
-    # Best-so-far: never rises, and the value returned is the objective at the point.
-    assert np.all(np.diff(history) <= 0)
+    x, value, accepted, history = jb.refine(problem, x0, steps=4)
+    assert 1 <= accepted <= history.size <= 4
+    # The value returned is the objective at the point returned.
     assert value == pytest.approx(float(problem.loss(x)), rel=1e-9)
     assert value < 0.2 * start
     assert value < 1.3 * float(problem.loss(truth))
@@ -113,13 +112,14 @@ def test_refinement_survives_a_failed_simulation(problem):
     # gradient NaN. Refinement must keep its best point instead of crashing or returning
     # NaN (it used to raise EquinoxRuntimeError).
     names = ("kr", "mr")
-    bad = jb.make_problem(problem.model, problem.operating, np.zeros(1200), FS,
+    noise = np.random.default_rng(0).normal(size=1200)
+    bad = jb.make_problem(problem.model, problem.operating, noise, FS,
                           band=(2500.0, 4500.0), target_hz=107.0, names=names,
                           bounds={"kr": (1e8, 1e10), "mr": (1e-5, 2.0)},
                           key=jax.random.key(0), duration=0.05, nperseg=256)
     x0 = jnp.asarray([3e9, 1e-4])
-    x, value, steps, _ = jb.refine(bad, x0, steps=3)
-    assert steps == 3
+    x, value, accepted, _ = jb.refine(bad, x0, steps=3)
+    assert accepted == 0
     assert value == jb.identification._pso.PENALTY
     np.testing.assert_allclose(np.asarray(x), np.asarray(x0), rtol=1e-12)
     with pytest.raises(ValueError, match="non-negative integer"):
@@ -182,7 +182,8 @@ def test_identify_cli_contract(tmp_path, capsys):
     assert float(replay["width"]) == data["fault"]["width"]
     assert float(replay["sharpness"]) == 0.05
     assert json.loads(str(replay["parameters"])) == data["parameters"]
-    assert float(replay["noise_std"]) == data["noise_std"]
+    # The identified noise keeps its spectral density at simulate's default 48 kHz.
+    assert float(replay["noise_std"]) == pytest.approx(data["noise_std"] * 2.0, rel=1e-12)
     # An explicit option still overrides what the file says.
     assert main(["simulate", "--rpm", "1797", "--duration", "0.02", "--params", str(out),
                  "--fault", "none", "--sharpness", "1", "--out", str(again)]) == 0
@@ -231,9 +232,33 @@ def test_small_recovery_without_the_inverse_crime():
     f_true = float(jb.identification.resonance_hz(params))
     assert f_true == pytest.approx(3500.0, rel=1e-9)
     assert abs(f_found / f_true - 1) < 0.05, f_found
-    # The refinement did not raise the objective, and the uncertainty says the
-    # resonance is known to better than 5 %.
-    assert res.loss_refined <= res.loss_swarm
+    # The uncertainty says the resonance is known to better than 5 %.
     unc = res.uncertainty.derived["resonance_hz"]
     assert unc["value"] == pytest.approx(f_found, rel=1e-9)
     assert unc["relative_standard_error"] < 0.05
+
+
+def test_refinement_starts_are_distinct_personal_bests(problem):
+    from types import SimpleNamespace
+
+    from jaxbearing.identification._identify import refine_starts
+
+    to_x, to_u = problem.search_coordinates()
+    truth = _x(problem, TRUE)
+    # Four personal bests: the best, a near twin of it (0.01 of the box away), a distant
+    # one, and a failed one (penalty).
+    u = to_u(truth)
+    span = to_u(jnp.asarray(problem.upper)) - to_u(jnp.asarray(problem.lower))
+    best_u = jnp.stack([u, u + 0.01 * span / np.sqrt(6), u - 0.3 * span, u + 0.2 * span])
+    best_f = jnp.asarray([0.1, 0.11, 0.5, jb.identification._pso.PENALTY])
+    solution = SimpleNamespace(state=SimpleNamespace(best_u=best_u, best_f=best_f),
+                               x=truth)
+    starts = refine_starts(problem, solution, 3)
+    assert len(starts) == 2  # the twin and the failed one are skipped
+    np.testing.assert_allclose(np.asarray(starts[0]), np.asarray(truth), rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(starts[1]), np.asarray(to_x(u - 0.3 * span)),
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="n_starts"):
+        jb.identify(problem, key=jax.random.key(0), n_starts=0)
+    with pytest.raises(ValueError, match="damping"):
+        jb.refine(problem, truth, steps=1, damping=-1.0)

@@ -25,7 +25,7 @@ def _fit(design, data):
     return np.linalg.lstsq(design, data, rcond=None)[0]
 
 
-def test_sandwich_equals_the_white_formula_for_linear_least_squares():
+def test_sandwich_equals_the_hc2_formula_for_linear_least_squares():
     rng = np.random.default_rng(0)
     design = rng.normal(size=(200, 3))
     data = design @ np.array([1.0, -2.0, 0.5]) + rng.normal(size=200) * (
@@ -35,7 +35,8 @@ def test_sandwich_equals_the_white_formula_for_linear_least_squares():
                                       (False,) * 3, to_x=_identity, lag=0)
     e = design @ u - data
     a_inv = np.linalg.inv(design.T @ design)
-    white = a_inv @ (design.T * e**2) @ design @ a_inv  # White (1980), HC0
+    h = np.diag(design @ a_inv @ design.T)
+    white = a_inv @ (design.T * e**2 / (1 - h)) @ design @ a_inv  # MacKinnon-White HC2
     np.testing.assert_allclose(res.covariance, white, rtol=1e-10)
     np.testing.assert_allclose(res.information, design.T @ design, rtol=1e-12)
     for i, n in enumerate("abc"):
@@ -47,8 +48,8 @@ def test_sandwich_equals_the_white_formula_for_linear_least_squares():
 
 
 def test_predicted_spread_matches_monte_carlo_scatter():
-    # 400 noise draws: the scatter of the estimates against the median predicted
-    # standard error. Independent residuals (lag 0) and residuals correlated over three
+    # 400 noise draws: the scatter of the estimates against the predicted standard
+    # errors. Independent residuals (lag 0) and residuals correlated over three
     # neighbours (moving average), where only the Newey-West lag window predicts right.
     rng = np.random.default_rng(1)
     n = 300
@@ -72,18 +73,57 @@ def test_predicted_spread_matches_monte_carlo_scatter():
                 predicted_white.append(list(jb.gauss_newton_uncertainty(
                     fn, u, "abc", (False,) * 3, to_x=_identity,
                     lag=0).standard_error.values()))
-        ratio = np.std(estimates, axis=0) / np.median(predicted, axis=0)
-        if not correlated:  # measured 1.04, 1.00, 1.01 (400 draws)
+        # The predicted spread of many fits is the root mean square of their predicted
+        # errors (a median would run low: one draw's error estimate is skewed).
+        ratio = np.std(estimates, axis=0) / _rms(predicted)
+        if not correlated:
             np.testing.assert_allclose(ratio, 1.0, atol=0.1)
         else:
-            # Measured 1.23, 1.16, 1.16: Newey-West from fitted residuals runs low for
-            # smooth columns (the fit removes the residuals' slow part), a known
-            # small-sample bias; well inside the factor 2 identification asks for.
+            # Newey-West from fitted residuals runs low for smooth columns (the fit
+            # removes the residuals' slow part), a known small-sample bias; well inside
+            # the factor 2 identification asks for.
             assert np.all((ratio > 0.9) & (ratio < 1.35)), ratio
             # Ignoring the correlation underestimates the spread by about sqrt(1 + 2 * 2/3
             # + 2 * 1/3) = 1.73 for smooth columns.
-            white = np.std(estimates, axis=0) / np.median(predicted_white, axis=0)
-            assert np.all(white > 1.4)
+            white = np.std(estimates, axis=0) / _rms(predicted_white)
+            assert np.all(white > 1.4), white
+
+
+def _rms(values):
+    return np.sqrt(np.mean(np.square(values), axis=0))
+
+
+def test_high_leverage_residuals_get_their_scatter_back():
+    # 100 weak residuals (a "spectrum", one series) and 3 strong ones (the features)
+    # that the fit nearly zeroes (leverage 0.99): without the HC2 correction the
+    # predicted errors were 7-9 times too small.
+    rng = np.random.default_rng(0)
+    design = np.vstack([0.05 * rng.normal(size=(100, 3)), 5.0 * np.eye(3)])
+    h = np.diag(design @ np.linalg.inv(design.T @ design) @ design.T)
+    assert np.all(h[-3:] > 0.98)
+    estimates, predicted = [], []
+    for _ in range(300):
+        data = design @ np.ones(3) + rng.normal(size=design.shape[0])
+        u = _fit(design, data)
+        estimates.append(u)
+        predicted.append(list(jb.gauss_newton_uncertainty(
+            _linear(design, data), u, "abc", (False,) * 3, to_x=_identity,
+            n_series=100).standard_error.values()))
+    ratio = np.std(estimates, axis=0) / _rms(predicted)
+    assert np.all((ratio > 0.75) & (ratio < 1.25)), ratio  # measured 0.88, 0.90, 1.04
+
+
+def test_points_at_the_bounds_are_flagged():
+    design = np.eye(2).repeat(5, axis=0)
+    data = np.ones(10)
+    res = jb.gauss_newton_uncertainty(_linear(design, data), np.array([0.0, 1.0]),
+                                      ("a", "b"), (False, False), to_x=_identity,
+                                      bounds=([0.0, -5.0], [2.0, 1.0]))
+    assert res.at_bound == {"a": "lower", "b": "upper"}
+    # Not a minimum in a: one Gauss-Newton step would save the whole loss (5 of 5).
+    assert res.decrement == pytest.approx(5.0, rel=1e-12)
+    assert res.loss == pytest.approx(5.0, rel=1e-12)
+    assert "a (lower)" in res.summary()
 
 
 def test_sloppy_and_null_directions_are_named():
