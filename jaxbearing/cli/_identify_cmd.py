@@ -1,6 +1,7 @@
 """`jaxbearing identify`: fit model parameters to a recording (swarm, then gradients)."""
 
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -8,14 +9,39 @@ import numpy as np
 from ._options import count, integer, positive
 
 
-HELP = "Identify model parameters from a recording (particle swarm + gradient refinement)."
+HELP = ("Identify model parameters from a recording: a particle swarm, then "
+        "Levenberg-Marquardt on the same objective, then the standard errors.")
+EPILOG = """\
+The fault kind comes from `diagnose` on the record; its envelope band (kurtogram) is the
+band of the envelope-line feature. Free parameters and search ranges (SI):
+  kr  resonator stiffness  1e8-1e10 N/m, cut where the resonance passes 0.45 fs
+  cr  resonator damping    5e2-1e4 N s/m
+  kb  Hertz contact        3e9-3e10 N/m^1.5
+  c   radial clearance     1e-7-1e-5 m
+  depth  spall depth       2e-7-2e-5 m (when a fault is found)
+  noise  sensor noise      1e-2-30 m/s^2 (white, beside the model)
+Fixed: the geometry (--bearing), the masses and shaft/pedestal springs, the radial load
+(--load), the spall width (--width), switch smoothing sharpness 0.05.
+
+The defaults take about 10 minutes on 2 CPU cores (benchmarks/identify_record.py).
+The JSON: `parameters` (all 12, SI; replay with `simulate --params`), `identified` (the
+free ones), `loss_swarm`/`loss_refined` (the one objective at the swarm's best and after
+refinement), `feature_loss_*` (the thesis's feature loss there, reported only),
+`simulations`, `uncertainty` (standard errors in the search coordinates: decades for
+log10 ones; `interval_95` in SI; `sloppy` combinations; `at_bound`), `noise_std` (m/s^2),
+`units`."""
 
 
 def add_arguments(p):
+    from ..data._examples import EXAMPLES
     from ..dynamics._presets import BEARINGS
 
-    p.add_argument("file", type=pathlib.Path,
-                   help="a measured record (.mat, .csv) or a `jaxbearing simulate` .npz")
+    p.add_argument("file", type=pathlib.Path, nargs="?", default=None,
+                   help="a measured record (.mat, .csv) or a `jaxbearing simulate` .npz "
+                        "(or --example)")
+    p.add_argument("--example", choices=sorted(EXAMPLES), default=None,
+                   help="identify on a real CWRU excerpt shipped with the package instead "
+                        "of a file (2 s at 12 kHz; normal: 1 s at 48 kHz)")
     p.add_argument("--bearing", default=None, choices=sorted(BEARINGS),
                    help="geometry (default: the file's, else cwru-6205-de)")
     p.add_argument("--channel", default=None, help="channel (as for diagnose)")
@@ -23,6 +49,8 @@ def add_arguments(p):
                    help="shaft speed in rpm (default: the file's)")
     p.add_argument("--fs", type=positive, default=None,
                    help="sampling rate in Hz (default: the file's)")
+    p.add_argument("--load", type=positive, default=1000.0,
+                   help="radial load in N, fixed (default 1000; CWRU's records do not say)")
     p.add_argument("--particles", type=count(2), default=25, help="swarm size (default 25)")
     p.add_argument("--iterations", type=count(0), default=20,
                    help="swarm iterations (default 20)")
@@ -61,6 +89,10 @@ def run(args) -> int:
     from .._outputs import prepare_output, write_text
 
     prepare_output(args.out, suffixes=(".json",), what="--out")
+    if (args.file is None) == (args.example is None):
+        raise ValueError("give a recording file or --example NAME (one of the two)")
+    if args.example is not None:
+        args.file = jb.example_path(args.example)
     rec = jb.load_recording(args.file, args.channel, args.fs)
     fs = args.fs or rec.fs
     rpm = args.rpm or rec.rpm
@@ -74,10 +106,11 @@ def run(args) -> int:
                          "least 64 samples)")
     if fs is None:
         raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
-    if args.duration * fs < 1024:
-        raise ValueError(f"--duration {args.duration:g} s is {args.duration * fs:.0f} samples "
+    if round(args.duration * fs) < 1024:
+        need = math.ceil(1024 / fs * 1e4) / 1e4
+        raise ValueError(f"--duration {args.duration:g} s is {args.duration * fs:.1f} samples "
                          f"at {fs:g} Hz; each simulation needs at least 1024 for its spectrum "
-                         f"(--duration >= {1024 / fs:.3g} s)")
+                         f"(--duration >= {need:g} s)")
     diagnosis = jb.diagnose(measured, fs, rpm / 60.0, geometry)
     fault = diagnosis.fault
     faults = ()
@@ -88,9 +121,9 @@ def run(args) -> int:
     template = jb.BearingModel(geometry, jb.ModelParameters.for_bearing(geometry), faults,
                                jb.Smoothing(0.05))
     names = [n for n in jb.identification._identify.DEFAULT_FREE if faults or n != "depth"]
-    problem = jb.make_problem(template, jb.OperatingConditions.from_rpm(rpm), measured, fs,
-                              band=diagnosis.band_hz, target_hz=ff[TARGET[fault]],
-                              names=names, duration=args.duration,
+    operating = jb.OperatingConditions.from_rpm(rpm, args.load)
+    problem = jb.make_problem(template, operating, measured, fs, band=diagnosis.band_hz,
+                              target_hz=ff[TARGET[fault]], names=names, duration=args.duration,
                               key=jax.random.key(args.seed + 1))
     progress = args.progress or (not args.quiet and sys.stdout.isatty())
     result = jb.identify(problem, key=jax.random.key(args.seed), n_particles=args.particles,
@@ -119,15 +152,29 @@ def run(args) -> int:
         "damping_ratio": float(jb.identification.damping_ratio(model.params)),
         "uncertainty": None if unc is None else unc.to_dict(),
         "diagnosis": {"fault": fault, "band_hz": list(diagnosis.band_hz)},
-        "rpm": rpm, "fs": fs, "bearing": geometry.name,
+        "rpm": rpm, "fs": fs, "load_n": args.load, "bearing": geometry.name,
         "swarm": {"particles": args.particles, "iterations": args.iterations,
                   "history_best": result.history_best.tolist()},
         "refine_steps": result.refine_steps, "seed": args.seed,
+        "units": {"parameters": "SI (kg, N/m, N/m^1.5, N s/m, m)", "noise_std": "m/s^2",
+                  "identified.noise": "m/s^2", "fault.depth": "m", "fault.width": "rad",
+                  "resonance_hz": "Hz", "rpm": "rev/min", "fs": "Hz", "load_n": "N",
+                  "uncertainty.standard_error": "decades (log10 coordinates), else SI",
+                  "uncertainty.interval_95": "SI", "measured record": "g"},
     }
     write_text(args.out, json.dumps(out, indent=2))
     if not args.quiet:
-        print(f"wrote {args.out}: loss {result.loss_swarm:.4g} (swarm) -> "
-              f"{result.loss_refined:.4g} (refined), {result.simulations} simulations")
+        if args.refine_steps == 0:
+            how = "no refinement asked"
+        elif result.refine_steps == 0:
+            how = "no refinement step lowered it"
+        else:
+            how = f"{result.loss_refined:.4g} after {result.refine_steps} accepted steps"
+        print(f"wrote {args.out}: loss {result.loss_swarm:.4g} (swarm); {how}; "
+              f"{result.simulations} simulations")
+        if unc is None:
+            print("identified: " + ", ".join(f"{n} = {v:.4g}"
+                                             for n, v in result.parameters.items()))
         if unc is not None:
             print("identified (standard errors from the Gauss-Newton information):")
             print(unc.summary())

@@ -6,6 +6,7 @@ print `jaxbearing <command>: warning: ...` lines and go on. `JAXBEARING_DEBUG=1`
 traceback instead.
 """
 
+import argparse
 import os
 import sys
 import warnings
@@ -33,7 +34,10 @@ def build_parser() -> Parser:
     parser.add_argument("--version", action="version", version=f"jaxbearing {installed}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
-        module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
+        module.add_arguments(sub.add_parser(
+            name, help=module.HELP, description=module.HELP,
+            epilog=getattr(module, "EPILOG", None),
+            formatter_class=argparse.RawDescriptionHelpFormatter))
     return parser
 
 

@@ -157,11 +157,32 @@ class IdentificationProblem(eqx.Module):
         return to_x, to_u
 
 
+def _visible_kr_range(model, kr_range, fs):
+    """The default `kr` range cut where the resonance it implies (with the template's
+    masses and pedestal spring) passes 0.45 fs, the top of the spectrum the objective
+    compares: above it the record holds nothing of the resonance and the swarm drifts
+    where nothing changes the fit (on a 12 kHz CWRU record it went to 21 kHz)."""
+    params = model.params
+    top = 0.45 * fs
+    try:
+        kr_top = float(params.with_resonance(top).kr)
+    except ValueError:  # 0.45 fs is below the pedestal mode
+        kr_top = 0.0
+    if not kr_top > 0 or kr_top <= kr_range[0]:
+        raise ValueError(
+            f"sampling rate {fs:g} Hz is too low to identify the resonance: 0.45 fs = "
+            f"{top:g} Hz lies below the lowest resonance the kr range "
+            f"({kr_range[0]:.3g}-{kr_range[1]:.3g} N/m) gives; pass bounds={{'kr': ...}} "
+            "or leave kr out of the names")
+    return (kr_range[0], min(kr_range[1], kr_top))
+
+
 def make_problem(model: BearingModel, operating: OperatingConditions, measured, fs: float,
                  *, band, target_hz: float, names=None, bounds=None, duration=0.2,
                  dt_max=4e-6, key: Key, nperseg=None) -> IdentificationProblem:
     """An `IdentificationProblem` with the default free parameters (`DEFAULT_FREE`) unless
-    `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g.
+    `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g. The default
+    `kr` range stops where the resonance passes 0.45 fs (`_visible_kr_range`).
 
     `nperseg`, the Welch segment of both spectra, defaults to the largest power of two
     that gives the simulated record at least 16 half-overlapping segments (256 for 0.2 s
@@ -187,10 +208,13 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
                          f"got shape {measured.shape}")
     check_finite("measured signal", measured)
     names = tuple(names or DEFAULT_FREE)
-    bounds = {**DEFAULT_FREE, **(bounds or {})}
+    given = dict(bounds or {})
+    bounds = {**DEFAULT_FREE, **given}
     missing = [n for n in names if n not in bounds]
     if missing:
         raise ValueError(f"no bounds for {missing}")
+    if "kr" in names and "kr" not in given:
+        bounds["kr"] = _visible_kr_range(model, bounds["kr"], fs)
     target = FeatureTarget.from_signal(measured, fs, band, target_hz, nperseg=nperseg,
                                        segment=round(duration * fs))
     return IdentificationProblem(
@@ -408,6 +432,28 @@ def refine_starts(problem: IdentificationProblem, solution, count: int,
     return [xs[i] for i in chosen] or [solution.x]
 
 
+def _warn_if_poor(problem, x, unc):
+    """Say so when a result cannot be trusted: most parameters at the search box's edge,
+    a noise level above the record's own RMS (the fit calls the record noise), or a
+    point that is not a minimum (one more Gauss-Newton step would save over 5 %)."""
+    hints = "raise the swarm (particles, iterations) or the refinement steps"
+    if unc is not None and len(unc.at_bound) * 2 > len(problem.names):
+        warnings.warn(f"{len(unc.at_bound)} of the {len(problem.names)} free parameters ended "
+                      f"at the search bounds ({', '.join(unc.at_bound)}): the fit is "
+                      f"unreliable; {hints}", RuntimeWarning, stacklevel=3)
+    if "noise" in problem.names:
+        noise_g = float(x[problem.names.index("noise")]) / G
+        record_rms = float(problem.target.features[0])
+        if noise_g > record_rms:
+            warnings.warn(f"the identified noise ({noise_g:.3g} g) exceeds the record's RMS "
+                          f"({record_rms:.3g} g): the model explains the record as noise; "
+                          f"{hints}", RuntimeWarning, stacklevel=3)
+    if unc is not None and unc.decrement > 0.05 * unc.loss:
+        warnings.warn(f"not at a minimum: one more Gauss-Newton step would lower the loss "
+                      f"by {unc.decrement:.3g} of {unc.loss:.3g}; {hints}", RuntimeWarning,
+                      stacklevel=3)
+
+
 def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
              n_iterations: int = 20, refine_steps: int = 10, n_starts: int = 3,
              progress: bool = False, with_uncertainty: bool = True,
@@ -452,6 +498,7 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
         except ValueError as err:  # a failed simulation there: keep the result, say so
             warnings.warn(f"no identifiability analysis: {err}", RuntimeWarning,
                           stacklevel=2)
+    _warn_if_poor(problem, x, unc)
     names = problem.names
     return IdentificationResult(
         {n: float(x[i]) for i, n in enumerate(names)},

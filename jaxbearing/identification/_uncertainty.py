@@ -49,6 +49,7 @@ import numpy as np
 
 
 SLOPPY_SE = math.log10(2.0)  # a direction is sloppy when its standard error exceeds this
+UNIDENTIFIABLE_SE = 3.0  # beyond 3 decades (or 3 units) the summary says "unidentifiable"
 EIGEN_FLOOR = 1e-12  # eigenvalues below this fraction of the largest count as zero
 
 
@@ -66,8 +67,9 @@ class Uncertainty:
     - `interval_95`: per parameter, estimate times/plus-minus 1.96 standard errors (SI).
     - `eigenvalues` (descending) and `eigenvectors` (columns) of `information`;
       `direction_standard_error`: the standard error along each eigenvector.
-    - `sloppy`: the eigen-directions whose standard error exceeds `SLOPPY_SE` (a factor
-      2 in a log10 coordinate), each written as a combination of the coordinates.
+    - `sloppy`: the eigen-directions whose standard error exceeds `SLOPPY_SE` (0.3, a
+      factor 2 in log10 coordinates), each written as a combination of the coordinates
+      with its standard error (decades for log10 coordinates).
     - `derived`: per derived quantity, its value and standard error (delta method).
     - `at_bound`: `{name: "lower" | "upper"}` for parameters at the search box's edge.
     - `decrement`: the Gauss-Newton decrement (see the module's text).
@@ -109,6 +111,7 @@ class Uncertainty:
                                         self.relative_standard_error.items()},
             "interval_95": {n: [num(a), num(b)] for n, (a, b) in self.interval_95.items()},
             "eigenvalues": [num(v) for v in self.eigenvalues],
+            # One row per direction, in the order of `eigenvalues`.
             "eigenvectors": [[num(v) for v in col] for col in self.eigenvectors.T],
             "direction_standard_error": [num(v) for v in self.direction_standard_error],
             "sloppy": self.sloppy,
@@ -118,20 +121,33 @@ class Uncertainty:
         }
 
     def summary(self) -> str:
-        """A few lines for a terminal: each parameter with its relative standard error,
-        then the sloppy combinations."""
+        """A few lines for a terminal: each parameter with its standard error (a factor
+        for log10 coordinates: x/ 1.10 means within 10 % either way, one standard error),
+        the derived quantities, the sloppy combinations, the parameters at a bound and
+        the Gauss-Newton decrement."""
         lines = []
-        for n in self.names:
-            rel = self.relative_standard_error[n]
-            rel_s = "unidentifiable" if not math.isfinite(rel) else f"+-{100 * rel:.0f} %"
-            lines.append(f"  {n:>6} = {self.estimate[n]:.4g}  ({rel_s})")
+        for i, n in enumerate(self.names):
+            se = self.standard_error[n]
+            if not se <= UNIDENTIFIABLE_SE:
+                err = "unidentifiable"
+            elif self.log_scale[i]:
+                err = f"x/ {10.0 ** se:.3g}"
+            else:
+                err = f"+- {se:.3g}"
+            lines.append(f"  {n:>6} = {self.estimate[n]:.4g}  ({err})")
         for k, d in self.derived.items():
-            lines.append(f"  {k} = {d['value']:.4g} (+-{d['standard_error']:.2g})")
+            se = d["standard_error"]
+            err = "unidentifiable" if not math.isfinite(se) else \
+                f"+- {se:.3g}, {100 * d['relative_standard_error']:.1f} %"
+            lines.append(f"  {k} = {d['value']:.4g}  ({err})")
         if self.sloppy:
-            lines.append("  sloppy (hardly constrained): " + "; ".join(self.sloppy))
+            lines.append("  sloppy (hardly constrained; standard error in decades): "
+                         + "; ".join(self.sloppy))
         if self.at_bound:
             lines.append("  at the search bounds (errors not meaningful): " + ", ".join(
                 f"{n} ({side})" for n, side in self.at_bound.items()))
+        lines.append(f"  loss {self.loss:.4g}; one more Gauss-Newton step would save "
+                     f"{self.decrement:.3g} (small at a minimum)")
         return "\n".join(lines)
 
 

@@ -161,8 +161,11 @@ def test_identify_cli_contract(tmp_path, capsys):
     assert main(["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.5",
                  "--fs", "12000", "--out", str(npz)]) == 0
     out = tmp_path / "params.json"
+    capsys.readouterr()
     assert main(["identify", str(npz), "--particles", "4", "--iterations", "1",
-                 "--refine-steps", "1", "--duration", "0.1", "--out", str(out)]) == 0
+                 "--refine-steps", "1", "--duration", "0.1", "--quiet",
+                 "--out", str(out)]) == 0
+    assert capsys.readouterr().out == ""  # --quiet: no bars, no summary
     data = json.loads(out.read_text())
     assert set(data["parameters"]) == set(jb.PARAMETER_NAMES)
     for key in ("loss_swarm", "loss_refined", "simulations", "smoothing", "fault",
@@ -262,3 +265,29 @@ def test_refinement_starts_are_distinct_personal_bests(problem):
         jb.identify(problem, key=jax.random.key(0), n_starts=0)
     with pytest.raises(ValueError, match="damping"):
         jb.refine(problem, truth, steps=1, damping=-1.0)
+
+
+def test_poor_fits_are_flagged():
+    from types import SimpleNamespace
+
+    from jaxbearing.identification._identify import _warn_if_poor
+
+    names = ("kr", "cr", "kb", "c", "depth", "noise")
+    problem = SimpleNamespace(names=names,
+                              target=SimpleNamespace(features=jnp.asarray([0.66, 3.0])))
+    good = SimpleNamespace(at_bound={"c": "lower"}, decrement=0.001, loss=0.1)
+    x = jnp.asarray([1e9, 1e3, 7e9, 2e-6, 3e-6, 0.5])  # noise 0.5 m/s^2 = 0.05 g
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_if_poor(problem, x, good)  # nothing to say
+    at_bounds = SimpleNamespace(at_bound=dict.fromkeys(names[:4], "upper"), decrement=0.0,
+                                loss=0.1)
+    with pytest.warns(RuntimeWarning, match="4 of the 6 free parameters ended at the"):
+        _warn_if_poor(problem, x, at_bounds)
+    with pytest.warns(RuntimeWarning, match="explains the record as noise"):
+        _warn_if_poor(problem, x.at[5].set(7.9), good)  # 0.81 g of noise, 0.66 g RMS
+    not_minimum = SimpleNamespace(at_bound={}, decrement=0.19, loss=2.4)
+    with pytest.warns(RuntimeWarning, match="not at a minimum"):
+        _warn_if_poor(problem, x, not_minimum)
