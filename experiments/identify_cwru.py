@@ -200,7 +200,12 @@ def recovery_table(cases, names):
     """Per resonance: the scatter of the seeds' estimates (their standard deviation)
     against the predicted standard error (root mean square over seeds, an unconstrained
     one counting as infinite), in decades for the log-scale parameters; the mean error
-    against the truth (bias) beside it. `agrees`: the ratio within a factor 2."""
+    against the truth (bias) and the root-mean-square error against the truth (bias and
+    scatter together) beside it. `agrees`, `agrees_rmse`: within a factor 2.
+
+    The sandwich counts every residual the model leaves as scatter, the misfit of a
+    model that cannot be exact included, so it predicts the error against the truth
+    rather than the seeds' scatter alone when the misfit dominates."""
     by_case = {}
     for c in cases:
         by_case.setdefault((c["f0"], c["zeta"]), []).append(c)
@@ -219,10 +224,15 @@ def recovery_table(cases, names):
             scatter = float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
             predicted = float(np.sqrt(np.mean(np.square(pred))))
             ratio = scatter / predicted if predicted > 0 else math.nan
+            rmse = float(np.sqrt(np.mean(np.square(np.subtract(values, truths)))))
+            rmse_ratio = rmse / predicted if predicted > 0 else math.nan
             entry["parameters"][q] = {
                 "scatter": scatter, "predicted": predicted, "ratio": ratio,
-                "bias": float(np.mean(np.subtract(values, truths))),
-                "agrees": bool(0.5 <= ratio <= 2.0) if math.isfinite(ratio) else False}
+                "bias": float(np.mean(np.subtract(values, truths))), "rmse": rmse,
+                "rmse_ratio": rmse_ratio,
+                "agrees": bool(0.5 <= ratio <= 2.0) if math.isfinite(ratio) else False,
+                "agrees_rmse": bool(0.5 <= rmse_ratio <= 2.0)
+                if math.isfinite(rmse_ratio) else False}
         check.append(entry)
     return check
 
@@ -366,10 +376,12 @@ def _report(snr, snr_ratios, cases, check, cwru, sizes):
              f"Noise of the recovery records: signal-to-noise ratio (RMS) {snr:.2f}"
              + (f" (CWRU ratios {', '.join(f'{r:.2f}' for r in snr_ratios)})"
                 if snr_ratios else " (default: CWRU records not at hand)"), "",
-             "Recovery (measured: hard switches, 1 us step, its own slip and noise; band "
+             "Recovery (measured: hard switches, 1 us step, its own slip draw, a segment of "
+             "the CWRU normal record as noise, the shaft 0.3 % faster than assumed; band "
              "from the kurtogram):", "",
              "| resonance (Hz) | seed | band (Hz) | f found (err) | zeta true -> found | "
-             "kb err | c err | depth err | noise err | loss found / at truth | at a bound |",
+             "kb err | c err | depth err | white noise found / real noise RMS (m/s^2) | "
+             "loss found / at truth | at a bound |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in cases:
         t, i = c["truth"], c["identified"]
@@ -378,8 +390,8 @@ def _report(snr, snr_ratios, cases, check, cwru, sizes):
             f"| {f_t:.0f} | {c['seed']} | {c['band_hz'][0]:.0f}-{c['band_hz'][1]:.0f} | "
             f"{f_i:.0f} ({100 * (f_i / f_t - 1):+.1f} %) | "
             f"{c['damping_ratio']['true']:.3f} -> {c['damping_ratio']['identified']:.3f} | "
-            + " | ".join(f"{100 * (i[n] / t[n] - 1):+.0f} %" for n in
-                         ("kb", "c", "depth", "noise"))
+            + " | ".join(f"{100 * (i[n] / t[n] - 1):+.0f} %" for n in ("kb", "c", "depth"))
+            + f" | {i['noise']:.3g} / {t['noise']:.3g}"
             + f" | {c['loss_refined']:.4f} / {c['loss_at_truth']:.4f} | "
             + (", ".join(f"{n} ({side})" for n, side in
                          c["uncertainty"].get("at_bound", {}).items()) or "-") + " |")
@@ -392,18 +404,24 @@ def _report(snr, snr_ratios, cases, check, cwru, sizes):
               "the predicted standard error (root mean square over seeds); decades for log10 "
               "parameters, Hz and 1 for the derived ones; bias: the seeds' mean error "
               "against the truth:", "",
-              "| resonance (Hz) | quantity | scatter | predicted | ratio | within 2x | bias |",
-              "|---|---|---|---|---|---|---|"]
+              "| resonance (Hz) | quantity | predicted | scatter | scatter / predicted | "
+              "bias | RMS error | RMS error / predicted |",
+              "|---|---|---|---|---|---|---|---|"]
+
+    def ratio_text(value, agrees):
+        return (f"{value:.2f}{'' if agrees else ' (not within 2x)'}"
+                if math.isfinite(value) else "-")
+
     for e in check:
         for q, v in e["parameters"].items():
-            ratio = f"{v['ratio']:.2f}" if math.isfinite(v["ratio"]) else "-"
-            lines.append(f"| {e['f0']:.0f} | {q} | {v['scatter']:.3g} | "
-                         f"{v['predicted']:.3g} | {ratio} | {'yes' if v['agrees'] else 'no'}"
-                         f" | {v['bias']:+.3g} |")
-    agree = [(q, v["agrees"]) for e in check for q, v in e["parameters"].items()]
-    lines += ["", "Within a factor 2: " + ", ".join(
-        f"{q} {sum(a for qq, a in agree if qq == q)}/{len(check)}"
-        for q in dict.fromkeys(q for q, _ in agree)) + " (resonances)."]
+            lines.append(f"| {e['f0']:.0f} | {q} | {v['predicted']:.3g} | {v['scatter']:.3g} | "
+                         f"{ratio_text(v['ratio'], v['agrees'])} | {v['bias']:+.3g} | "
+                         f"{v['rmse']:.3g} | {ratio_text(v['rmse_ratio'], v['agrees_rmse'])} |")
+    for key, what in (("agrees", "scatter"), ("agrees_rmse", "RMS error")):
+        agree = [(q, v[key]) for e in check for q, v in e["parameters"].items()]
+        lines += ["", f"{what} within a factor 2 of the predicted error: " + ", ".join(
+            f"{q} {sum(a for qq, a in agree if qq == q)}/{len(check)}"
+            for q in dict.fromkeys(q for q, _ in agree)) + " (resonances)."]
     lines += ["", "CWRU (identified on the 0 hp record; the other rows are out of sample):",
               "", "| record | load | rpm | RMS err | kurtosis err | lines 1-3x (dB, sim/meas) "
               "| centroid err | kurtogram band meas / sim (Hz) |",
