@@ -63,6 +63,10 @@ def test_notebooks_execute(monkeypatch):
 # The smoke-size fit can put the resonance above the 12 kHz records' Nyquist frequency;
 # simulate then warns (ImplausibleInputWarning), rightly, and the run goes on.
 @pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
+# Smoke sizes (4 particles, one iteration) give poor fits, which identify says.
+@pytest.mark.filterwarnings("ignore:not at a minimum:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:.*free parameters ended at the search bounds:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:the identified noise:RuntimeWarning")
 def test_identify_cwru_smoke(tmp_path, monkeypatch, data_dir):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("identify_cwru")
