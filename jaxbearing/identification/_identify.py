@@ -435,7 +435,9 @@ def refine_starts(problem: IdentificationProblem, solution, count: int,
 def _warn_if_poor(problem, x, unc):
     """Say so when a result cannot be trusted: most parameters at the search box's edge,
     a noise level above the record's own RMS (the fit calls the record noise), or a
-    point that is not a minimum (one more Gauss-Newton step would save over 5 %)."""
+    point that is not a minimum (the Gauss-Newton model predicts over 5 % lower one step
+    away; Levenberg-Marquardt found no step that does, so the loss is far from its
+    quadratic model there, or the refinement stopped early)."""
     hints = "raise the swarm (particles, iterations) or the refinement steps"
     if unc is not None and len(unc.at_bound) * 2 > len(problem.names):
         warnings.warn(f"{len(unc.at_bound)} of the {len(problem.names)} free parameters ended "
@@ -449,9 +451,9 @@ def _warn_if_poor(problem, x, unc):
                           f"({record_rms:.3g} g): the model explains the record as noise; "
                           f"{hints}", RuntimeWarning, stacklevel=3)
     if unc is not None and unc.decrement > 0.05 * unc.loss:
-        warnings.warn(f"not at a minimum: one more Gauss-Newton step would lower the loss "
-                      f"by {unc.decrement:.3g} of {unc.loss:.3g}; {hints}", RuntimeWarning,
-                      stacklevel=3)
+        warnings.warn(f"not at a minimum, or far from linear there: the Gauss-Newton model "
+                      f"predicts the loss {unc.decrement:.3g} lower (of {unc.loss:.3g}) one "
+                      f"step away; {hints}", RuntimeWarning, stacklevel=3)
 
 
 def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,

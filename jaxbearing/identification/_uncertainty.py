@@ -33,8 +33,10 @@ identification calls it with its residuals (`IdentificationProblem.residuals`).
 The errors mean something only at an interior minimum: `at_bound` lists the parameters
 within 0.1 % of the search box's edge (their error is that of a constrained estimate,
 and the box, not the data, holds them), and `decrement` is the Gauss-Newton decrement
-$g^\top A^{-1} g$ with $g = J^\top r$, the loss one more Gauss-Newton step would save
-(small against `loss` at a minimum).
+$g^\top A^{-1} g$ with $g = J^\top r$ over the parameters free to move (inside the box, or
+at a bound with the descent pointing inward), the loss one
+more Gauss-Newton step would save by the linear model (small against `loss` at a
+minimum).
 
 Why not a peer: optimistix's least-squares solvers return the point, not its
 covariance; no bearing tool reports identifiability at all.
@@ -215,8 +217,6 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
     inv_lam = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     a_inv = (vec * inv_lam) @ vec.T
     cov = a_inv @ _meat(jac, r, n_series, lag, a_inv) @ a_inv
-    g = jac.T @ r
-    decrement = float(g @ a_inv @ g)
     at_bound = {}
     if bounds is not None:
         lo, hi = (np.asarray(b, dtype=float) for b in bounds)
@@ -227,6 +227,14 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
                 at_bound[n] = "lower"
             elif u_np[i] >= hi[i] - tol[i]:
                 at_bound[n] = "upper"
+    # The decrement over the parameters free to move: a parameter at a bound whose
+    # descent direction points out of the box cannot, and says nothing about
+    # convergence.
+    grad = jac.T @ r
+    inside = np.asarray([n not in at_bound or (at_bound[n] == "lower") == (grad[i] <= 0)
+                         for i, n in enumerate(names)])
+    g = grad[inside]
+    decrement = float(g @ np.linalg.pinv(info[np.ix_(inside, inside)]) @ g) if g.size else 0.0
     var = np.clip(np.diag(cov), 0.0, None)
     # A coordinate that leans on a null direction has no finite standard error.
     null = ~keep

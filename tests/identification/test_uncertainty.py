@@ -124,6 +124,13 @@ def test_points_at_the_bounds_are_flagged():
     assert res.decrement == pytest.approx(5.0, rel=1e-12)
     assert res.loss == pytest.approx(5.0, rel=1e-12)
     assert "a (lower)" in res.summary()
+    # A descent that points out of the box cannot be taken: data -1 pull a (at its lower
+    # bound) out of the box, so only b's inward step counts: 20 of the loss of 25.
+    res = jb.gauss_newton_uncertainty(_linear(design, -data), np.array([0.0, 1.0]),
+                                      ("a", "b"), (False, False), to_x=_identity,
+                                      bounds=([0.0, -5.0], [2.0, 1.0]))
+    assert res.at_bound["a"] == "lower" and res.loss == pytest.approx(25.0, rel=1e-12)
+    assert res.decrement == pytest.approx(20.0, rel=1e-12)
 
 
 def test_sloppy_and_null_directions_are_named():
