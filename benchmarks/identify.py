@@ -101,6 +101,7 @@ def main(argv=None):
         n_steps = n_out * q
         taps = jb.dynamics._antialias.lowpass_taps(q)
         target = problem.target
+        noise_draw = np.random.default_rng(0).normal(size=round(args.duration * fs))
 
         def numpy_loss(x):
             model = problem.model_at(jnp.asarray(x))
@@ -117,8 +118,10 @@ def main(argv=None):
                 return 1e6
             y = sol.y
             accel = (-k[9] * (y[9] - y[8]) - k[5] * (y[4] - y[3])) / k[2]
-            out = np.convolve(accel, taps, mode="same")[::q][:n_out] / jb.G
-            return float(jb.spectral_loss(jnp.asarray(out), target))
+            out = np.convolve(accel, taps, mode="same")[::q][:n_out]
+            # The sensor-noise parameter, as jaxbearing adds it (m/s^2; another draw).
+            out = out + float(problem.noise_at(jnp.asarray(x))) * noise_draw
+            return float(jb.spectral_loss(jnp.asarray(out / jb.G), target))
 
         def swarm_objective(xs):  # pyswarms passes the whole swarm (n, d)
             return np.array([numpy_loss(np.where(log, 10.0**row, row)) for row in xs])

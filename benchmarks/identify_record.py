@@ -10,7 +10,8 @@ the refinement against SciPy's Levenberg-Marquardt.
   simulation alone against one of the residuals.
 - peer: `scipy.optimize.least_squares(method="lm")` (MINPACK, finite-difference Jacobian:
   one simulation per parameter and step) on the same residuals from the same start, with
-  the same number of Jacobians (`max_nfev = (p + 1) * steps`): wall time and final loss.
+  the same number of Jacobians (`max_nfev = (p + 1) * steps`): wall time and final loss,
+  both compiled before timing.
 
     python benchmarks/identify_record.py --json benchmarks/results/identify_record.json
 """
@@ -121,6 +122,11 @@ def main(argv=None):
     t_lin_sim = best_of(lin_simulate, z0)
     t_primal = best_of(eqx.filter_jit(problem.loss), z0)
 
+    # --- the first start's refinement again, compiled, for the comparison with SciPy
+    t0 = time.perf_counter()
+    ours = jb.refine(problem, starts[0], steps=args.refine_steps)
+    t_lm_warm = time.perf_counter() - t0
+
     # --- peer: MINPACK Levenberg-Marquardt, finite-difference Jacobian, same start
     to_xb, to_zb = _identify._box_coordinates(problem)
     residual_z = eqx.filter_jit(lambda z: problem.residuals(to_xb(jnp.clip(z, 0.0, 1.0))))
@@ -131,7 +137,6 @@ def main(argv=None):
                                                  nan=1e3),
                          z_start, method="lm", max_nfev=(p + 1) * args.refine_steps)
     t_peer = time.perf_counter() - t0
-    ours = refined[0]
     summary = {
         "record": "jaxbearing example 'outer' (CWRU OR007@6, 0 hp, 12 kHz)",
         "cores": args.cores, "os_cpu_count": os.cpu_count(),
@@ -152,16 +157,17 @@ def main(argv=None):
                           "loss": float(np.sum(peer.fun**2)),
                           "start_loss": float(np.sum(np.asarray(
                               residual_z(jnp.asarray(z_start)))**2))},
-        "jaxbearing_lm_first_start": {"loss": float(ours[1]), "steps": ours[2]},
+        "jaxbearing_lm_first_start": {"loss": float(ours[1]), "accepted_steps": ours[2],
+                                      "trials": int(len(ours[3])), "wall_s": t_lm_warm},
     }
     summary["ratios"] = {
         "scipy_lm_wall / jaxbearing_lm_wall (same start, same Jacobian count)":
-            t_peer / (t_refine / len(starts))}
+            t_peer / t_lm_warm}
     print(f"identification: {total:.0f} s (swarm {t_swarm:.0f}, refine {t_refine:.0f}, "
           f"uncertainty {t_unc:.0f}); simulating: {100 * t_batch_sim / t_batch_loss:.0f} % "
           f"of a swarm iteration, {100 * t_lin_sim / t_lin_res:.0f} % of a linearisation")
     print(f"refinement from the swarm's best: jaxbearing LM loss {ours[1]:.4g} in "
-          f"{t_refine / len(starts):.0f} s; SciPy LM {np.sum(peer.fun**2):.4g} in "
+          f"{t_lm_warm:.0f} s; SciPy LM {np.sum(peer.fun**2):.4g} in "
           f"{t_peer:.0f} s ({peer.nfev} evaluations)")
     write_json(args.json, summary)
 

@@ -225,10 +225,13 @@ def recovery_table(cases, names):
             predicted = float(np.sqrt(np.mean(np.square(pred))))
             ratio = scatter / predicted if predicted > 0 else math.nan
             rmse = float(np.sqrt(np.mean(np.square(np.subtract(values, truths)))))
+            bias = float(np.mean(np.subtract(values, truths)))
+            if q == "noise":  # a white level against a coloured record's RMS: no truth
+                rmse = bias = math.nan
             rmse_ratio = rmse / predicted if predicted > 0 else math.nan
             entry["parameters"][q] = {
                 "scatter": scatter, "predicted": predicted, "ratio": ratio,
-                "bias": float(np.mean(np.subtract(values, truths))), "rmse": rmse,
+                "bias": bias, "rmse": rmse,
                 "rmse_ratio": rmse_ratio,
                 "agrees": bool(0.5 <= ratio <= 2.0) if math.isfinite(ratio) else False,
                 "agrees_rmse": bool(0.5 <= rmse_ratio <= 2.0)
@@ -415,10 +418,13 @@ def _report(snr, snr_ratios, cases, check, cwru, sizes):
     for e in check:
         for q, v in e["parameters"].items():
             lines.append(f"| {e['f0']:.0f} | {q} | {v['predicted']:.3g} | {v['scatter']:.3g} | "
-                         f"{ratio_text(v['ratio'], v['agrees'])} | {v['bias']:+.3g} | "
-                         f"{v['rmse']:.3g} | {ratio_text(v['rmse_ratio'], v['agrees_rmse'])} |")
+                         f"{ratio_text(v['ratio'], v['agrees'])} | "
+                         + (f"{v['bias']:+.3g} | {v['rmse']:.3g} | "
+                            f"{ratio_text(v['rmse_ratio'], v['agrees_rmse'])} |"
+                            if math.isfinite(v["rmse"]) else "- | - | - |"))
     for key, what in (("agrees", "scatter"), ("agrees_rmse", "RMS error")):
-        agree = [(q, v[key]) for e in check for q, v in e["parameters"].items()]
+        agree = [(q, v[key]) for e in check for q, v in e["parameters"].items()
+                 if key == "agrees" or math.isfinite(v["rmse"])]
         lines += ["", f"{what} within a factor 2 of the predicted error: " + ", ".join(
             f"{q} {sum(a for qq, a in agree if qq == q)}/{len(check)}"
             for q in dict.fromkeys(q for q, _ in agree)) + " (resonances)."]

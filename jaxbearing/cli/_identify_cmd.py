@@ -23,7 +23,7 @@ band of the envelope-line feature. Free parameters and search ranges (SI):
 Fixed: the geometry (--bearing), the masses and shaft/pedestal springs, the radial load
 (--load), the spall width (--width), switch smoothing sharpness 0.05.
 
-The defaults take about 10 minutes on 2 CPU cores (benchmarks/identify_record.py).
+The defaults take about 4.5 minutes on 2 CPU cores (268 s in benchmarks/identify_record.py).
 The JSON: `parameters` (all 12, SI; replay with `simulate --params`), `identified` (the
 free ones), `loss_swarm`/`loss_refined` (the one objective at the swarm's best and after
 refinement), `feature_loss_*` (the thesis's feature loss there, reported only),
