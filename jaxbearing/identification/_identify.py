@@ -37,7 +37,7 @@ NUISANCE = ("noise",)
 # sensor noise. Masses stay fixed: frequencies fix only k/m ratios. The damping range
 # reaches below the thesis's 2e3 so that 5 % damping of a 2-5 kHz resonance (where CWRU's
 # impacts ring) is inside it. The resonance the kr range spans with the default masses:
-# 2.1-21 kHz.
+# 2.1-21 kHz, cut by `make_problem` where it passes 0.45 fs.
 DEFAULT_FREE = {
     "kr": (1e8, 1e10), "cr": (5e2, 1e4), "kb": (3e9, 3e10), "c": (1e-7, 1e-5),
     "depth": (2e-7, 2e-5), "noise": (1e-2, 30.0),
@@ -65,8 +65,8 @@ class IdentificationProblem(eqx.Module):
 
     - `model`: the template `BearingModel` (geometry, fixed parameters, one fault or none).
     - `operating`: the measured record's operating conditions.
-    - `names`: free parameters: symbols of `PARAMETER_NAMES`, or `depth`/`width` of the
-      first fault.
+    - `names`: free parameters: symbols of `PARAMETER_NAMES`, `depth`/`width` of the
+      first fault, or `noise` (the sensor noise's standard deviation, m/s^2).
     - `lower`, `upper`: their bounds (SI); `log_scale`: per name, search in log10.
     - `target`: `FeatureTarget` of the measured signal.
     - `duration`, `config`: each simulation (static); `key`: fixed, so that every particle
