@@ -440,7 +440,7 @@ def test_empty_output_name_and_no_leftover_folder(capsys, tmp_path, files):
     # A refused run leaves no folder it made for its outputs.
     assert_one_line_error(capsys, ["identify", files / "12k_Drive_End_IR007_0_105.mat",
                                    "--duration", "0.02", "--out", tmp_path / "new" / "p.json"],
-                          "--duration 0.02 s is 240 samples", ">= 0.0853 s")
+                          "--duration 0.02 s is 240.0 samples", ">= 0.0854 s")
     assert not (tmp_path / "new").exists()
 
 

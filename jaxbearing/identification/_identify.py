@@ -391,24 +391,28 @@ def refine(problem: IdentificationProblem, x0, *, steps: int = 10, damping: floa
 def uncertainty(problem: IdentificationProblem, x, *, lag=None) -> Uncertainty:
     """Gauss-Newton identifiability of the objective at `x` (`gauss_newton_uncertainty`):
     the Jacobian of `problem.residuals` by forward mode through diffrax
-    (`diffrax.ForwardMode`, one tangent per free parameter), in the search coordinates
-    (log10 where `log_scale`). The PSD residuals are one correlated series; the feature
-    residuals count as independent. Also gives the resonance frequency (Hz) and damping
-    ratio the parameters imply."""
+    (`diffrax.ForwardMode`, one tangent per free parameter; the refinement's compiled
+    linearisation, reused), in the search coordinates (log10 where `log_scale`). The PSD
+    residuals are one correlated series; the feature residuals count as independent.
+    Also gives the resonance frequency (Hz) and damping ratio the parameters imply."""
     to_x, to_u = problem.search_coordinates()
-    config = dataclasses.replace(problem.config, adjoint=diffrax.ForwardMode())
-    fn = eqx.filter_jit(lambda u: problem.residuals(to_x(u), config))
-    n = len(problem.target.mask)
+    _, to_z = _box_coordinates(problem)
+    lo_u, hi_u = to_u(jnp.asarray(problem.lower)), to_u(jnp.asarray(problem.upper))
+    x = jnp.asarray(x, dtype=float)
+    r, jac_z = (np.asarray(v) for v in _linearised(problem, to_z(x)))
+    if np.any(r == np.sqrt(PENALTY)):
+        raise ValueError("the simulation fails at this point: no uncertainty can be computed")
+    jac_u = jac_z / np.asarray(hi_u - lo_u)[None, :]  # z = (u - lo) / span
 
     def derived_of(which):
         return lambda x_: which(problem.model_at(x_).params)
 
     derived = {"resonance_hz": derived_of(resonance_hz),
                "damping_ratio": derived_of(damping_ratio)}
-    u = to_u(jnp.asarray(x, dtype=float))
-    bounds = (to_u(jnp.asarray(problem.lower)), to_u(jnp.asarray(problem.upper)))
-    return gauss_newton_uncertainty(fn, u, problem.names, problem.log_scale, to_x=to_x,
-                                    n_series=n, lag=lag, derived=derived, bounds=bounds)
+    return gauss_newton_uncertainty(None, to_u(x), problem.names, problem.log_scale,
+                                    to_x=to_x, n_series=len(problem.target.mask), lag=lag,
+                                    derived=derived, bounds=(lo_u, hi_u),
+                                    linearised=(r, jac_u))
 
 
 def refine_starts(problem: IdentificationProblem, solution, count: int,

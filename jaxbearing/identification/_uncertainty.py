@@ -186,7 +186,8 @@ def default_lag(n: int) -> int:
 
 
 def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series=None,
-                             lag=None, derived=None, bounds=None) -> Uncertainty:
+                             lag=None, derived=None, bounds=None,
+                             linearised=None) -> Uncertainty:
     """Identifiability of the minimiser `u` of `sum(residual_fn(u)**2)`.
 
     **Arguments:**
@@ -199,11 +200,16 @@ def gauss_newton_uncertainty(residual_fn, u, names, log_scale, *, to_x, n_series
     - `derived`: `{name: fn(x) -> scalar}` of quantities whose standard errors are wanted
       (the delta method, with `jax.grad`).
     - `bounds`: `(lower, upper)` in the search coordinates, to flag `at_bound`.
+    - `linearised`: `(residuals, jacobian)` at `u` if already computed (then
+      `residual_fn` is not called; it may be None).
     """
     u = jnp.asarray(u, dtype=float)
-    r, jvp = jax.linearize(residual_fn, u)
-    jac = np.asarray(jax.vmap(jvp, out_axes=1)(jnp.eye(u.shape[0], dtype=u.dtype)))
-    r = np.asarray(r)
+    if linearised is None:
+        r, jvp = jax.linearize(residual_fn, u)
+        jac = jax.vmap(jvp, out_axes=1)(jnp.eye(u.shape[0], dtype=u.dtype))
+    else:
+        r, jac = linearised
+    r, jac = np.asarray(r), np.asarray(jac)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(jac))):
         raise ValueError("the residuals or their Jacobian are not finite at the optimum "
                          "(a failed simulation?): no uncertainty can be computed")
