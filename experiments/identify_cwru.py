@@ -245,12 +245,9 @@ def recovery_table(cases, names):
 # %%
 def _lines(x, fs, band, freq, harmonics=3):
     f, ses = jb.squared_envelope_spectrum(jnp.asarray(x), fs, band)
-    f, ses = np.asarray(f), np.asarray(ses)
-    out = []
-    for h in range(1, harmonics + 1):
-        near = np.abs(f - h * freq) <= max(0.01 * h * freq, 1.5 * (f[1] - f[0]))
-        out.append(float(np.max(ses[near])))
-    return out
+    df = float(f[1] - f[0])
+    return [float(jb.amplitude_at(f, ses, h * freq, max(0.01 * h * freq, 1.5 * df)))
+            for h in range(1, harmonics + 1)]
 
 
 def _centroid(x, fs):
@@ -342,8 +339,7 @@ def cwru_family(data, kind, sizes, seed):
 
 
 def cwru_normal(data, sizes, seed):
-    rec = jb.load_cwru(data / "cwru" / NORMAL)
-    x = np.asarray(jb.decimate(jnp.asarray(rec.signal), int(rec.fs // FS_CWRU)))
+    x, rec = _normal_12k(data)
     half = x.size // 2
     first, second = x[:half], x[half:]
     geometry = jb.get_bearing(rec.bearing)
