@@ -37,8 +37,11 @@ from .data import (
 from .diagnosis import (
     Diagnosis as Diagnosis,
     DiagnosisSettings as DiagnosisSettings,
+    angle_from_profile as angle_from_profile,
     diagnose as diagnose,
     diagnose_batch as diagnose_batch,
+    diagnose_order_domain as diagnose_order_domain,
+    family_orders as family_orders,
     frequency_accuracy as frequency_accuracy,
 )
 from .dynamics import (

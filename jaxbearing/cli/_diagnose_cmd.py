@@ -2,12 +2,30 @@
 
 import json
 import pathlib
+import sys
 
 from ._options import positive
 
 
-HELP = ("Diagnose a recording (CWRU/Paderborn .mat, a simulated .npz; FEMTO .csv snapshots "
-        "load but are 0.1 s long, and diagnose needs at least 0.4 s).")
+HELP = ("Diagnose a recording (CWRU/Paderborn/Ottawa .mat, a simulated .npz; FEMTO .csv "
+        "snapshots load but are 0.1 s long, and diagnose needs at least 0.4 s): a p-value "
+        "per fault family against the squared envelope spectrum's noise floor, the shaft "
+        "speed refined within +-3 %, and order tracking under variable speed.")
+EPILOG = """\
+decision: each family (outer race BPFO, inner race BPFI with +-fr sidebands, ball 2xBSF
+with +-FTF sidebands; 3 harmonics each) is tested at alpha/3, so that a healthy record is
+called faulty with probability alpha (default 0.01). "normal" when none is significant.
+The JSON's p_values are per family; scores are -10 log10 p in dB ("normal" scores the
+threshold -10 log10(alpha/3)).
+
+variable speed: an Ottawa-layout file (Channel_1 accelerometer, Channel_2 encoder at 1024
+pulses per revolution) is order-tracked from its encoder; any other record is order-tracked
+from --speed-profile, a CSV with a header and columns t_s,rpm (seconds from the record's
+first sample, shaft speed in rpm, linearly interpolated; it must cover the record).
+
+records: at least 0.4 s (8 / floor half-width of 20 Hz); a 0.1 s FEMTO snapshot is too
+short. Speeds whose lines fall above fs/2 are refused.
+"""
 
 
 def add_arguments(p):
@@ -29,6 +47,12 @@ def add_arguments(p):
                         "error when it contradicts the file)")
     p.add_argument("--bearing", default=None, choices=sorted(BEARINGS),
                    help="geometry (default: what the file says, else cwru-6205-de)")
+    p.add_argument("--speed-profile", type=pathlib.Path, default=None, metavar="CSV",
+                   help="variable speed: a CSV with columns t_s,rpm; the families are "
+                        "then tested in the order domain (default: constant speed, or "
+                        "the encoder of an Ottawa file)")
+    p.add_argument("--alpha", type=positive, default=0.01,
+                   help="false-alarm rate per record (default 0.01)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", type=pathlib.Path, default=None,
                    help="draw the squared envelope spectrum with the families marked")
@@ -45,32 +69,85 @@ def run(args) -> int:
         args.file = jb.example_path(args.example)
     if args.plot is not None:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
+    if not 0 < args.alpha < 1:
+        raise ValueError(f"--alpha must be between 0 and 1, got {args.alpha:g}")
     rec = jb.load_recording(args.file, args.channel, args.fs)
     fs = args.fs or rec.fs
-    rpm = args.rpm or rec.rpm
-    if rpm is None:
-        raise ValueError(f"{args.file.name}: shaft speed unknown (the file has none): "
-                         "pass --rpm")
     if fs is None:
         raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
     bearing = args.bearing or rec.bearing or "cwru-6205-de"
     geometry = jb.get_bearing(bearing)
-    result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry)
+    settings = jb.DiagnosisSettings(alpha=args.alpha)
+    angle = _angle(args, rec, fs)
+    if angle is not None:
+        result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
+        rpm = result.shaft_hz * 60.0
+    else:
+        rpm = args.rpm or rec.rpm
+        if rpm is None:
+            raise ValueError(f"{args.file.name}: shaft speed unknown (the file has none): "
+                             "pass --rpm, or --speed-profile for variable speed")
+        result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
     if args.plot is not None:
         from ..plot._figures import plot_diagnosis
 
         plot_diagnosis(rec.signal, fs, geometry, result,
-                       title=f"{args.file.name} ({rec.channel}), {rpm:g} rpm",
+                       title=f"{args.file.name} ({rec.channel}), {rpm:g} rpm"
+                             + (" mean, order-tracked" if angle is not None else ""),
                        path=args.plot)
+    if result.fault != "normal" and abs(result.line_deviation_percent) > 1.0:
+        print(f"warning: the {result.fault} lines sit {result.line_deviation_percent:+.2f} % "
+              f"from theory at {rpm:g} rpm: the stated speed may be off",
+              file=sys.stderr)
     if args.json:
         out = result.to_json() | {"file": str(args.file), "channel": rec.channel,
-                                  "rpm": rpm, "bearing": bearing, "label": rec.label}
+                                  "rpm": rpm, "bearing": bearing, "label": rec.label,
+                                  "domain": "order" if angle is not None else "time"}
         print(json.dumps(out, default=lambda v: None if v is None else float(v)))
     else:
         ff = result.fault_frequency_hz
         line = (f"{ff:.2f} Hz vs theory {result.theoretical_frequency_hz:.2f} Hz "
-                f"(accuracy {result.accuracy_percent:.2f} %)" if ff else "no fault line")
+                f"(speed factor {result.speed_scale:.4f}, by {result.method})" if ff
+                else "no family significant")
         print(f"{args.file.name}: {result.fault}: {line}; band "
               f"{result.band_hz[0]:.0f}-{result.band_hz[1]:.0f} Hz")
-        print("scores (dB): " + ", ".join(f"{k} {v:.1f}" for k, v in result.scores.items()))
+        print(f"p-values (significant below alpha/3 = {result.alpha / 3:.3g}): "
+              + ", ".join(f"{k} {v:.2g}" for k, v in result.p_values.items()))
     return 0
+
+
+def _angle(args, rec, fs):
+    """The shaft angle per sample under variable speed, or None for constant speed."""
+    import numpy as np
+
+    import jaxbearing as jb
+
+    if args.speed_profile is not None:
+        if args.rpm is not None:
+            raise ValueError("give --rpm or --speed-profile, not both")
+        t_s, rpm = _read_profile(args.speed_profile)
+        return jb.angle_from_profile(t_s, rpm, rec.signal.shape[0], fs)
+    if "tacho" in rec.extra and args.rpm is None:
+        t = np.arange(rec.signal.shape[0]) / fs
+        return jb.angle_from_tacho(t, rec.extra["tacho"], rec.extra.get("pulses_per_rev", 1))
+    return None
+
+
+def _read_profile(path):
+    import csv
+
+    import numpy as np
+
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as e:
+        raise ValueError(f"--speed-profile {path}: {e.strerror}") from None
+    if not rows or not {"t_s", "rpm"} <= set(rows[0]):
+        raise ValueError(f"--speed-profile {path}: needs a header with columns t_s,rpm")
+    try:
+        t_s = np.array([float(r["t_s"]) for r in rows])
+        rpm = np.array([float(r["rpm"]) for r in rows])
+    except (TypeError, ValueError):
+        raise ValueError(f"--speed-profile {path}: t_s and rpm must be numbers") from None
+    return t_s, rpm

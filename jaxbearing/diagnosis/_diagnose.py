@@ -1,24 +1,36 @@
-r"""Fault diagnosis by envelope analysis: which family of fault lines a recording shows.
+r"""Fault diagnosis by envelope analysis: which family of fault lines a recording shows,
+with a p-value per family and a stated false-alarm rate.
 
-Pipeline, with one set of settings for every record (`DiagnosisSettings`):
+Pipeline, with one set of settings for every record (`DiagnosisSettings`), fixed before
+any record was scored (`experiments/cwru_diagnosis.py` shows how it predicts records held
+out by fault size, load and position):
 
-1. optional cepstrum pre-whitening (off by default);
-2. band selection by the kurtogram, restricted to bands at least `min_bandwidth_hz`
-   wide within [`fmin_hz`, `fmax_fraction` fs] (a band must be wide enough to carry the
-   modulation, and away from the anti-alias roll-off);
-3. the squared envelope spectrum (SES) of that band;
-4. for each family, the outer race (BPFO), inner race (BPFI, sidebands at +-fr) and ball
-   (2 BSF, sidebands at +-FTF): the line of largest SES within a slip tolerance of each
-   harmonic and sideband, as a ratio to the median SES within +-`floor_halfwidth_hz`
-   (its local floor), in dB;
-5. decision: each family scores the dB ratio of its first line (harmonics and sidebands
-   are reported as `evidence`; harmonics are not scored because 3 BPFO and 2 BPFI nearly
-   coincide, 322 vs 324 Hz at 1797 rpm). "normal" scores the threshold
-   `threshold_db`; the largest score names the fault.
+1. cepstrum pre-whitening (Randall & Smith's benchmark method): the spectrum's magnitude
+   is flattened, which removes discrete components (shaft harmonics, electrical tones,
+   gear mesh) and the transfer path, and leaves impulses as impulses. Without it the
+   squared envelope spectrum of a healthy CWRU record shows discrete lines near 3 BPFI
+   with 24 times the floor, and no noise-floor test can hold its false-alarm rate;
+2. band selection by the kurtogram of the Tukey-tapered record (`taper`), restricted to
+   bands at least `min_bandwidth_hz` wide within [`fmin_hz`, `fmax_fraction` fs];
+3. the squared envelope spectrum (SES) of that band, raised-cosine band edges
+   (`edge_fraction` of the band width each);
+4. for each family, the outer race (BPFO), inner race (BPFI with sidebands at +-fr) and
+   ball (2 BSF with sidebands at +-FTF), `harmonics` harmonics and the sidebands form a
+   comb; the comb is stretched by one speed factor within +-`speed_search` (the rpm's
+   error and the slip), and its statistic is tested against the SES noise floor
+   (`_comb.py`: Monte Carlo null of Hann-correlated Gaussian spectra). Each method of
+   `methods` gives a p-value; a family's p-value is the smallest, times the number of
+   methods (Bonferroni);
+5. decision: each family is tested at `alpha / 3` (Bonferroni over the three families),
+   so that a healthy record is called faulty with probability at most `alpha`; the
+   family with the smallest p-value among the significant ones names the fault, and
+   "normal" when none is significant.
 
-??? cite "Reference"
+??? cite "References"
     W. A. Smith, R. B. Randall, "Rolling element bearing diagnostics using the Case Western
     Reserve University data: a benchmark study", MSSP 64-65 (2015) 100-131.
+    R. B. Randall, J. Antoni, "Rolling element bearing diagnostics - a tutorial", MSSP 25
+    (2011) 485-520.
 """
 
 import dataclasses
@@ -33,28 +45,68 @@ import numpy as np
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
-from ..signal._envelope import envelope_spectrum, parabolic_shift
+from ..signal._filters import band_gain
 from ..signal._kurtogram import kurtogram
+from ._comb import (
+    LN2,
+    comb_statistic,
+    comb_window_bins,
+    null_comb_statistics,
+    null_windows,
+    tail_log_p,
+)
 from ._metrics import frequency_accuracy
 
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 LABELS = FAMILIES + ("normal",)
+METHODS = ("kurtogram", "full_band")
 
 
 class DiagnosisSettings(eqx.Module):
     """Settings of `diagnose` (all static). The defaults are the project's one setting,
-    used unchanged on every CWRU record (see `experiments/cwru_diagnosis.py`)."""
+    used unchanged on every record.
+
+    - `alpha`: the false-alarm rate per record (default 0.01: one healthy record in a
+      hundred called faulty; the calibration in `experiments/diagnosis_calibration.py`
+      measures it).
+    - `speed_search`: the comb's speed factor is searched within +-this (default 0.03:
+      CWRU's hand-recorded rpm and the races' slip are within +-1 %, balls slip up to
+      2 %, and a 2 % error of the stated rpm must not change the verdict).
+    - `methods`: `"kurtogram"` (the kurtogram's band) and/or `"full_band"` (the whole
+      band `fmin_hz` to `fmax_fraction` fs).
+    - `null_draws`, `null_seed`: the Monte Carlo null's size and its PRNG seed (fixed:
+      the same record gets the same p-values).
+    """
 
     max_level: int = eqx.field(static=True, default=6)
     min_bandwidth_hz: float = eqx.field(static=True, default=750.0)
     fmin_hz: float = eqx.field(static=True, default=500.0)
     fmax_fraction: float = eqx.field(static=True, default=0.45)
-    slip_tolerance: float = eqx.field(static=True, default=0.01)
     floor_halfwidth_hz: float = eqx.field(static=True, default=20.0)
     harmonics: int = eqx.field(static=True, default=3)
-    threshold_db: float = eqx.field(static=True, default=7.0)
-    prewhiten: bool = eqx.field(static=True, default=False)
+    prewhiten: bool = eqx.field(static=True, default=True)
+    taper: float = eqx.field(static=True, default=0.02)
+    edge_fraction: float = eqx.field(static=True, default=0.1)
+    speed_search: float = eqx.field(static=True, default=0.03)
+    scale_steps: int = eqx.field(static=True, default=401)
+    alpha: float = eqx.field(static=True, default=0.01)
+    methods: tuple = eqx.field(static=True, default=("kurtogram",))
+    null_draws: int = eqx.field(static=True, default=2000)
+    null_seed: int = eqx.field(static=True, default=0)
+
+    def __check_init__(self):
+        if not 0 < self.alpha < 1:
+            raise ValueError(f"alpha must be in (0, 1), got {self.alpha!r}")
+        if not 0 < self.speed_search < 0.2:
+            raise ValueError(f"speed_search must be in (0, 0.2), got {self.speed_search!r}")
+        if not self.methods or any(m not in METHODS for m in self.methods):
+            raise ValueError(f"methods must be a non-empty tuple of {METHODS}, got "
+                             f"{self.methods!r}")
+        if not 0 <= self.taper < 0.5:
+            raise ValueError(f"taper must be in [0, 0.5), got {self.taper!r}")
+        if self.null_draws < 100:
+            raise ValueError(f"null_draws must be at least 100, got {self.null_draws!r}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,13 +114,27 @@ class Diagnosis:
     """What `diagnose` found, with its evidence.
 
     - `fault`: one of `outer_race`, `inner_race`, `ball`, `normal`.
-    - `fault_frequency_hz`: the measured line of the named family (None for normal).
+    - `fault_frequency_hz`: the measured first line of the named family (None for normal):
+      its theoretical frequency times the fitted speed factor.
     - `theoretical_frequency_hz`: its kinematic value at the given shaft speed.
-    - `accuracy_percent`: the thesis's accuracy of the measured against the theoretical.
-    - `scores`: dB per label (the decision statistic; "normal" is the threshold).
-    - `evidence`: per family, the dB ratio of each harmonic and sideband, with the
-      measured frequency of the first line.
-    - `band_hz`: the envelope band; `spectral_kurtosis`: its kurtogram value.
+    - `p_values`: per family, the probability that a spectrum without its lines shows a
+      comb as strong (adjusted for the speed search and the methods, not for the three
+      families); `alpha`: the record's false-alarm rate. A family is significant when its
+      p-value is below `alpha / 3`.
+    - `scores`: the decision statistic in dB, `-10 log10 p` per family; "normal" scores
+      the threshold `-10 log10 (alpha / 3)`. The largest score names the fault.
+    - `speed_scale`: the named family's fitted speed factor (1 for normal), and
+      `line_deviation_percent` = 100 (speed_scale - 1): how far the lines sit from the
+      theory at the stated speed. Evidence that can fail: a fault whose lines sit at the
+      search's edge (+-3 %) is suspect.
+    - `accuracy_percent`: the thesis's accuracy of measured against theoretical
+      frequency. As the line is searched within +-`speed_search`, it is at least
+      ~97 % by construction: kept for comparison with the thesis, it confirms nothing.
+    - `method`: the method whose p-value named the fault.
+    - `evidence`: per family, the statistic, p-value, fitted speed factor, the first
+      line's measured and theoretical frequency, the method, and each line's power over
+      the local floor in dB (harmonics, then sidebands).
+    - `band_hz`: the envelope band of `method`; `spectral_kurtosis`: the kurtogram's value.
     """
 
     fault: str
@@ -81,9 +147,27 @@ class Diagnosis:
     spectral_kurtosis: float
     shaft_hz: float
     fs: float
+    p_values: dict = dataclasses.field(default_factory=dict)
+    alpha: float = 0.01
+    speed_scale: float = 1.0
+    line_deviation_percent: float = 0.0
+    method: str | None = None
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self) | {"band_hz": list(self.band_hz)}
+
+
+def family_orders(geometry: BearingGeometry, harmonics: int = 3) -> dict:
+    """The comb of each family, in orders of the shaft speed: `harmonics` harmonics of
+    BPFO; of BPFI, then BPFI -+ 1; of 2 BSF, then 2 BSF -+ FTF."""
+    h = jnp.arange(1, harmonics + 1, dtype=float)
+    bpfo, bpfi = geometry.bpfo_order, geometry.bpfi_order
+    bsf2, ftf = 2 * geometry.bsf_order, geometry.cage_order
+    return {
+        "outer_race": h * bpfo,
+        "inner_race": jnp.concatenate([h * bpfi, jnp.stack([bpfi - 1, bpfi + 1])]),
+        "ball": jnp.concatenate([h * bsf2, jnp.stack([bsf2 - ftf, bsf2 + ftf])]),
+    }
 
 
 def family_lines(geometry: BearingGeometry):
@@ -93,45 +177,91 @@ def family_lines(geometry: BearingGeometry):
     return first, side
 
 
-def _line_ratio(freqs_df, amp, f0, tol, halfwidth_bins):
-    """dB ratio of the largest line within tol*f0 (at least 1.5 bins) of f0 to the local
-    median, and that line's frequency (parabolic refinement)."""
-    df = freqs_df
-    size = 2 * halfwidth_bins + 1
-    k0 = jnp.round(f0 / df).astype(int)
-    start = jnp.clip(k0 - halfwidth_bins, 1, amp.shape[-1] - size - 1)
-    seg = jax.lax.dynamic_slice_in_dim(amp, start, size)
-    f = (start + jnp.arange(size)) * df
-    near = jnp.abs(f - f0) <= jnp.maximum(tol * f0, 1.5 * df)
-    k = jnp.argmax(jnp.where(near, seg, -jnp.inf))
-    peak = seg[k]
-    floor = jnp.nanmedian(jnp.where(near, jnp.nan, seg))
-    shift = parabolic_shift(*(amp[start + k + d] for d in (-1, 0, 1)))
-    return 10 * jnp.log10(peak / floor), f[k] + shift * df
+def _ses_power(x, fs, lo, hi, edge_fraction):
+    """SES power of `x` in the band [lo, hi] (traced), raised-cosine edges."""
+    n = x.shape[-1]
+    f = np.fft.fftfreq(n, 1.0 / fs)
+    h = np.zeros(n)
+    h[0] = 1.0
+    h[1:(n + 1) // 2] = 2.0
+    if n % 2 == 0:
+        h[n // 2] = 1.0
+    edge = edge_fraction * (hi - lo)
+    gain = jnp.asarray(h) * band_gain(f, lo, hi, edge)
+    env2 = jnp.abs(jnp.fft.ifft(jnp.fft.fft(x) * gain)) ** 2
+    env2 = env2 - jnp.mean(env2)
+    window = jnp.asarray(np.hanning(n))
+    amp = jnp.abs(jnp.fft.rfft(env2 * window)) * 2.0 / jnp.sum(window)
+    return amp**2
 
 
-@eqx.filter_jit
-def _diagnose_core(x, shaft_hz, orders, side_orders, fs, settings):
+def _test_families(power, df, shaft, orders, windows, scales):
+    """Per family: the comb statistic of its lines in the SES power `power` (bins `df`
+    apart; `shaft` in the same unit, Hz or orders), its log p-value, speed factor and the
+    lines' power over the floor in dB."""
+    res = {}
+    for fam in FAMILIES:
+        null = null_comb_statistics(windows, df, shaft, orders[fam], scales)
+        t, s, u = comb_statistic(power, df, shaft, orders[fam], scales, _hw(windows))
+        res[fam] = {"log_p": tail_log_p(t, null), "statistic": t, "scale": s,
+                    "lines_db": 10 * jnp.log10(u / LN2)}
+    return res
+
+
+def _hw(windows):
+    return (windows.shape[-1] - 1) // 2
+
+
+def _scales(settings):
+    return 1.0 + settings.speed_search * jnp.linspace(-1.0, 1.0, settings.scale_steps)
+
+
+def _band_and_whiten(x, fs, settings):
+    """Mean removed, pre-whitened (`settings.prewhiten`), and the kurtogram."""
+    x = x - jnp.mean(x)
     if settings.prewhiten:
         x = prewhiten(x)
     kg = kurtogram(x, fs, max_level=settings.max_level,
                    min_bandwidth=settings.min_bandwidth_hz, fmin=settings.fmin_hz,
-                   fmax=settings.fmax_fraction * fs)
-    _, ses = envelope_spectrum(x, fs, (kg.best_lo, kg.best_hi), squared=True)
+                   fmax=settings.fmax_fraction * fs, taper=settings.taper)
+    bands = {"kurtogram": (kg.best_lo, kg.best_hi),
+             "full_band": (jnp.asarray(settings.fmin_hz),
+                           jnp.asarray(settings.fmax_fraction * fs))}
+    return x, kg, bands
+
+
+def _diagnose_core(x, shaft_hz, orders, windows, fs, settings):
+    """Per method and family: (log p, statistic, speed factor, line powers); the bands."""
+    x, kg, bands = _band_and_whiten(x, fs, settings)
     df = fs / x.shape[-1]
-    halfwidth = int(math.ceil(settings.floor_halfwidth_hz / df))
-    tol = settings.slip_tolerance
+    out = {"band": {}, "sk": kg.best_sk}
+    for method in settings.methods:
+        lo, hi = bands[method]
+        power = _ses_power(x, fs, lo, hi, settings.edge_fraction)
+        out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings))
+        out["band"][method] = jnp.stack([lo, hi])
+    return out
 
-    def ratio(f0):
-        return _line_ratio(df, ses, f0, tol, halfwidth)
 
-    h = jnp.arange(1, settings.harmonics + 1)
-    first = orders * shaft_hz  # (3,)
-    harm_db, harm_f = jax.vmap(jax.vmap(ratio))(first[:, None] * h[None, :])
-    sides = first[:, None] + jnp.array([-1.0, 1.0])[None, :] * (side_orders * shaft_hz)[:, None]
-    side_db, _ = jax.vmap(jax.vmap(ratio))(sides)
-    return {"harmonics_db": harm_db, "first_hz": harm_f[:, 0], "sidebands_db": side_db,
-            "band": jnp.stack([kg.best_lo, kg.best_hi]), "sk": kg.best_sk}
+_core_jit = eqx.filter_jit(_diagnose_core)
+
+
+@eqx.filter_jit
+def _core_batch(xs, speeds, orders, windows, fs, settings):
+    return jax.vmap(lambda x, s: _diagnose_core(x, s, orders, windows, fs, settings))(
+        xs, speeds)
+
+
+def _window_bins(fs, n, speeds, geometry, settings):
+    """The combs' orders and the line-free null windows (their half-width in bins covers
+    the floor window and the speed search of the highest line)."""
+    orders = family_orders(geometry, settings.harmonics)
+    top = max(float(np.max(np.asarray(o))) for o in orders.values())
+    hw = comb_window_bins(fs / n, float(np.max(speeds)), top, settings.speed_search,
+                          settings.floor_halfwidth_hz)
+    n_lines = max(int(o.shape[0]) for o in orders.values())
+    windows = jnp.asarray(null_windows(settings.null_draws, n_lines, hw, settings.null_seed))
+    return orders, windows
 
 
 def as_geometry(geometry) -> BearingGeometry:
@@ -147,22 +277,25 @@ def as_geometry(geometry) -> BearingGeometry:
 
 
 def _check_lines(fs, n, shaft_hz, geometry, settings):
-    """Every line `diagnose` reads (each family's harmonics and sidebands) must lie inside
-    the envelope spectrum, away from its ends, and be resolvable."""
-    orders, side = (np.asarray(a) for a in family_lines(geometry))
-    top = float(np.max(orders * settings.harmonics + side)) * shaft_hz
+    """Every line `diagnose` reads (each family's comb, stretched by the speed search, with
+    its floor window) must lie inside the envelope spectrum, and be resolvable."""
+    orders = {k: np.asarray(v) for k, v in family_orders(geometry, settings.harmonics).items()}
+    top = max(float(o.max()) for o in orders.values()) * shaft_hz * (1 + settings.speed_search)
     limit = fs / 2 - settings.floor_halfwidth_hz
     if top > limit:
         raise ValueError(
             f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz, above what fs = "
             f"{fs:g} Hz resolves ({limit:.4g} Hz): check the shaft speed (rpm, not Hz?) "
             f"and the sampling rate")
-    low = float(np.min(orders - side)) * shaft_hz
+    low = min(float(o.min()) for o in orders.values()) * shaft_hz
     df = fs / n
-    if low < 3 * df:
+    hw = comb_window_bins(df, shaft_hz, top / shaft_hz, settings.speed_search,
+                          settings.floor_halfwidth_hz)
+    if low < 3 * df or low / df < hw + 2:
         raise ValueError(
-            f"at {shaft_hz * 60:g} rpm the lowest fault line ({low:.3g} Hz) is within 3 "
-            f"bins ({df:.3g} Hz each) of 0 Hz: record longer, or check the shaft speed")
+            f"at {shaft_hz * 60:g} rpm the lowest fault line ({low:.3g} Hz) is too close to "
+            f"0 Hz for its noise-floor window ({hw} bins of {df:.3g} Hz): record longer, "
+            f"or check the shaft speed")
 
 
 def _warn_speed(shaft_hz):
@@ -202,27 +335,28 @@ def diagnose(
     signal, fs: float, shaft_hz: float, geometry: BearingGeometry,
     settings: DiagnosisSettings = DiagnosisSettings(),
 ) -> Diagnosis:
-    """Name the fault family of one recording.
+    """Name the fault family of one recording, with a p-value per family.
 
     **Arguments:**
 
-    - `signal`: acceleration, 1-D (any unit: the scores are ratios).
+    - `signal`: acceleration, 1-D (any unit: the statistics are ratios).
     - `fs`: sampling rate in Hz.
-    - `shaft_hz`: shaft speed in Hz.
+    - `shaft_hz`: shaft speed in Hz (refined from the signal within +-`speed_search`).
     - `geometry`: the bearing's `BearingGeometry`, or a preset name (`BEARINGS`).
     - `settings`: `DiagnosisSettings`.
 
     **Returns:** a `Diagnosis`. A shaft speed whose lines fall outside the spectrum (above
-    `fs / 2`, or within 3 bins of 0 Hz) is a `ValueError`.
+    `fs / 2`, or too near 0 Hz for their noise-floor window) is a `ValueError`.
     """
     x = np.asarray(signal, dtype=float)
     geometry = as_geometry(geometry)
     _validate(x, float(fs), float(shaft_hz), settings)
     _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     _warn_speed(float(shaft_hz))
-    orders, side_orders = family_lines(geometry)
-    out = _diagnose_core(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, side_orders,
-                         float(fs), settings)
+    orders, windows = _window_bins(float(fs), x.shape[0], [float(shaft_hz)], geometry,
+                                   settings)
+    out = _core_jit(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, windows,
+                    float(fs), settings)
     return _assemble(jax.tree.map(np.asarray, out), float(fs), float(shaft_hz), geometry,
                      settings)
 
@@ -240,36 +374,55 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
         _validate(x, float(fs), float(s), settings)
         _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
         _warn_speed(float(s))
-    orders, side_orders = family_lines(geometry)
-    out = jax.vmap(lambda x, s: _diagnose_core(x, s, orders, side_orders, float(fs),
-                                               settings))(jnp.asarray(xs), jnp.asarray(speeds))
+    orders, windows = _window_bins(float(fs), xs.shape[1], speeds, geometry, settings)
+    out = _core_batch(jnp.asarray(xs), jnp.asarray(speeds), orders, windows, float(fs),
+                      settings)
     out = jax.tree.map(np.asarray, out)
     return [_assemble(jax.tree.map(lambda a: a[i], out), float(fs), float(speeds[i]),
                       geometry, settings) for i in range(xs.shape[0])]
 
 
 def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
-    orders, side_orders = (np.asarray(a) for a in family_lines(geometry))
-    scores = {fam: float(out["harmonics_db"][i, 0]) for i, fam in enumerate(FAMILIES)}
-    scores["normal"] = settings.threshold_db
-    fault = max(scores, key=scores.get)
-    evidence = {}
-    for i, fam in enumerate(FAMILIES):
+    orders = {k: np.asarray(v) for k, v in family_orders(geometry, settings.harmonics).items()}
+    n_methods = len(settings.methods)
+    h = settings.harmonics
+    evidence, log_p = {}, {}
+    for fam in FAMILIES:
+        best = min(settings.methods, key=lambda m: float(out[m][fam]["log_p"]))
+        r = out[best][fam]
+        lp = min(0.0, float(r["log_p"]) + math.log(n_methods))  # Bonferroni over methods
+        log_p[fam] = lp
+        scale = float(r["scale"])
+        lines_db = [float(v) for v in r["lines_db"]]
         evidence[fam] = {
-            "first_line_hz": float(out["first_hz"][i]),
-            "theoretical_hz": float(orders[i] * shaft_hz),
-            "harmonics_db": [float(v) for v in out["harmonics_db"][i]],
+            "p_value": math.exp(lp), "statistic": float(r["statistic"]), "method": best,
+            "speed_scale": scale,
+            "first_line_hz": float(orders[fam][0] * shaft_hz * scale),
+            "theoretical_hz": float(orders[fam][0] * shaft_hz),
+            "harmonics_db": lines_db[:h],
         }
-        if side_orders[i] > 0:
-            evidence[fam]["sidebands_db"] = [float(v) for v in out["sidebands_db"][i]]
-            evidence[fam]["sideband_spacing_hz"] = float(side_orders[i] * shaft_hz)
+        if len(lines_db) > h:
+            evidence[fam]["sidebands_db"] = lines_db[h:]
+            evidence[fam]["sideband_spacing_hz"] = float(
+                (orders[fam][h + 1] - orders[fam][0]) * shaft_hz)
+    level = settings.alpha / len(FAMILIES)
+    scores = {fam: -10 * lp / math.log(10) for fam, lp in log_p.items()}
+    scores["normal"] = -10 * math.log10(level)
+    significant = [f for f in FAMILIES if log_p[f] < math.log(level)]
+    fault = min(significant, key=log_p.get) if significant else "normal"
     if fault == "normal":
-        measured = theoretical = accuracy = None
+        measured = theoretical = accuracy = method = None
+        scale = 1.0
+        method_band = settings.methods[0]
     else:
-        i = FAMILIES.index(fault)
-        measured = float(out["first_hz"][i])
-        theoretical = float(orders[i] * shaft_hz)
+        ev = evidence[fault]
+        measured, theoretical = ev["first_line_hz"], ev["theoretical_hz"]
         accuracy = float(frequency_accuracy(measured, theoretical))
+        method = method_band = ev["method"]
+        scale = ev["speed_scale"]
+    band = out["band"][method_band]
     return Diagnosis(fault, measured, theoretical, accuracy, scores, evidence,
-                     (float(out["band"][0]), float(out["band"][1])), float(out["sk"]),
-                     shaft_hz, fs)
+                     (float(band[0]), float(band[1])), float(out["sk"]), shaft_hz, fs,
+                     p_values={f: math.exp(v) for f, v in log_p.items()},
+                     alpha=settings.alpha, speed_scale=scale,
+                     line_deviation_percent=100 * (scale - 1), method=method)

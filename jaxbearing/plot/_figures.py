@@ -85,42 +85,53 @@ FAMILY_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf"}
 
 
 def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=3,
-                   title=None):
-    """The squared envelope spectrum of `diagnosis.band_hz` on `ax`, with the first
-    `harmonics` lines of every family marked (the named family bold, its sidebands
-    dash-dotted), and the scores in the legend."""
+                   title=None, prewhiten=True):
+    """The squared envelope spectrum that `diagnose` tested, on `ax`: of the pre-whitened
+    signal (`prewhiten`, as the default settings do) in `diagnosis.band_hz`, as power over
+    its median in dB. The first `harmonics` lines of every family are marked where the
+    fitted speed factor puts them (the named family bold, its sidebands dash-dotted), with
+    each family's p-value in the legend."""
+    from ..signal._cepstrum import prewhiten as _prewhiten
     from ..signal._envelope import squared_envelope_spectrum
 
-    freqs, amp = squared_envelope_spectrum(np.asarray(signal, float), fs, diagnosis.band_hz)
-    amp = np.asarray(amp)
+    x = np.asarray(signal, float)
+    if prewhiten:
+        x = np.asarray(_prewhiten(x - x.mean()))
+    freqs, amp = squared_envelope_spectrum(x, fs, diagnosis.band_hz)
+    power = np.asarray(amp) ** 2
     fr = diagnosis.shaft_hz
     ff = {k: float(v) for k, v in geometry.fault_frequencies(fr).items()}
     lines = {"bpfo": ff["bpfo"], "bpfi": ff["bpfi"], "2bsf": 2 * ff["bsf"]}
     fmax = fmax or 3.3 * lines["bpfi"]
     keep = (freqs <= fmax) & (freqs > 2)
-    ax.plot(freqs[keep], amp[keep], lw=0.6, color="k")
+    db = 10 * np.log10(power[keep] / np.median(power[keep]))
+    ax.plot(freqs[keep], db, lw=0.6, color="k")
     named = FAMILY_OF.get(diagnosis.fault)
-    score_of = {"bpfo": "outer_race", "bpfi": "inner_race", "2bsf": "ball"}
+    family_of = {"bpfo": "outer_race", "bpfi": "inner_race", "2bsf": "ball"}
     for family, f0 in lines.items():
         label, color = FAMILY_STYLE[family]
         strong = family == named
+        ev = diagnosis.evidence.get(family_of[family], {})
+        f0 = f0 * ev.get("speed_scale", 1.0)
+        p = diagnosis.p_values.get(family_of[family])
         for h in range(1, harmonics + 1):
             ax.axvline(h * f0, color=color, lw=1.3 if strong else 0.7,
                        ls="--" if strong else ":", alpha=0.95 if strong else 0.6,
-                       label=(f"{label} {f0:.1f} Hz: {diagnosis.scores[score_of[family]]:.1f} dB"
-                              if h == 1 else None))
+                       label=(f"{label} x{ev.get('speed_scale', 1.0):.4f} = {f0:.1f} Hz: "
+                              f"p = {p:.2g}" if h == 1 and p is not None else None))
         if strong and family != "bpfo":
             spacing = ff["fr"] if family == "bpfi" else ff["ftf"]
             for side in (f0 - spacing, f0 + spacing):
                 ax.axvline(side, color=color, lw=0.7, ls="-.", alpha=0.8)
     ax.set_xlim(0, fmax)
-    ax.set_ylim(0, 1.1 * amp[keep].max())
+    ax.set_ylim(min(-5.0, db.min()), 1.1 * db.max() + 1)
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("squared envelope")
+    ax.set_ylabel("SES power over its median (dB)")
     band = diagnosis.band_hz
     ax.set_title(title or f"{diagnosis.fault}; band {band[0]:.0f}-{band[1]:.0f} Hz",
                  fontsize=9)
-    ax.legend(loc="upper right", fontsize=7, title=f"normal: {diagnosis.scores['normal']:.1f} dB",
+    ax.legend(loc="upper right", fontsize=7,
+              title=f"significant: p < alpha/3 = {diagnosis.alpha / 3:.2g}",
               title_fontsize=7)
 
 
@@ -135,7 +146,7 @@ def plot_diagnosis(signal, fs, geometry, diagnosis, *, title="", path=None):
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
     ff = diagnosis.fault_frequency_hz
     verdict = (f"{diagnosis.fault} at {ff:.2f} Hz (theory {diagnosis.theoretical_frequency_hz:.2f}"
-               f" Hz, accuracy {diagnosis.accuracy_percent:.2f} %)" if ff else diagnosis.fault)
+               f" Hz, speed factor {diagnosis.speed_scale:.4f})" if ff else diagnosis.fault)
     band = diagnosis.band_hz
     draw_ses_panel(ax, signal, fs, geometry, diagnosis,
                    title=f"{title}\n{verdict}; band {band[0]:.0f}-{band[1]:.0f} Hz "

@@ -8,10 +8,11 @@ from .._checks import is_concrete, show
 from ._filters import band_gain, check_spectrum_args
 
 
-def analytic_signal(x: Float[Array, "... n"], fs: float = 1.0, band=None, edge_hz=0.0
+def analytic_signal(x: Float[Array, "... n"], fs: float = 1.0, band=None, edge_hz=None
                     ) -> Complex[Array, "... n"]:
     """Analytic signal of `x` (mean removed), optionally restricted to `band` = (lo, hi)
-    Hz. Without a band it equals `scipy.signal.hilbert(x - mean)`."""
+    Hz with the edges of `band_gain` (default raised-cosine, 10 % of the band width; 0 for
+    a brick wall). Without a band it equals `scipy.signal.hilbert(x - mean)`."""
     check_spectrum_args(x, fs, band)
     return _analytic(jnp.asarray(x), fs, band, edge_hz)
 
@@ -35,12 +36,12 @@ def _analytic(x, fs, band, edge_hz):
     return jnp.fft.ifft(spectrum * gain, axis=-1)
 
 
-def envelope(x, fs: float = 1.0, band=None, edge_hz=0.0) -> Float[Array, "... n"]:
+def envelope(x, fs: float = 1.0, band=None, edge_hz=None) -> Float[Array, "... n"]:
     """Envelope: magnitude of the analytic signal of `x` in `band` (Hz)."""
     return jnp.abs(analytic_signal(x, fs, band, edge_hz))
 
 
-def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz=0.0):
+def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz=None):
     """One-sided amplitude spectrum of the envelope (or squared envelope, the SES),
     Hann window, mean removed.
 
@@ -58,7 +59,7 @@ def envelope_spectrum(x, fs: float, band=None, *, squared: bool = False, edge_hz
     return np.fft.rfftfreq(n, 1.0 / fs), amp
 
 
-def squared_envelope_spectrum(x, fs: float, band=None, edge_hz=0.0):
+def squared_envelope_spectrum(x, fs: float, band=None, edge_hz=None):
     """The squared envelope spectrum (SES) of Randall & Antoni: `envelope_spectrum` of the
     squared envelope."""
     return envelope_spectrum(x, fs, band, squared=True, edge_hz=edge_hz)

@@ -43,11 +43,20 @@ def check_spectrum_args(x, fs, band=None, *, min_length: int = 2):
         raise ValueError("signal contains NaN or inf")
 
 
-def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
-    """Gain of the band-pass mask at `freqs` (Hz, may be negative: |f| is used); raised-cosine
-    edges of width `edge_hz` (0: brick wall). `lo` and `hi` may be traced."""
+def band_gain(freqs, lo, hi, edge_hz: float | None = None):
+    """Gain of the band-pass mask at `freqs` (Hz, may be negative: |f| is used).
+
+    Raised-cosine edges of total width `edge_hz`, centred on `lo` and `hi`: the gain is
+    0.5 (-6 dB) at `lo` and `hi`, 1 from `lo + edge_hz / 2` to `hi - edge_hz / 2`, and 0
+    beyond `lo - edge_hz / 2` and `hi + edge_hz / 2`. Default (`None`): 10 % of the band
+    width, so that an off-bin tone is not smeared by the ringing of a brick wall (which
+    reaches 0.83 of the tone in the first and last 50 samples of a record, and wraps an
+    impulse near the end to the start). `0`: the brick wall. `lo` and `hi` may be traced.
+    """
     f = jnp.abs(jnp.asarray(freqs))
-    if edge_hz == 0.0:
+    if edge_hz is None:
+        edge_hz = 0.1 * (hi - lo)
+    if isinstance(edge_hz, int | float) and edge_hz == 0.0:
         return ((f >= lo) & (f <= hi)).astype(float)
 
     def ramp(u):  # 0 -> 1 over u in [0, 1]
@@ -57,8 +66,9 @@ def band_gain(freqs, lo, hi, edge_hz: float = 0.0):
     return ramp((f - lo) / edge_hz + 0.5) * ramp((hi - f) / edge_hz + 0.5)
 
 
-def bandpass(x: Float[Array, "... n"], fs: float, lo, hi, edge_hz: float = 0.0):
-    """Zero-phase band-pass of `x` (sampled at `fs` Hz) to [lo, hi] Hz."""
+def bandpass(x: Float[Array, "... n"], fs: float, lo, hi, edge_hz: float | None = None):
+    """Zero-phase band-pass of `x` (sampled at `fs` Hz) to [lo, hi] Hz, edges as in
+    `band_gain` (default: raised-cosine, 10 % of the band width)."""
     check_spectrum_args(x, fs, (lo, hi))
     x = jnp.asarray(x)
     n = x.shape[-1]

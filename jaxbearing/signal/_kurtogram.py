@@ -91,18 +91,32 @@ def kurtogram(
     min_bandwidth: float = 0.0,
     fmin: float = 0.0,
     fmax: float | None = None,
+    taper: float = 0.02,
 ) -> Kurtogram:
     """Spectral kurtosis of `x` in every band of the tree down to `max_level`.
 
     Bands narrower than `min_bandwidth` Hz, or reaching outside `[fmin, fmax]` Hz
     (default `fmax` = Nyquist), are computed but not eligible for `best_*`. Needs at
     least `12 * 2**max_level` samples (two bins per band), finite and not constant.
+
+    The record is Tukey-tapered first (`taper`: the fraction of the record in the two
+    cosine ends, default 0.02; 0 for none). The FFT sees the record as periodic: without
+    the taper the jump from the last sample to the first is an impulse in every band, and
+    on CWRU records the unrestricted kurtogram then picks 5750-6000 Hz with SK 338-1794
+    (0.03 with a full-rate FIR bank, -0.04 after the taper).
     """
     max_level = _validate(x, fs, max_level, min_bandwidth, fmin, fmax)
+    if not 0 <= taper < 1:
+        raise ValueError(f"taper must be in [0, 1), got {taper!r}")
     x = jnp.asarray(x)
     n = x.shape[-1]
     fmax = fs / 2 if fmax is None else fmax
-    spectrum = jnp.fft.fft(x - jnp.mean(x, axis=-1, keepdims=True), axis=-1)
+    x = x - jnp.mean(x, axis=-1, keepdims=True)
+    if taper > 0:
+        import scipy.signal
+
+        x = x * jnp.asarray(scipy.signal.windows.tukey(n, taper))
+    spectrum = jnp.fft.fft(x, axis=-1)
     levels, los, his, sks = [], [], [], []
     for level, width, starts in _layout(n, fs, max_level):
         bins = max(int(np.floor(width / fs * n)), 2)

@@ -50,7 +50,10 @@ def test_simulated_faults_are_diagnosed():
                           key=jax.random.key(5), noise_std=0.05)
         res = jb.diagnose(sig.acceleration, FS, RPM / 60, CWRU)
         assert res.fault == label, kind
-        assert res.accuracy_percent > 99.5
+        # The line within a bin (2 Hz for 0.5 s) and the ball slip (1 %) of theory.
+        df = FS / sig.acceleration.shape[0]
+        theory = res.theoretical_frequency_hz
+        assert abs(res.fault_frequency_hz - theory) <= 1.5 * df + 0.01 * theory
 
 
 def test_pure_noise_is_normal():

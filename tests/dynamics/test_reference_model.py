@@ -1,5 +1,6 @@
 """The benchmark's NumPy/Numba peer integrates the same model as jaxbearing."""
 
+import math
 import pathlib
 import sys
 
@@ -54,8 +55,8 @@ def test_numpy_diagnosis_reference_matches_jaxbearing(data_dir):
 
     rec = jb.load_cwru(data_dir / "cwru/12k_drive_end/12k_Drive_End_IR007_0_105.mat")
     ours = jb.diagnose(rec.signal, rec.fs, rec.shaft_hz, CWRU)
-    orders = [float(CWRU.bpfo_order), float(CWRU.bpfi_order), 2 * float(CWRU.bsf_order)]
-    fault, scores, band = dref.diagnose(rec.signal, rec.fs, rec.shaft_hz, orders)
+    orders = {k: np.asarray(v).tolist() for k, v in jb.family_orders(CWRU).items()}
+    fault, p_values, band = dref.diagnose(rec.signal, rec.fs, rec.shaft_hz, orders)
     assert fault == ours.fault and band == ours.band_hz
-    for name, value in scores.items():
-        assert value == pytest.approx(ours.scores[name], abs=1e-6)
+    for name, value in p_values.items():  # log p to 1e-6: far in the tail for this record
+        assert math.log(value) == pytest.approx(math.log(ours.p_values[name]), rel=1e-6)

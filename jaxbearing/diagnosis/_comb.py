@@ -1,0 +1,123 @@
+r"""A test of a family of fault lines against the noise floor of a squared envelope
+spectrum, with the shaft speed refined inside it, and its null distribution.
+
+**The normalised spectrum.** Let $P_k = |S_k|^2$ be the power of the squared envelope
+spectrum (SES) at bin $k$. Where the SES holds no line, $S_k$ is close to a circular
+complex Gaussian (the squared envelope of Gaussian noise, Hann-windowed), so $P_k$ is
+exponential. Divided by its local median and multiplied by $\ln 2$, it is Exp(1):
+
+$$u_k = \ln 2 \; P_k / \operatorname{median}_{|j - c| \le h} P_j .$$
+
+**The comb statistic.** A family (say BPFO) predicts lines at orders $o_1, \dots, o_L$ of
+the shaft speed $f_r$ (harmonics, sidebands). The speed the file states is uncertain
+(CWRU's rpm is written by hand; races slip), so the comb is stretched by one factor $s$
+within $\pm\delta$ and the best fit is kept:
+
+$$T = \max_{|s - 1| \le \delta} \sum_{l=1}^{L} \max_{|k - o_l f_r s/\Delta f| \le 1} u_k,
+\qquad \hat s = \arg\max .$$
+
+$\hat s$ is the speed refinement: the shaft speed the lines say, as a factor of the one
+given.
+
+**Its null distribution.** Under "no line", $T$ depends only on the geometry (the orders,
+$f_r/\Delta f$, $\delta$): it is drawn by Monte Carlo from Hann-correlated complex Gaussian
+spectra ($S_k = z_k/2 - (z_{k-1} + z_{k+1})/4$, exactly what a Hann window does to white
+spectral values), through the same median normalisation and the same search. The p-value
+is the empirical tail, and beyond the 90 % quantile of the draws a peaks-over-threshold
+exponential tail fitted to them, so that p-values far below `1 / draws` still rank.
+Nothing here is fitted to bearing data.
+"""
+
+import functools
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+LN2 = math.log(2.0)
+
+
+def comb_window_bins(df: float, fr_max: float, orders_max: float, search: float,
+                     floor_halfwidth_hz: float) -> int:
+    """Half-width, in bins, of the window around each line: the floor's half-width, and at
+    least the search span of the highest line plus 2 bins. Rounded up to a multiple of 16
+    so that nearby speeds share one compiled program."""
+    need = max(floor_halfwidth_hz / df, search * orders_max * fr_max / df + 2)
+    return int(16 * math.ceil(need / 16))
+
+
+def _line_windows(power, centres, hw):
+    """Windows of `2 hw + 1` bins centred on the nearest bins of `centres` (in bins)."""
+    size = 2 * hw + 1
+    c = jnp.round(centres).astype(int)
+    start = jnp.clip(c - hw, 0, power.shape[-1] - size)
+    win = jax.vmap(lambda s: jax.lax.dynamic_slice_in_dim(power, s, size))(start)
+    return win, c - start  # (L, size), index of the centre bin in each window
+
+
+def _comb_from_windows(win, centre_idx, centres, scales):
+    """The comb statistic on line windows `(..., L, size)` of SES power: per scale the sum
+    over lines of the normalised power (max over the nearest 3 bins) at `centres * scale`.
+    The floor is the median of every second bin of the window (neighbouring bins of a
+    Hann-windowed spectrum are correlated). Returns `(T, s_hat, u at s_hat)`."""
+    floor = jnp.median(win[..., ::2], axis=-1, keepdims=True)
+    u = LN2 * win / floor
+    u3 = jnp.maximum(jnp.maximum(u[..., 1:-1], u[..., :-2]), u[..., 2:])  # bins 1..size-2
+    size = win.shape[-1]
+    offset = jnp.round(centres[None, :] * scales[:, None]).astype(int) - jnp.round(
+        centres).astype(int)[None, :]  # (S, L) bins from each window's centre
+    idx = jnp.clip(centre_idx[None, :] + offset, 1, size - 2) - 1  # into u3
+    lines = jnp.arange(centres.shape[0])[None, :]
+    vals = u3[..., lines, idx]  # (..., S, L)
+    total = jnp.sum(vals, axis=-1)
+    k = jnp.argmax(total, axis=-1)
+    t = jnp.max(total, axis=-1)
+    at = jnp.take_along_axis(vals, k[..., None, None], axis=-2)[..., 0, :]
+    return t, scales[k], at
+
+
+def comb_statistic(power, df, shaft_hz, orders, scales, hw):
+    """`(T, s_hat, u_lines)`: the comb statistic of the lines at `orders` of `shaft_hz` in
+    the SES power `power` (bins `df` Hz apart), searched over `scales`, with the normalised
+    power of each line at the best scale."""
+    centres = orders * shaft_hz / df
+    win, cidx = _line_windows(power, centres, hw)
+    return _comb_from_windows(win, cidx, centres, scales)
+
+
+@functools.lru_cache(maxsize=8)
+def null_windows(draws: int, n_lines: int, hw: int, seed: int) -> np.ndarray:
+    """`draws` sets of `n_lines` windows of `2 hw + 1` bins of SES power without lines:
+    Hann-correlated circular complex Gaussian values, `|z_k / 2 - (z_{k-1} + z_{k+1}) / 4|^2`.
+    Drawn once per shape (NumPy, seeded) and reused: they do not depend on the record."""
+    rng = np.random.default_rng(seed)
+    shape = (draws, n_lines, 2 * hw + 3)
+    z = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+    s = 0.5 * z[..., 1:-1] - 0.25 * (z[..., :-2] + z[..., 2:])
+    return np.abs(s) ** 2
+
+
+def null_comb_statistics(windows, df, shaft_hz, orders, scales):
+    """`comb_statistic` on each set of line-free `windows` (`null_windows`): draws of the
+    statistic under the null, for the lines at `orders` of `shaft_hz`."""
+    centres = orders * shaft_hz / df
+    n_lines, size = orders.shape[0], windows.shape[-1]
+    cidx = jnp.full((n_lines,), (size - 1) // 2)  # the real lines' offsets, own windows
+    return _comb_from_windows(windows[:, :n_lines], cidx, centres, scales)[0]
+
+
+def tail_log_p(t, null):
+    """log p-value of `t` under the null draws `null`: the empirical tail
+    `(1 + #{null >= t}) / (draws + 1)` up to the draws' 90 % quantile, and beyond it the
+    exponential tail `0.1 exp(-(t - q90) / beta)`, `beta` the draws' mean excess over q90
+    (peaks over threshold with shape 0, the tail of sums of exponentials)."""
+    null = jnp.sort(null)
+    draws = null.shape[-1]
+    q90 = null[int(0.9 * draws)]
+    excess = jnp.where(null > q90, null - q90, 0.0)
+    beta = jnp.sum(excess) / jnp.maximum(jnp.sum(null > q90), 1)
+    empirical = jnp.log((1.0 + jnp.sum(null >= t)) / (draws + 1.0))
+    tail = jnp.log(0.1) - (t - q90) / beta
+    return jnp.where(t <= q90, empirical, jnp.minimum(tail, jnp.log(0.1)))
