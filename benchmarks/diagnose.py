@@ -1,7 +1,7 @@
 """Benchmark: wall time of the diagnosis pipeline, jaxbearing against NumPy/SciPy.
 
 One 10 s CWRU record (`diagnose`, compiled once, then timed), and a batch of all 24
-12 kHz drive-end records cropped to one length (`diagnose_batch`, one vmapped call),
+12 kHz drive-end records cropped to one length (`diagnose_batch`, one compiled call),
 against the same pipeline in NumPy/SciPy (`diagnose_reference.py`, one record after
 another) in the same run. One core, as for the simulation benchmark.
 
@@ -44,7 +44,7 @@ def main(argv=None):
     signals = np.stack([r.signal[:n] for r in recs])
     speeds = np.array([r.shaft_hz for r in recs])
     g = jb.get_bearing("cwru-6205-de")
-    orders = [float(g.bpfo_order), float(g.bpfi_order), 2 * float(g.bsf_order)]
+    orders = {k: np.asarray(v).tolist() for k, v in jb.family_orders(g).items()}
     results = []
 
     def timed(fn):

@@ -1,17 +1,27 @@
 # %% [markdown]
-# # Diagnosis of every CWRU record, and simulated against measured signatures
+# # Diagnosis of every CWRU record: held-out groups, speed robustness, false alarms,
+# # a simulated run-up, and simulated against measured signatures
 #
-# Runs `jaxbearing.diagnose`, with its one default setting, on every CWRU record in the
-# data folder. Writes a table (record, true label, predicted label, measured and
-# theoretical frequency of the true family, the thesis's accuracy, scores) as CSV and
-# Markdown, and a grid of squared envelope spectra with the families marked. Then, for an
-# outer- and an inner-race record at 0 hp, it simulates the same bearing at the record's
-# speed with the dynamics core and compares waveforms and envelope spectra side by side.
-# The model's resonance is placed in the band the kurtogram chose on the measured record.
+# 1. **Held-out groups.** `jaxbearing.diagnose` has one default setting, fixed before
+#    these records were scored. To show how a setting chosen on some records predicts
+#    others, a small grid of candidates (harmonics 2 or 3; the kurtogram's band alone,
+#    with the full band, after minimum entropy deconvolution, or with it) is scored on one
+#    group and the best candidate reported on the
+#    other: fit on 0.007" and test on 0.021", the reverse, fit on 0-1 hp and test on
+#    2-3 hp, the reverse. The outer-race faults at 3:00 and 12:00 are never used to choose.
+# 2. **Speed robustness.** Every record again with its rpm scaled by 0.98, 0.99, 1.01,
+#    1.02: how many verdicts change.
+# 3. **False alarms.** The record-level alarm rate (min p < alpha/3) on Gaussian noise,
+#    on simulated healthy bearings, on phase-randomised surrogates of every record (same
+#    spectrum, no cyclostationarity), and on segments of the normal record, against alpha.
+# 4. **Variable speed.** Simulated run-ups 20 -> 40 Hz in 2 s, each fault kind, noise at
+#    CWRU's signal-to-noise ratio: order-domain diagnosis against the time domain.
+# 5. Simulated against measured envelope spectra for an outer- and an inner-race record.
 #
 #     python experiments/cwru_diagnosis.py --data ../shared/data --out out/cwru_diagnosis
 #
-# `SMOKE_TEST=1` uses three records and 0.5 s simulations (used by the tests).
+# `--quick` (or `SMOKE_TEST=1`) uses three records, one candidate and small calibration
+# sets (used by the tests). Simulations are cached in `OUT/cases/`.
 
 # %%
 import argparse
@@ -19,6 +29,7 @@ import csv
 import json
 import os
 import pathlib
+import time
 
 import jax
 import matplotlib
@@ -37,6 +48,27 @@ from jaxbearing.plot import draw_ses_panel  # noqa: E402
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
 COMPARE = ("12k_Drive_End_OR007@6_0_130.mat", "12k_Drive_End_IR007_0_105.mat")
 SPALL_IN = 0.007  # CWRU's 0.007 in. EDM faults
+CANDIDATES = {  # fixed before any record was scored; the first is the library's default
+    "default (3 harmonics, kurtogram band)": jb.DiagnosisSettings(),
+    "2 harmonics, kurtogram band": jb.DiagnosisSettings(harmonics=2),
+    "3 harmonics, kurtogram + full band": jb.DiagnosisSettings(
+        methods=("kurtogram", "full_band")),
+    "2 harmonics, kurtogram + full band": jb.DiagnosisSettings(
+        harmonics=2, methods=("kurtogram", "full_band")),
+    "3 harmonics, MED then kurtogram band": jb.DiagnosisSettings(methods=("med",)),
+    "3 harmonics, kurtogram band + MED": jb.DiagnosisSettings(methods=("kurtogram", "med")),
+}
+SPLITS = (  # (name, fit group, test group): predicates on a row
+    ("size: fit 0.007\", test 0.021\"", lambda r: r["size_in"] in (0.0, 0.007),
+     lambda r: r["size_in"] == 0.021),
+    ("size: fit 0.021\", test 0.007\"", lambda r: r["size_in"] in (0.0, 0.021),
+     lambda r: r["size_in"] == 0.007),
+    ("load: fit 0-1 hp, test 2-3 hp", lambda r: r["load_hp"] <= 1,
+     lambda r: r["load_hp"] >= 2),
+    ("load: fit 2-3 hp, test 0-1 hp", lambda r: r["load_hp"] >= 2,
+     lambda r: r["load_hp"] <= 1),
+)
+N = 120_000  # every 12 kHz record is cut to 10 s: one length, one compiled program
 
 
 def _records(data: pathlib.Path) -> list[pathlib.Path]:
@@ -49,28 +81,210 @@ def _records(data: pathlib.Path) -> list[pathlib.Path]:
     return paths
 
 
-def diagnose_all(data: pathlib.Path):
-    rows, results = [], []
-    for path in _records(data):
+def _signal_12k(rec):
+    """The record at 12 kHz (the 48 kHz normal baseline decimated by 4), cut to N."""
+    x, fs = rec.signal, rec.fs
+    if fs == 48_000.0:
+        x, fs = np.asarray(jb.decimate(jax.numpy.asarray(x), 4)), 12_000.0
+    return x[:N], fs
+
+
+def load_all(data):
+    recs = []
+    for path in _records(pathlib.Path(data)):
         rec = jb.load_cwru(path)
-        geometry = jb.get_bearing(rec.bearing)
-        res = jb.diagnose(rec.signal, rec.fs, rec.shaft_hz, geometry)
+        x, fs = _signal_12k(rec)
+        info = {"record": path.name, "number": rec.extra["number"], "rpm": rec.rpm,
+                "load_hp": rec.extra["load_hp"], "size_in": rec.extra.get("size_in", 0.0),
+                "position": rec.extra.get("position") or "-", "true": rec.label}
+        recs.append((path, rec, x, fs, info))
+    return recs
+
+
+def diagnose_all(recs, settings, rpm_factor=1.0):
+    rows, results = [], []
+    for path, rec, x, fs, info in recs:
+        res = jb.diagnose(x, fs, rec.shaft_hz * rpm_factor, jb.get_bearing(rec.bearing),
+                          settings)
         true = rec.label
         ev = res.evidence.get(true)
-        row = {
-            "record": path.name, "number": rec.extra["number"], "fs_hz": rec.fs,
-            "rpm": rec.rpm, "load_hp": rec.extra["load_hp"], "true": true,
-            "predicted": res.fault, "correct": res.fault == true,
+        row = dict(info) | {
+            "fs_hz": fs, "predicted": res.fault, "correct": res.fault == true,
             "band_lo_hz": res.band_hz[0], "band_hi_hz": res.band_hz[1],
+            "method": res.method, "speed_scale": res.speed_scale,
             "measured_hz": ev["first_line_hz"] if ev else None,
             "theoretical_hz": ev["theoretical_hz"] if ev else None,
-            "accuracy_percent": (float(jb.frequency_accuracy(ev["first_line_hz"],
-                                                             ev["theoretical_hz"]))
-                                 if ev else None),
-        } | {f"score_{k}_db": v for k, v in res.scores.items()}
+            "true_family_speed_scale": ev["speed_scale"] if ev else None,
+            "accuracy_percent_thesis": res.accuracy_percent,
+        } | {f"p_{k}": v for k, v in res.p_values.items()}
         rows.append(row)
-        results.append((path, rec, geometry, res))
+        results.append((path, rec, x, fs, res))
     return rows, results
+
+
+def _tally(rows):
+    out = {}
+    for label in LABELS:
+        sel = [r for r in rows if r["true"] == label]
+        if sel:
+            out[label] = [sum(r["correct"] for r in sel), len(sel)]
+    return out
+
+
+def _race_score(rows):
+    """What the candidates are ranked by on the fit group: right calls of every label,
+    race faults and normal counted first (ball faults are the known hard case)."""
+    t = _tally(rows)
+    races = sum(t.get(k, [0, 0])[0] for k in ("inner_race", "outer_race", "normal"))
+    return (races, t.get("ball", [0, 0])[0])
+
+
+def held_out(recs, candidates):
+    """Every candidate on every record, then per split the candidate best on the fit group
+    scored on the test group (the @3 and @12 outer-race records never enter a fit)."""
+    by_candidate, results = {}, None
+    for name, settings in candidates.items():
+        t0 = time.perf_counter()
+        rows, res = diagnose_all(recs, settings)
+        by_candidate[name] = rows
+        results = results or res  # the first candidate's (the default)
+        print(f"  candidate {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+    off_zone = lambda r: r["position"] in ("3:00", "12:00")  # noqa: E731
+    splits = []
+    for split, fit, test in SPLITS:
+        fit_score = {n: _race_score([r for r in rows if fit(r) and not off_zone(r)])
+                     for n, rows in by_candidate.items()}
+        chosen = max(fit_score, key=fit_score.get)  # ties: the first (the default)
+        test_rows = [r for r in by_candidate[chosen] if test(r) and not off_zone(r)]
+        fit_rows = [r for r in by_candidate[chosen] if fit(r) and not off_zone(r)]
+        splits.append({"split": split, "chosen": chosen, "fit": _tally(fit_rows),
+                       "test": _tally(test_rows)})
+    default = next(iter(candidates))
+    rows = by_candidate[default]
+    groups = {}
+    for name, pred in (
+            ('0.007" @6:00, inner, ball', lambda r: r["size_in"] == 0.007 and not off_zone(r)),
+            ('0.021" @6:00, inner, ball', lambda r: r["size_in"] == 0.021 and not off_zone(r)),
+            ("0-1 hp", lambda r: r["load_hp"] <= 1 and not off_zone(r)),
+            ("2-3 hp", lambda r: r["load_hp"] >= 2 and not off_zone(r)),
+            ("outer race @3:00 (never fitted)", lambda r: r["position"] == "3:00"),
+            ("outer race @12:00 (never fitted)", lambda r: r["position"] == "12:00"),
+            ("normal", lambda r: r["true"] == "normal")):
+        groups[name] = _tally([r for r in rows if pred(r)])
+    return by_candidate, splits, groups, results
+
+
+def speed_robustness(recs, settings, reference_rows, factors=(0.98, 0.99, 1.01, 1.02)):
+    changed = {}
+    for f in factors:
+        rows, _ = diagnose_all(recs, settings, rpm_factor=f)
+        changed[f] = [r["record"] for r, ref in zip(rows, reference_rows)
+                      if r["predicted"] != ref["predicted"]]
+    return changed
+
+
+def _alarm_rates(p_rows, alphas=(0.01, 0.05, 0.1)):
+    p = np.asarray(p_rows)  # (records, 3)
+    return {str(a): float(np.mean(p.min(axis=1) < a / 3)) for a in alphas} | {
+        "n": int(p.shape[0])}
+
+
+def false_alarms(recs, settings, out, key, sizes):
+    """Alarm rates against alpha on signals with no fault line."""
+    rng = np.random.default_rng(0)
+    geometry = jb.get_bearing("cwru-6205-de")
+    fs, fr = 12_000.0, 1797 / 60
+    table = {}
+    p = [list(jb.diagnose(rng.normal(size=sizes["noise_n"]), fs, fr, geometry,
+                          settings).p_values.values()) for _ in range(sizes["noise"])]
+    table["Gaussian noise (2 s)"] = _alarm_rates(p)
+    sims = _healthy_simulations(out, key, sizes["healthy"], fs)
+    normal_g = 0.074  # the CWRU normal baseline's drive-end RMS (g), MANIFEST
+    for name, noise in (("noise at the CWRU normal record's RMS, 0.074 g", normal_g * 9.81),
+                        ("noise at 1/4 of its own RMS", None)):
+        p = []
+        for x in sims:
+            std = np.std(x) / 4 if noise is None else noise
+            p.append(list(jb.diagnose(x + rng.normal(size=x.size) * std, fs, fr, geometry,
+                                      settings).p_values.values()))
+        table[f"simulated healthy bearing (1 s), {name}"] = _alarm_rates(p)
+    p = []
+    for _, rec, x, fs_r, _ in recs:
+        spec = np.fft.rfft(x)
+        for _ in range(sizes["surrogates"]):
+            phase = np.exp(2j * np.pi * rng.random(spec.size))
+            phase[0] = phase[-1] = 1.0
+            sur = np.fft.irfft(np.abs(spec) * phase, x.size)
+            p.append(list(jb.diagnose(sur, fs_r, rec.shaft_hz, jb.get_bearing(rec.bearing),
+                                      settings).p_values.values()))
+    table["phase-randomised surrogates of every record (10 s)"] = _alarm_rates(p)
+    normal = [r for r in recs if r[1].label == "normal"]
+    if normal:
+        _, rec, x, fs_r, _ = normal[0]
+        seg = int(1.0 * fs_r)
+        p = [list(jb.diagnose(x[i:i + seg], fs_r, rec.shaft_hz, geometry,
+                              settings).p_values.values())
+             for i in range(0, x.size - seg + 1, seg)]
+        table["normal baseline, 1 s segments"] = _alarm_rates(p)
+    return table
+
+
+def _healthy_simulations(out, key, count, fs):
+    """Healthy bearings at 1797 rpm, 1 s, each its own slip draw, resonance at 3.5 kHz (so
+    that 12 kHz resolves its ringing), without noise (m/s^2)."""
+    path = out / "cases" / f"healthy_clean_{count}.npz"
+    if path.exists():
+        return list(np.load(path)["x"])
+    model = jb.BearingModel(jb.get_bearing("cwru-6205-de"),
+                            jb.ModelParameters.for_bearing(jb.get_bearing("cwru-6205-de"))
+                            .with_resonance(3500.0), ())
+    xs = []
+    for k in jax.random.split(key, count):
+        sig = jb.simulate(model, jb.OperatingConditions.from_rpm(1797), duration=1.0, fs=fs,
+                          key=k)
+        xs.append(np.asarray(sig.acceleration))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        np.savez(tmp, x=np.array(xs))
+    return xs
+
+
+def run_ups(out, key, duration):
+    """A run-up 20 -> 40 Hz for each fault kind, resonance 3.5 kHz, noise at 1/4 RMS:
+    order-domain and time-domain (at the mean speed) diagnoses."""
+    fs = 12_000.0
+    geometry = jb.get_bearing("cwru-6205-de")
+    params = jb.ModelParameters.for_bearing(geometry).with_resonance(3500.0)
+    faults = {"outer_race": jb.OuterRaceFault(width=0.03, depth=5e-6),
+              "inner_race": jb.InnerRaceFault(width=0.03, depth=5e-6),
+              "ball": jb.BallFault(width=0.1, depth=5e-6)}
+    ramp = jb.OperatingConditions.ramp(20.0, 40.0, 0.0, duration)
+    rows, signals = [], {}
+    rng = np.random.default_rng(2)
+    for (label, fault), k in zip(faults.items(), jax.random.split(key, len(faults))):
+        path = out / "cases" / f"runup_{label}_{duration:g}s.npz"
+        if path.exists():
+            d = np.load(path)
+            a, angle = d["a"], d["angle"]
+        else:
+            sig = jb.simulate(jb.BearingModel(geometry, params, (fault,)), ramp,
+                              duration=duration, fs=fs, key=k)
+            a = np.asarray(sig.acceleration)
+            a = a + rng.normal(size=a.size) * np.std(a) / 4
+            angle = np.asarray(ramp.shaft_angle(sig.t))
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(path) as tmp:
+                np.savez(tmp, a=a, angle=angle)
+        order = jb.diagnose_order_domain(a, fs, angle, geometry)
+        mean_hz = order.shaft_hz
+        timed = jb.diagnose(a, fs, mean_hz, geometry)
+        rows.append({"fault": label, "order_domain": order.fault,
+                     "order_p": order.p_values[label],
+                     "order_line": order.evidence[label]["first_line_order"],
+                     "theory_order": order.evidence[label]["theoretical_order"],
+                     "time_domain": timed.fault, "time_p": timed.p_values[label]})
+        signals[label] = (a, angle, order)
+    return rows, signals, fs
 
 
 def simulate_like(rec: jb.Recording, band, duration, key):
@@ -88,47 +302,91 @@ def simulate_like(rec: jb.Recording, band, duration, key):
                        fs=rec.fs, key=key)
 
 
+def _tally_text(t):
+    return ", ".join(f"{k.replace('_race', '')} {v[0]}/{v[1]}" for k, v in t.items())
+
+
 def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diagnosis"),
-         seed: int = 0, sim_duration: float = 1.0, plot: bool = True) -> dict:
+         seed: int = 0, sim_duration: float = 1.0, plot: bool = True,
+         quick: bool | None = None) -> dict:
     jax.config.update("jax_enable_x64", True)
+    global SMOKE_TEST
+    if quick is not None:
+        SMOKE_TEST = quick
     if SMOKE_TEST:
         sim_duration = 0.5  # the shortest record `diagnose` accepts is 0.4 s
     out.mkdir(parents=True, exist_ok=True)
-    rows, results = diagnose_all(pathlib.Path(data))
+    t_start = time.perf_counter()
+    recs = load_all(data)
+    candidates = dict(list(CANDIDATES.items())[:1]) if SMOKE_TEST else CANDIDATES
+    default = next(iter(candidates))
+    print("held-out groups", flush=True)
+    by_candidate, splits, groups, results = held_out(recs, candidates)
+    rows = by_candidate[default]
     with atomic_path(out / "diagnosis.csv") as tmp, tmp.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
     summary = {}
-    for label in ("inner_race", "outer_race", "ball", "normal"):
+    for label in LABELS:
         sel = [r for r in rows if r["true"] == label]
         if sel:
             summary[label] = {"records": len(sel), "correct": sum(r["correct"] for r in sel),
                               "predicted": {p: sum(r["predicted"] == p for r in sel)
                                             for p in LABELS}}
+    print("speed robustness", flush=True)
+    factors = (0.98, 1.02) if SMOKE_TEST else (0.98, 0.99, 1.01, 1.02)
+    changed = speed_robustness(recs, candidates[default], rows, factors)
+    print("false alarms", flush=True)
+    sizes = (dict(noise=5, noise_n=24_000, healthy=1, surrogates=1) if SMOKE_TEST else
+             dict(noise=200, noise_n=24_000, healthy=10, surrogates=5))
+    key_alarm, key_ramp, key_sim = jax.random.split(jax.random.key(seed), 3)
+    alarms = false_alarms(recs, candidates[default], out, key_alarm, sizes)
+    print("run-ups", flush=True)
+    ramp_rows, ramp_signals, ramp_fs = run_ups(out, key_ramp, 1.0 if SMOKE_TEST else 2.0)
 
     def fmt(v, spec):
         return "-" if v is None else format(v, spec)
 
-    md = ["| record | rpm | true | predicted | band (Hz) | measured (Hz) | theory (Hz) | "
-          "accuracy (%) | outer / inner / ball (dB) |", "|---|---|---|---|---|---|---|---|---|"]
+    md = ["## Every record, default setting", "",
+          "| record | rpm | true | predicted | band (Hz) | speed factor | p outer / inner / "
+          "ball |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         mark = "" if r["correct"] else " (wrong)"
         md.append(
             f"| {r['record']} | {r['rpm']:g} | {r['true']} | {r['predicted']}{mark} | "
-            f"{r['band_lo_hz']:.0f}-{r['band_hi_hz']:.0f} | {fmt(r['measured_hz'], '.2f')} | "
-            f"{fmt(r['theoretical_hz'], '.2f')} | {fmt(r['accuracy_percent'], '.2f')} | "
-            f"{r['score_outer_race_db']:.1f} / {r['score_inner_race_db']:.1f} / "
-            f"{r['score_ball_db']:.1f} |")
-    md.append("")
-    for label, s in summary.items():
-        md.append(f"- {label}: {s['correct']} of {s['records']} right; predicted "
-                  + ", ".join(f"{k} {v}" for k, v in s["predicted"].items() if v))
+            f"{r['band_lo_hz']:.0f}-{r['band_hi_hz']:.0f} | {fmt(r['speed_scale'], '.4f')} | "
+            f"{r['p_outer_race']:.2g} / {r['p_inner_race']:.2g} / {r['p_ball']:.2g} |")
+    md += ["", "## Held-out groups", "",
+           "Per split, the candidate best on the fit group (race faults and normal first, "
+           "then ball), scored on the test group. The @3:00 and @12:00 records never "
+           "enter a fit.", "",
+           "| split | chosen on the fit group | fit group | test group |", "|---|---|---|---|"]
+    for sp in splits:
+        md.append(f"| {sp['split']} | {sp['chosen']} | {_tally_text(sp['fit'])} | "
+                  f"{_tally_text(sp['test'])} |")
+    md += ["", "Default setting, by group:", "", "| group | right |", "|---|---|"]
+    md += [f"| {g} | {_tally_text(t)} |" for g, t in groups.items()]
+    md += ["", "## Speed robustness (default setting)", "",
+           "| rpm factor | verdicts changed |", "|---|---|"]
+    md += [f"| {f} | {len(c)} of {len(rows)}{': ' + ', '.join(c) if c else ''} |"
+           for f, c in changed.items()]
+    md += ["", "## False alarms (record-level: min p < alpha/3)", "",
+           "| signals | n | alpha 0.01 | alpha 0.05 | alpha 0.1 |", "|---|---|---|---|---|"]
+    md += [f"| {k} | {v['n']} | {v['0.01']:.3f} | {v['0.05']:.3f} | {v['0.1']:.3f} |"
+           for k, v in alarms.items()]
+    md += ["", "## Run-ups 20 -> 40 Hz (simulated, noise at 1/4 RMS)", "",
+           "| fault | order domain | p | line (order) | theory (order) | time domain at the "
+           "mean speed | p |", "|---|---|---|---|---|---|---|"]
+    md += [f"| {r['fault']} | {r['order_domain']} | {r['order_p']:.2g} | "
+           f"{r['order_line']:.4f} | {r['theory_order']:.4f} | {r['time_domain']} | "
+           f"{r['time_p']:.2g} |" for r in ramp_rows]
 
     # Simulated against measured, side by side.
     comparisons = {}
-    keys = jax.random.split(jax.random.key(seed), len(COMPARE))
-    chosen = [(p, rec, g, res) for p, rec, g, res in results if p.name in COMPARE]
+    keys = jax.random.split(key_sim, len(COMPARE))
+    chosen = [(p, rec, jb.get_bearing(rec.bearing), res) for p, rec, _, _, res in results
+              if p.name in COMPARE]
     for (path, rec, geometry, res), key in zip(chosen, keys):
         sim = simulate_like(rec, res.band_hz, sim_duration, key)
         sim_res = jb.diagnose(sim.acceleration, rec.fs, rec.shaft_hz, geometry)
@@ -162,16 +420,17 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         nrows = int(np.ceil(n / cols))
         fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 2.8 * nrows),
                                  constrained_layout=True, squeeze=False)
-        for ax, (path, rec, geometry, res) in zip(axes.ravel(), results):
-            draw_ses_panel(ax, rec.signal, rec.fs, geometry, res,
+        for ax, (path, rec, x, fs, res) in zip(axes.ravel(), results):
+            draw_ses_panel(ax, x, fs, jb.get_bearing(rec.bearing), res,
                            title=f"{path.stem.replace('12k_Drive_End_', '')}: "
                                  f"{rec.label} -> {res.fault}")
             ax.legend().set_visible(False)
             ax.set_yticks([])
         for ax in axes.ravel()[n:]:
             ax.axis("off")
-        fig.suptitle("CWRU drive end: squared envelope spectra, kurtogram band; "
-                     "red BPFO, blue BPFI, green 2xBSF (bold: named family)")
+        fig.suptitle("CWRU drive end: squared envelope spectra of the pre-whitened records in "
+                     "the kurtogram band, power over median (dB); red BPFO, blue BPFI, green "
+                     "2xBSF at the fitted speed factor (bold: named family)")
         save_figure(fig, out / "envelope_grid.png", dpi=80)
         plt.close(fig)
         fig, axes = plt.subplots(len(comparisons), 2, figsize=(13, 3.4 * len(comparisons)),
@@ -205,24 +464,69 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
             row[1].legend(fontsize=7)
         save_figure(fig, out / "simulated_vs_measured.png", dpi=90)
         plt.close(fig)
+        fig, axes = plt.subplots(1, len(ramp_signals), figsize=(5.2 * len(ramp_signals), 3.4),
+                                 constrained_layout=True, squeeze=False)
+        geometry = jb.get_bearing("cwru-6205-de")
+        for ax, (label, (a, angle, res)) in zip(axes[0], ramp_signals.items()):
+            _draw_order_panel(ax, a, ramp_fs, angle, geometry, res, label)
+        save_figure(fig, out / "runup_order_spectra.png", dpi=90)
+        plt.close(fig)
     for c in comparisons.values():
         c.pop("_signals")
+    settings = candidates[default]
     result = {"rows": rows, "summary": summary, "comparisons": comparisons,
-              "settings": {k: getattr(jb.DiagnosisSettings(), k) for k in (
-                  "max_level", "min_bandwidth_hz", "fmin_hz", "fmax_fraction",
-                  "slip_tolerance", "floor_halfwidth_hz", "threshold_db", "prewhiten")}}
+              "held_out": splits, "groups": groups,
+              "speed_robustness": {str(k): v for k, v in changed.items()},
+              "false_alarms": alarms, "run_ups": ramp_rows,
+              "wall_time_s": time.perf_counter() - t_start,
+              "settings": {f.name: getattr(settings, f.name)
+                           for f in __import__("dataclasses").fields(settings)},
+              "version": jb.__version__}
     write_text(out / "diagnosis.json", json.dumps(result, indent=2))
     return result
 
 
+def _draw_order_panel(ax, a, fs, angle, geometry, res, label):
+    """The order spectrum of the squared envelope that `diagnose_order_domain` tested."""
+    x = np.asarray(jb.prewhiten(a - a.mean()))
+    env2 = np.abs(np.asarray(jb.analytic_signal(x, fs, res.band_hz))) ** 2
+    spr = 128
+    _, e = jb.angular_resample(env2, angle, spr)
+    orders, amp = jb.order_spectrum(e, spr)
+    power = np.asarray(amp) ** 2
+    keep = (orders > 0.5) & (orders < 18)
+    ax.plot(orders[keep], 10 * np.log10(power[keep] / np.median(power[keep])), lw=0.6,
+            color="k")
+    theory = {"outer_race": float(geometry.bpfo_order), "inner_race": float(geometry.bpfi_order),
+              "ball": 2 * float(geometry.bsf_order)}[label]
+    for h in (1, 2, 3):
+        ax.axvline(h * theory, color="tab:red", ls="--", lw=0.8,
+                   label="theory" if h == 1 else None)
+    ax.set_xlabel("order (multiples of shaft speed)")
+    ax.set_ylabel("power over median (dB)")
+    ax.set_title(f"run-up 20->40 Hz, {label}: {res.fault} (p = {res.p_values[label]:.2g})",
+                 fontsize=9)
+    ax.legend(fontsize=7)
+
+
 # %%
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description="Diagnose every CWRU record.")
+    ap = argparse.ArgumentParser(
+        description="Diagnose every CWRU record: held-out groups, speed robustness, false "
+                    "alarms, simulated run-ups, simulated against measured.")
     ap.add_argument("--data", type=pathlib.Path,
-                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")))
-    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/cwru_diagnosis"))
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--no-plot", action="store_true")
+                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")),
+                    help="data folder holding cwru/ (default $JAXBEARING_DATA or "
+                         "../shared/data)")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/cwru_diagnosis"),
+                    help="output folder (default out/cwru_diagnosis)")
+    ap.add_argument("--seed", type=int, default=0, help="PRNG seed of the simulations "
+                    "(default 0)")
+    ap.add_argument("--quick", action="store_true",
+                    help="three records, one candidate, small calibration sets (also "
+                         "SMOKE_TEST=1)")
+    ap.add_argument("--no-plot", action="store_true", help="skip the figures")
     a = ap.parse_args()
-    main(data=a.data, out=a.out, seed=a.seed, plot=not a.no_plot)
+    main(data=a.data, out=a.out, seed=a.seed, plot=not a.no_plot,
+         quick=True if a.quick else None)
     print((a.out / "diagnosis.md").read_text())

@@ -142,6 +142,7 @@ from .signal import (
     envelope as envelope,
     envelope_spectrum as envelope_spectrum,
     kurtogram as kurtogram,
+    med_filter as med_filter,
     kurtosis as kurtosis,
     order_spectrum as order_spectrum,
     peak_in_band as peak_in_band,

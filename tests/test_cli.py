@@ -82,6 +82,14 @@ def test_diagnose_json_contract(data_dir, capsys):
     assert set(out["scores"]) == {"outer_race", "inner_race", "ball", "normal"}
     lo, hi = out["band_hz"]
     assert 0 < lo < hi <= 6000
+    # Extensions: p-values per family, the false-alarm rate, the fitted speed factor.
+    assert set(out["p_values"]) == {"outer_race", "inner_race", "ball"}
+    assert out["alpha"] == 0.01 and out["domain"] == "time"
+    assert out["p_values"]["outer_race"] < out["alpha"] / 3
+    assert out["fault_frequency_hz"] == pytest.approx(
+        out["theoretical_frequency_hz"] * out["speed_scale"], rel=1e-9)
+    assert main(["diagnose", str(path), "--alpha", "1.5"]) == 2
+    assert "--alpha" in capsys.readouterr().err
 
 
 def test_diagnose_reads_simulate_output_and_plots(tmp_path, capsys):

@@ -75,7 +75,15 @@ def _comb_from_windows(win, centre_idx, centres, scales):
     k = jnp.argmax(total, axis=-1)
     t = jnp.max(total, axis=-1)
     at = jnp.take_along_axis(vals, k[..., None, None], axis=-2)[..., 0, :]
-    return t, scales[k], at
+    # The speed factor: where the max over 3 bins is flat (every line's window holds its
+    # peak), argmax would return the plateau's low end. Among the scales of largest
+    # total, keep those whose nearest bins are largest too, and take their centre.
+    centre = jnp.sum(u[..., lines, idx], axis=-1)
+    best = total >= t[..., None] * (1 - 1e-12)
+    centre = jnp.where(best, centre, -jnp.inf)
+    top = centre >= jnp.max(centre, axis=-1, keepdims=True) * (1 - 1e-12)
+    s_hat = jnp.sum(jnp.where(top, scales, 0.0), axis=-1) / jnp.sum(top, axis=-1)
+    return t, s_hat, at
 
 
 def comb_statistic(power, df, shaft_hz, orders, scales, hw):

@@ -47,6 +47,7 @@ from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
 from ..signal._filters import band_gain
 from ..signal._kurtogram import kurtogram
+from ..signal._med import med_filter
 from ._comb import (
     LN2,
     comb_statistic,
@@ -60,7 +61,7 @@ from ._metrics import frequency_accuracy
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 LABELS = FAMILIES + ("normal",)
-METHODS = ("kurtogram", "full_band")
+METHODS = ("kurtogram", "full_band", "med")
 
 
 class DiagnosisSettings(eqx.Module):
@@ -73,8 +74,9 @@ class DiagnosisSettings(eqx.Module):
     - `speed_search`: the comb's speed factor is searched within +-this (default 0.03:
       CWRU's hand-recorded rpm and the races' slip are within +-1 %, balls slip up to
       2 %, and a 2 % error of the stated rpm must not change the verdict).
-    - `methods`: `"kurtogram"` (the kurtogram's band) and/or `"full_band"` (the whole
-      band `fmin_hz` to `fmax_fraction` fs).
+    - `methods`: any of `"kurtogram"` (the kurtogram's band), `"full_band"` (the whole
+      band `fmin_hz` to `fmax_fraction` fs) and `"med"` (minimum entropy deconvolution,
+      `med_taps` taps, then the kurtogram's band of its output).
     - `null_draws`, `null_seed`: the Monte Carlo null's size and its PRNG seed (fixed:
       the same record gets the same p-values).
     """
@@ -94,6 +96,7 @@ class DiagnosisSettings(eqx.Module):
     methods: tuple = eqx.field(static=True, default=("kurtogram",))
     null_draws: int = eqx.field(static=True, default=2000)
     null_seed: int = eqx.field(static=True, default=0)
+    med_taps: int = eqx.field(static=True, default=64)
 
     def __check_init__(self):
         if not 0 < self.alpha < 1:
@@ -221,10 +224,8 @@ def _band_and_whiten(x, fs, settings):
     x = x - jnp.mean(x)
     if settings.prewhiten:
         x = prewhiten(x)
-    kg = kurtogram(x, fs, max_level=settings.max_level,
-                   min_bandwidth=settings.min_bandwidth_hz, fmin=settings.fmin_hz,
-                   fmax=settings.fmax_fraction * fs, taper=settings.taper)
-    bands = {"kurtogram": (kg.best_lo, kg.best_hi),
+    lo, hi, kg = _kurtogram_band(x, fs, settings)
+    bands = {"kurtogram": (lo, hi),
              "full_band": (jnp.asarray(settings.fmin_hz),
                            jnp.asarray(settings.fmax_fraction * fs))}
     return x, kg, bands
@@ -236,11 +237,22 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings):
     df = fs / x.shape[-1]
     out = {"band": {}, "sk": kg.best_sk}
     for method in settings.methods:
+        y = x
+        if method == "med":
+            y = med_filter(x, settings.med_taps)[1]
+            bands["med"] = _kurtogram_band(y, fs, settings)[:2]
         lo, hi = bands[method]
-        power = _ses_power(x, fs, lo, hi, settings.edge_fraction)
+        power = _ses_power(y, fs, lo, hi, settings.edge_fraction)
         out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings))
         out["band"][method] = jnp.stack([lo, hi])
     return out
+
+
+def _kurtogram_band(x, fs, settings):
+    kg = kurtogram(x, fs, max_level=settings.max_level,
+                   min_bandwidth=settings.min_bandwidth_hz, fmin=settings.fmin_hz,
+                   fmax=settings.fmax_fraction * fs, taper=settings.taper)
+    return kg.best_lo, kg.best_hi, kg
 
 
 _core_jit = eqx.filter_jit(_diagnose_core)
@@ -248,8 +260,10 @@ _core_jit = eqx.filter_jit(_diagnose_core)
 
 @eqx.filter_jit
 def _core_batch(xs, speeds, orders, windows, fs, settings):
-    return jax.vmap(lambda x, s: _diagnose_core(x, s, orders, windows, fs, settings))(
-        xs, speeds)
+    # lax.map, not vmap: each record's Monte Carlo null (draws x scales x lines) would be
+    # held for the whole batch at once (0.8 GB per family for 24 records of 10 s).
+    return jax.lax.map(lambda a: _diagnose_core(a[0], a[1], orders, windows, fs, settings),
+                       (xs, speeds))
 
 
 def _window_bins(fs, n, speeds, geometry, settings):
@@ -363,8 +377,8 @@ def diagnose(
 
 def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
                    settings: DiagnosisSettings = DiagnosisSettings()) -> list[Diagnosis]:
-    """`diagnose` for a batch of recordings of one length, shape `(B, n)`, in one vmapped,
-    compiled call. `shaft_hz` is a scalar or shape `(B,)`."""
+    """`diagnose` for a batch of recordings of one length, shape `(B, n)`, in one compiled
+    call (a `lax.map` over the records). `shaft_hz` is a scalar or shape `(B,)`."""
     xs = np.asarray(signals, dtype=float)
     if xs.ndim != 2:
         raise ValueError(f"signals must have shape (batch, n), got {xs.shape}")

@@ -1,5 +1,6 @@
 """Stage 2, signal processing: filters, envelope and squared envelope spectra, kurtogram,
-cepstrum pre-whitening, time-domain features, order tracking.
+cepstrum pre-whitening, minimum entropy deconvolution, time-domain features, order
+tracking.
 
 May import from `dynamics` only (it re-exports the simulator's anti-alias `decimate`)."""
 
@@ -24,6 +25,7 @@ from ._features import (
 )
 from ._filters import band_gain as band_gain, bandpass as bandpass
 from ._kurtogram import Kurtogram as Kurtogram, kurtogram as kurtogram
+from ._med import med_filter as med_filter
 from ._order import (
     angle_from_speed as angle_from_speed,
     angle_from_tacho as angle_from_tacho,

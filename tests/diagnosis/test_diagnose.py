@@ -25,8 +25,10 @@ def test_every_cwru_race_fault_record_is_named_right(data_dir, pattern, expected
                                 [r.shaft_hz for r in recs], CWRU)
     for rec, res in zip(recs, results):
         assert res.fault == expected, rec.source
-        # The line is within 0.5 % of theory (hand-recorded rpm, MANIFEST: -0.3..+0.4 %)
-        assert res.accuracy_percent > 99.5
+        # The comb's fitted speed factor (searched within +-3 %) is within 0.5 % of 1: the
+        # lines sit where theory puts them (hand-recorded rpm, MANIFEST: -0.3..+0.4 %).
+        assert abs(res.line_deviation_percent) < 0.5
+        assert res.p_values[expected] < 1e-6
         assert res.scores[expected] > res.scores["normal"] + 3.0
     # batch == single
     single = jb.diagnose(recs[0].signal[:n], 12_000.0, recs[0].shaft_hz, CWRU)
@@ -38,6 +40,7 @@ def test_cwru_normal_baseline_is_normal(data_dir):
     res = jb.diagnose(rec.signal, rec.fs, rec.shaft_hz, CWRU)
     assert res.fault == "normal"
     assert res.fault_frequency_hz is None
+    assert min(res.p_values.values()) > res.alpha / 3
     assert max(v for k, v in res.scores.items() if k != "normal") < res.scores["normal"] - 2
 
 

@@ -165,3 +165,31 @@ def test_envelope_functions_are_jittable_and_batch():
     single = jb.squared_envelope_spectrum(x[1], FS, (1000.0, 3000.0))[1]
     np.testing.assert_allclose(np.asarray(f[1]), np.asarray(single), atol=1e-14)
     del a
+
+
+def test_med_sharpens_impacts_and_is_a_fixed_point_of_wiggins_iteration():
+    from scipy.stats import kurtosis
+
+    rng = np.random.default_rng(0)
+    n = 24_000
+    spikes = np.zeros(n)
+    spikes[::111] = 1.0
+    t = np.arange(300) / FS
+    ring = np.exp(-t * 600) * np.sin(2 * np.pi * 3000 * t)
+    x = np.convolve(spikes, ring)[:n] + rng.normal(size=n) * 0.3
+    f, y = jb.med_filter(x, taps=64, iterations=100)
+    f, y = np.asarray(f), np.asarray(y)
+    assert np.linalg.norm(f) == pytest.approx(1.0, rel=1e-12)
+    # The output is the filter applied to x (mean removed), as NumPy convolves it.
+    np.testing.assert_allclose(y, np.convolve(x - x.mean(), f)[:n], atol=1e-9 * np.abs(y).max())
+    assert kurtosis(y) > 3 * kurtosis(x)
+    # Wiggins' fixed point: f is proportional to R^-1 b(f).
+    xc = x - x.mean()
+    r = np.array([xc[d:] @ xc[:n - d] for d in range(64)])
+    big_r = r[np.abs(np.arange(64)[:, None] - np.arange(64)[None, :])]
+    b = np.array([(y[d:] ** 3) @ xc[:n - d] for d in range(64)])
+    g = np.linalg.solve(big_r, b)
+    g /= np.linalg.norm(g)
+    assert np.max(np.abs(g - f)) < 1e-3
+    with pytest.raises(ValueError, match="samples"):
+        jb.med_filter(x[:100], taps=64)

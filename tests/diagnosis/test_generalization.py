@@ -1,0 +1,48 @@
+"""Diagnosis beyond the records its settings were chosen on: the outer-race faults at 3:00
+and 12:00 (never used to choose anything), and every record under a 2 % rpm error."""
+
+import jax
+import numpy as np
+import pytest
+from helpers import CWRU
+
+import jaxbearing as jb
+
+
+def _cwru_12k(data_dir, n=120_000):
+    """Every CWRU record at 12 kHz (the 48 kHz normal baseline decimated by 4), cut to n."""
+    out = []
+    for path in sorted((data_dir / "cwru").glob("*/*.mat")):
+        rec = jb.load_cwru(path)
+        x = rec.signal
+        if rec.fs == 48_000.0:
+            x = np.asarray(jb.decimate(jax.numpy.asarray(x), 4))
+        out.append((path.name, rec, x[:n]))
+    assert len(out) >= 41
+    return out
+
+
+def test_off_load_zone_outer_race_records_are_named_right(data_dir):
+    # The 3:00 and 12:00 records never entered a choice of settings (MANIFEST: weak
+    # impacts opposite the load zone).
+    for name, rec, x in _cwru_12k(data_dir):
+        if rec.extra.get("position") in ("3:00", "12:00"):
+            res = jb.diagnose(x, 12_000.0, rec.shaft_hz, CWRU)
+            assert res.fault == "outer_race", name
+            assert res.p_values["outer_race"] < 1e-6, name
+
+
+def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
+    # Every record (its first 5 s), its rpm scaled by 0.98 and 1.02: the verdict stays (the
+    # comb's speed search spans +-3 %), and the named line stays where it was found.
+    # experiments/cwru_diagnosis.py does the same on 10 s with 0.99 and 1.01 too.
+    for name, rec, x in _cwru_12k(data_dir, 60_000):
+        base = jb.diagnose(x, 12_000.0, rec.shaft_hz, CWRU)
+        for factor in (0.98, 1.02):
+            res = jb.diagnose(x, 12_000.0, rec.shaft_hz * factor, CWRU)
+            assert res.fault == base.fault, (name, factor)
+            if base.fault != "normal":
+                df = 12_000.0 / x.size
+                assert res.fault_frequency_hz == pytest.approx(base.fault_frequency_hz,
+                                                               abs=2 * df), (name, factor)
+                assert res.speed_scale * factor == pytest.approx(base.speed_scale, abs=2e-3)
