@@ -45,3 +45,6 @@ def test_every_python_block_runs(monkeypatch):
     pct = namespace["jb"].percentiles(namespace["rul"])
     assert 1100 < pct["50"] < 1700
     assert 0 < namespace["ind"].failure_size <= 3e-3
+    runup = namespace["runup"]  # the order-domain block
+    assert runup.fault == "outer_race"
+    assert runup.evidence["outer_race"]["first_line_order"] == pytest.approx(3.5848, rel=3e-3)

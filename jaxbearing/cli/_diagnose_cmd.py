@@ -96,9 +96,11 @@ def run(args) -> int:
                              + (" mean, order-tracked" if angle is not None else ""),
                        path=args.plot)
     if result.fault != "normal" and abs(result.line_deviation_percent) > 1.0:
-        print(f"warning: the {result.fault} lines sit {result.line_deviation_percent:+.2f} % "
-              f"from theory at {rpm:g} rpm: the stated speed may be off",
-              file=sys.stderr)
+        edge = result.evidence[result.fault]["at_search_edge"]
+        print(f"jaxbearing diagnose: warning: the {result.fault} lines sit "
+              f"{result.line_deviation_percent:+.2f} % from theory at {rpm:g} rpm: "
+              + ("at the edge of the +-3 % speed search, so the call is suspect" if edge
+                 else "the stated speed may be off by that much"), file=sys.stderr)
     if args.json:
         out = result.to_json() | {"file": str(args.file), "channel": rec.channel,
                                   "rpm": rpm, "bearing": bearing, "label": rec.label,

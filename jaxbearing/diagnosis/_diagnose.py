@@ -129,7 +129,8 @@ class Diagnosis:
     - `speed_scale`: the named family's fitted speed factor (1 for normal), and
       `line_deviation_percent` = 100 (speed_scale - 1): how far the lines sit from the
       theory at the stated speed. Evidence that can fail: a fault whose lines sit at the
-      search's edge (+-3 %) is suspect.
+      search's edge (+-3 %; `evidence[family]["at_search_edge"]`) is suspect: its lines
+      may lie beyond, or be another family's.
     - `accuracy_percent`: the thesis's accuracy of measured against theoretical
       frequency. As the line is searched within +-`speed_search`, it is at least
       ~97 % by construction: kept for comparison with the thesis, it confirms nothing.
@@ -411,6 +412,7 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
         evidence[fam] = {
             "p_value": math.exp(lp), "statistic": float(r["statistic"]), "method": best,
             "speed_scale": scale,
+            "at_search_edge": abs(scale - 1) > 0.95 * settings.speed_search,
             "first_line_hz": float(orders[fam][0] * shaft_hz * scale),
             "theoretical_hz": float(orders[fam][0] * shaft_hz),
             "harmonics_db": lines_db[:h],

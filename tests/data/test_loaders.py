@@ -181,3 +181,19 @@ def test_femto_split_keeps_test_bearings_to_their_truncation(data_dir):
         jb.femto_split({**table, name: gap})
     with pytest.raises(ValueError, match="lacks bearing"):
         jb.femto_split({k: v for k, v in table.items() if k != "Bearing1_3"})
+
+
+def test_cwru_channel_is_paired_with_its_own_rpm(tmp_path):
+    # Some CWRU files hold two records (two X### prefixes). Sorted, X104RPM comes first;
+    # the DE channel of record 105 must get X105RPM, not it.
+    path = tmp_path / "12k_Drive_End_IR007_0_105.mat"
+    x = np.random.default_rng(0).normal(size=(2000, 1))
+    scipy.io.savemat(path, {"X104_DE_time": x, "X104RPM": np.array([[1772.0]]),
+                            "X105_DE_time": x, "X105RPM": np.array([[1797.0]])})
+    rec = jb.load_cwru(path)
+    assert rec.extra["key"] == "X105_DE_time" and rec.rpm == 1797.0
+    # A lone speed entry of another record is used, with a warning that says so.
+    lone = tmp_path / "12k_Drive_End_IR007_1_106.mat"
+    scipy.io.savemat(lone, {"X106_DE_time": x, "X999RPM": np.array([[1750.0]])})
+    with pytest.warns(UserWarning, match="X999RPM belongs to another record"):
+        assert jb.load_cwru(lone).rpm == 1750.0
