@@ -42,7 +42,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import jaxbearing as jb  # noqa: E402
 from jaxbearing._outputs import atomic_path, save_figure, write_text  # noqa: E402
 from jaxbearing.diagnosis._diagnose import LABELS  # noqa: E402
-from jaxbearing.plot import draw_ses_panel  # noqa: E402
+from jaxbearing.plot import draw_ses_panel, p_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
@@ -504,7 +504,7 @@ def _draw_order_panel(ax, a, fs, angle, geometry, res, label):
                    label="theory" if h == 1 else None)
     ax.set_xlabel("order (multiples of shaft speed)")
     ax.set_ylabel("power over median (dB)")
-    ax.set_title(f"run-up 20->40 Hz, {label}: {res.fault} (p = {res.p_values[label]:.2g})",
+    ax.set_title(f"run-up 20->40 Hz, {label}: {res.fault} (p {p_text(res.p_values[label])})",
                  fontsize=9)
     ax.legend(fontsize=7)
 

@@ -6,7 +6,9 @@ spectrum (SES) at bin $k$. Where the SES holds no line, $S_k$ is close to a circ
 complex Gaussian (the squared envelope of Gaussian noise, Hann-windowed), so $P_k$ is
 exponential. Divided by its local median and multiplied by $\ln 2$, it is Exp(1):
 
-$$u_k = \ln 2 \; P_k / \operatorname{median}_{|j - c| \le h} P_j .$$
+$$u_k = \ln 2 \; P_k / \operatorname{median}_{|j - c| \le h,\ j - c \text{ even}} P_j$$
+
+(every second bin: neighbouring bins of a Hann-windowed spectrum are correlated).
 
 **The comb statistic.** A family (say BPFO) predicts lines at orders $o_1, \dots, o_L$ of
 the shaft speed $f_r$ (harmonics, sidebands). The speed the file states is uncertain
@@ -57,20 +59,24 @@ def _line_windows(power, centres, hw):
     return win, c - start  # (L, size), index of the centre bin in each window
 
 
-def _comb_from_windows(win, centre_idx, centres, scales):
+def _comb_from_windows(win, centre_idx, centres, scales, keep=None):
     """The comb statistic on line windows `(..., L, size)` of SES power: per scale the sum
     over lines of the normalised power (max over the nearest 3 bins) at `centres * scale`.
     The floor is the median of every second bin of the window (neighbouring bins of a
-    Hann-windowed spectrum are correlated). Returns `(T, s_hat, u at s_hat)`."""
+    Hann-windowed spectrum are correlated). `keep` `(S, L)`, 1 or 0: positions to count
+    (0 where a line would sit on a shaft harmonic, a nuisance). Returns
+    `(T, s_hat, u at s_hat)`."""
     floor = jnp.median(win[..., ::2], axis=-1, keepdims=True)
     u = LN2 * win / floor
     u3 = jnp.maximum(jnp.maximum(u[..., 1:-1], u[..., :-2]), u[..., 2:])  # bins 1..size-2
     size = win.shape[-1]
     offset = jnp.round(centres[None, :] * scales[:, None]).astype(int) - jnp.round(
         centres).astype(int)[None, :]  # (S, L) bins from each window's centre
-    idx = jnp.clip(centre_idx[None, :] + offset, 1, size - 2) - 1  # into u3
+    nearest = jnp.clip(centre_idx[None, :] + offset, 1, size - 2)  # into u
     lines = jnp.arange(centres.shape[0])[None, :]
-    vals = u3[..., lines, idx]  # (..., S, L)
+    vals = u3[..., lines, nearest - 1]  # (..., S, L); u3[i] is centred on u[i + 1]
+    if keep is not None:
+        vals = vals * keep
     total = jnp.sum(vals, axis=-1)
     k = jnp.argmax(total, axis=-1)
     t = jnp.max(total, axis=-1)
@@ -78,7 +84,10 @@ def _comb_from_windows(win, centre_idx, centres, scales):
     # The speed factor: where the max over 3 bins is flat (every line's window holds its
     # peak), argmax would return the plateau's low end. Among the scales of largest
     # total, keep those whose nearest bins are largest too, and take their centre.
-    centre = jnp.sum(u[..., lines, idx], axis=-1)
+    centre = u[..., lines, nearest]
+    if keep is not None:
+        centre = centre * keep
+    centre = jnp.sum(centre, axis=-1)
     best = total >= t[..., None] * (1 - 1e-12)
     centre = jnp.where(best, centre, -jnp.inf)
     top = centre >= jnp.max(centre, axis=-1, keepdims=True) * (1 - 1e-12)
@@ -86,13 +95,59 @@ def _comb_from_windows(win, centre_idx, centres, scales):
     return t, s_hat, at
 
 
-def comb_statistic(power, df, shaft_hz, orders, scales, hw):
-    """`(T, s_hat, u_lines)`: the comb statistic of the lines at `orders` of `shaft_hz` in
-    the SES power `power` (bins `df` Hz apart), searched over `scales`, with the normalised
-    power of each line at the best scale."""
+def shaft_nuisance_mask(df, shaft_hz, orders, scales, shaft_scale, present,
+                        guard_bins: float = 2.0):
+    """`(S, L)`: 0 where line `l` of the comb at scale `s` falls within `guard_bins` bins
+    of a shaft harmonic `h shaft_hz shaft_scale` that is `present` (a boolean per
+    harmonic h = 1, 2, ...), else 1. Shaft harmonics are discrete lines of the machine,
+    not of the bearing: a comb stretched within +-3 % could land one of its lines on one
+    (2 BPFO x 0.976 = 7 fr) and be called significant on the strength of that line
+    alone."""
+    pos = orders[None, :] * scales[:, None] * shaft_hz  # (S, L) Hz
+    order = jnp.arange(1, present.shape[0] + 1)
+    h = order * shaft_hz * shaft_scale
+    # The factor comes from the first 3 harmonics, to a bin at the third: harmonic h is
+    # placed to h/3 bins.
+    guard = (guard_bins + order / 3.0) * df
+    dist = jnp.where(present, jnp.abs(pos[..., None] - h) - guard, jnp.inf)
+    near = jnp.min(dist, axis=-1) <= 0.0
+    return jnp.where(near, 0.0, 1.0)
+
+
+def shaft_scale_estimate(power, df, shaft_hz, scales, harmonics: int, hw: int,
+                         present_above: float = 10.0):
+    """The shaft's own speed factor, and which of its first `harmonics` harmonics are
+    present in the SES. The factor is fitted to harmonics 1-3 only (the sum of
+    log(1 + u) at their nearest bins, so that no single line decides): no fault line lies
+    within 3 % of 1, 2 or 3 times the shaft speed, so they cannot pull it, whereas a
+    comb of many harmonics would align some with fault lines. A harmonic is present where
+    its normalised power (max over its guard of `h/3 + 1` bins) exceeds `present_above`
+    (Exp(1) under the null: 4.5e-5 per bin)."""
+    orders = jnp.arange(1, harmonics + 1, dtype=float)
     centres = orders * shaft_hz / df
     win, cidx = _line_windows(power, centres, hw)
-    return _comb_from_windows(win, cidx, centres, scales)
+    floor = jnp.median(win[..., ::2], axis=-1, keepdims=True)
+    u = LN2 * win / floor
+    size = win.shape[-1]
+    offset = jnp.round(centres[None, :3] * scales[:, None]).astype(int) - jnp.round(
+        centres[:3]).astype(int)[None, :]
+    nearest = jnp.clip(cidx[None, :3] + offset, 0, size - 1)
+    vals = jnp.log1p(u[jnp.arange(3)[None, :], nearest])  # (S, 3)
+    scale = scales[jnp.argmax(jnp.sum(vals, axis=-1))]
+    at = jnp.round(centres * scale).astype(int) - jnp.round(centres).astype(int) + cidx
+    reach = jnp.ceil(orders / 3.0 + 1.0).astype(int)
+    j = jnp.arange(size)[None, :]
+    local = jnp.where(jnp.abs(j - at[:, None]) <= reach[:, None], u, 0.0)
+    return scale, jnp.max(local, axis=-1) > present_above
+
+
+def comb_statistic(power, df, shaft_hz, orders, scales, hw, keep=None):
+    """`(T, s_hat, u_lines)`: the comb statistic of the lines at `orders` of `shaft_hz` in
+    the SES power `power` (bins `df` Hz apart), searched over `scales`, with the normalised
+    power of each line at the best scale (`keep`: see `_comb_from_windows`)."""
+    centres = orders * shaft_hz / df
+    win, cidx = _line_windows(power, centres, hw)
+    return _comb_from_windows(win, cidx, centres, scales, keep)
 
 
 @functools.lru_cache(maxsize=8)
@@ -107,13 +162,14 @@ def null_windows(draws: int, n_lines: int, hw: int, seed: int) -> np.ndarray:
     return np.abs(s) ** 2
 
 
-def null_comb_statistics(windows, df, shaft_hz, orders, scales):
+def null_comb_statistics(windows, df, shaft_hz, orders, scales, keep=None):
     """`comb_statistic` on each set of line-free `windows` (`null_windows`): draws of the
-    statistic under the null, for the lines at `orders` of `shaft_hz`."""
+    statistic under the null, for the lines at `orders` of `shaft_hz`, with the same
+    positions left out (`keep`) as in the record."""
     centres = orders * shaft_hz / df
     n_lines, size = orders.shape[0], windows.shape[-1]
     cidx = jnp.full((n_lines,), (size - 1) // 2)  # the real lines' offsets, own windows
-    return _comb_from_windows(windows[:, :n_lines], cidx, centres, scales)[0]
+    return _comb_from_windows(windows[:, :n_lines], cidx, centres, scales, keep)[0]
 
 
 def tail_log_p(t, null):

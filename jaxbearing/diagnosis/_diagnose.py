@@ -22,9 +22,11 @@ out by fault size, load and position):
    `methods` gives a p-value; a family's p-value is the smallest, times the number of
    methods (Bonferroni);
 5. decision: each family is tested at `alpha / 3` (Bonferroni over the three families),
-   so that a healthy record is called faulty with probability at most `alpha`; the
-   family with the smallest p-value among the significant ones names the fault, and
-   "normal" when none is significant.
+   so that a record without bearing lines (Gaussian noise, or a healthy machine's shaft
+   harmonics, which the combs leave out) is called faulty with probability at most
+   `alpha`; the family with the smallest p-value among the significant ones names the
+   fault, and "normal" when none is significant. A healthy bearing's own ball-pass
+   vibration (varying compliance, at BPFO) is a real line and is not excluded.
 
 ??? cite "References"
     W. A. Smith, R. B. Randall, "Rolling element bearing diagnostics using the Case Western
@@ -54,6 +56,8 @@ from ._comb import (
     comb_window_bins,
     null_comb_statistics,
     null_windows,
+    shaft_nuisance_mask,
+    shaft_scale_estimate,
     tail_log_p,
 )
 from ._metrics import frequency_accuracy
@@ -69,8 +73,8 @@ class DiagnosisSettings(eqx.Module):
     used unchanged on every record.
 
     - `alpha`: the false-alarm rate per record (default 0.01: one healthy record in a
-      hundred called faulty; the calibration in `experiments/diagnosis_calibration.py`
-      measures it).
+      hundred called faulty; `experiments/cwru_diagnosis.py` measures it on noise,
+      simulated healthy bearings and the normal record).
     - `speed_search`: the comb's speed factor is searched within +-this (default 0.03:
       CWRU's hand-recorded rpm and the races' slip are within +-1 %, balls slip up to
       2 %, and a 2 % error of the stated rpm must not change the verdict).
@@ -120,10 +124,15 @@ class Diagnosis:
     - `fault_frequency_hz`: the measured first line of the named family (None for normal):
       its theoretical frequency times the fitted speed factor.
     - `theoretical_frequency_hz`: its kinematic value at the given shaft speed.
-    - `p_values`: per family, the probability that a spectrum without its lines shows a
-      comb as strong (adjusted for the speed search and the methods, not for the three
-      families); `alpha`: the record's false-alarm rate. A family is significant when its
-      p-value is below `alpha / 3`.
+    - `p_values`: per family, the probability that a spectrum with no line at any of the
+      comb's positions shows a comb as strong (adjusted for the speed search and the
+      methods, not for the three families); `alpha`: the record's false-alarm rate. A
+      family is significant when its p-value is below `alpha / 3`. It tests "no line
+      at all there", not "no line of this family": a strong fault of one family makes
+      the others significant too where their combs meet its harmonics (3 BPFO and
+      2 BPFI differ by 0.7 %), so several significant families are not evidence of
+      several faults. Values below ~1e-10 are extrapolated from the null's exponential
+      tail and only rank; 0.0 is an underflow.
     - `scores`: the decision statistic in dB, `-10 log10 p` per family; "normal" scores
       the threshold `-10 log10 (alpha / 3)`. The largest score names the fault.
     - `speed_scale`: the named family's fitted speed factor (1 for normal), and
@@ -199,16 +208,21 @@ def _ses_power(x, fs, lo, hi, edge_fraction):
     return amp**2
 
 
-def _test_families(power, df, shaft, orders, windows, scales):
+def _test_families(power, df, shaft, orders, windows, scales, n_shaft):
     """Per family: the comb statistic of its lines in the SES power `power` (bins `df`
     apart; `shaft` in the same unit, Hz or orders), its log p-value, speed factor and the
-    lines' power over the floor in dB."""
-    res = {}
+    lines' power over the floor in dB. Comb positions on one of the first `n_shaft`
+    shaft harmonics that stands out of the floor (at the shaft's own fitted speed factor)
+    are left out, in the record and in the null alike."""
+    hw = _hw(windows)
+    shaft_scale, present = shaft_scale_estimate(power, df, shaft, scales, n_shaft, hw)
+    res = {"shaft_scale": shaft_scale}
     for fam in FAMILIES:
-        null = null_comb_statistics(windows, df, shaft, orders[fam], scales)
-        t, s, u = comb_statistic(power, df, shaft, orders[fam], scales, _hw(windows))
+        keep = shaft_nuisance_mask(df, shaft, orders[fam], scales, shaft_scale, present)
+        null = null_comb_statistics(windows, df, shaft, orders[fam], scales, keep)
+        t, s, u = comb_statistic(power, df, shaft, orders[fam], scales, hw, keep)
         res[fam] = {"log_p": tail_log_p(t, null), "statistic": t, "scale": s,
-                    "lines_db": 10 * jnp.log10(u / LN2)}
+                    "lines_db": 10 * jnp.log10(jnp.maximum(u, 1e-300) / LN2)}
     return res
 
 
@@ -220,39 +234,55 @@ def _scales(settings):
     return 1.0 + settings.speed_search * jnp.linspace(-1.0, 1.0, settings.scale_steps)
 
 
-def _band_and_whiten(x, fs, settings):
-    """Mean removed, pre-whitened (`settings.prewhiten`), and the kurtogram."""
+def _band_and_whiten(x, fs, settings, min_band):
+    """Mean removed, pre-whitened (`settings.prewhiten`), and the kurtogram (bands at
+    least `min_band` Hz wide)."""
     x = x - jnp.mean(x)
     if settings.prewhiten:
         x = prewhiten(x)
-    lo, hi, kg = _kurtogram_band(x, fs, settings)
+    lo, hi, kg = _kurtogram_band(x, fs, settings, min_band)
     bands = {"kurtogram": (lo, hi),
              "full_band": (jnp.asarray(settings.fmin_hz),
                            jnp.asarray(settings.fmax_fraction * fs))}
     return x, kg, bands
 
 
-def _diagnose_core(x, shaft_hz, orders, windows, fs, settings):
+def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft):
     """Per method and family: (log p, statistic, speed factor, line powers); the bands."""
-    x, kg, bands = _band_and_whiten(x, fs, settings)
+    x, kg, bands = _band_and_whiten(x, fs, settings, min_band)
     df = fs / x.shape[-1]
     out = {"band": {}, "sk": kg.best_sk}
     for method in settings.methods:
-        y = x
-        if method == "med":
-            y = med_filter(x, settings.med_taps)[1]
-            bands["med"] = _kurtogram_band(y, fs, settings)[:2]
-        lo, hi = bands[method]
+        y, lo, hi = _method_signal(x, fs, method, bands, settings, min_band)
         power = _ses_power(y, fs, lo, hi, settings.edge_fraction)
-        out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings))
+        out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings),
+                                     n_shaft)
         out["band"][method] = jnp.stack([lo, hi])
     return out
 
 
-def _kurtogram_band(x, fs, settings):
-    kg = kurtogram(x, fs, max_level=settings.max_level,
-                   min_bandwidth=settings.min_bandwidth_hz, fmin=settings.fmin_hz,
-                   fmax=settings.fmax_fraction * fs, taper=settings.taper)
+def _method_signal(x, fs, method, bands, settings, min_band):
+    """The signal a method analyses and its band: `x` and its kurtogram's or the full
+    band, or for "med" the MED filter's output (of the Tukey-tapered record: untapered,
+    MED locks onto the wrap-around impulse at the ends) and its own kurtogram's band."""
+    if method == "med":
+        y = med_filter(x * jnp.asarray(_tukey(x.shape[-1], settings.taper)),
+                       settings.med_taps)[1]
+        lo, hi, _ = _kurtogram_band(y, fs, settings, min_band)
+        return y, lo, hi
+    return (x, *bands[method])
+
+
+def _tukey(n, fraction):
+    import scipy.signal
+
+    return np.ones(n) if fraction == 0 else scipy.signal.windows.tukey(n, fraction)
+
+
+def _kurtogram_band(x, fs, settings, min_band):
+    kg = kurtogram(x, fs, max_level=settings.max_level, min_bandwidth=min_band,
+                   fmin=settings.fmin_hz, fmax=settings.fmax_fraction * fs,
+                   taper=settings.taper)
     return kg.best_lo, kg.best_hi, kg
 
 
@@ -260,11 +290,11 @@ _core_jit = eqx.filter_jit(_diagnose_core)
 
 
 @eqx.filter_jit
-def _core_batch(xs, speeds, orders, windows, fs, settings):
+def _core_batch(xs, speeds, orders, windows, fs, settings, min_band, n_shaft):
     # lax.map, not vmap: each record's Monte Carlo null (draws x scales x lines) would be
     # held for the whole batch at once (0.8 GB per family for 24 records of 10 s).
-    return jax.lax.map(lambda a: _diagnose_core(a[0], a[1], orders, windows, fs, settings),
-                       (xs, speeds))
+    return jax.lax.map(lambda a: _diagnose_core(a[0], a[1], orders, windows, fs, settings,
+                                                min_band, n_shaft), (xs, speeds))
 
 
 def _window_bins(fs, n, speeds, geometry, settings):
@@ -276,7 +306,21 @@ def _window_bins(fs, n, speeds, geometry, settings):
                           settings.floor_halfwidth_hz)
     n_lines = max(int(o.shape[0]) for o in orders.values())
     windows = jnp.asarray(null_windows(settings.null_draws, n_lines, hw, settings.null_seed))
-    return orders, windows
+    return orders, windows, *line_support(top, float(np.max(speeds)), settings)
+
+
+def line_support(top_order, fr_max, settings):
+    """`(min_band, n_shaft)`: the narrowest envelope band whose squared envelope spectrum
+    still carries every tested line, and how many shaft harmonics can meet the combs.
+
+    The SES of a band B wide lives on [0, B] and falls like a triangle towards B; near B
+    the local median collapses and the null no longer holds (white noise at 12 kHz, 750 Hz
+    bands: 0 of 300 records called faulty at 2400 rpm, 34 at 2700, 168 at 3000). The
+    highest window edge, `top_order fr (1 + search) + floor_halfwidth`, is therefore kept
+    below 2/3 of the band width, where the triangle still stands at a third of its top."""
+    edge = top_order * fr_max * (1 + settings.speed_search) + settings.floor_halfwidth_hz
+    n_shaft = int(math.ceil(top_order * (1 + settings.speed_search))) + 1
+    return max(settings.min_bandwidth_hz, 1.5 * edge), n_shaft
 
 
 def as_geometry(geometry) -> BearingGeometry:
@@ -302,6 +346,14 @@ def _check_lines(fs, n, shaft_hz, geometry, settings):
             f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz, above what fs = "
             f"{fs:g} Hz resolves ({limit:.4g} Hz): check the shaft speed (rpm, not Hz?) "
             f"and the sampling rate")
+    min_band, _ = line_support(top / shaft_hz / (1 + settings.speed_search), shaft_hz,
+                               settings)
+    if settings.fmax_fraction * fs - settings.fmin_hz < min_band:
+        raise ValueError(
+            f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz: their envelope "
+            f"band must be at least {min_band:.4g} Hz wide, and fs = {fs:g} Hz leaves "
+            f"{settings.fmax_fraction * fs - settings.fmin_hz:.4g} Hz above "
+            f"{settings.fmin_hz:g} Hz: record at a higher rate, or check the shaft speed")
     low = min(float(o.min()) for o in orders.values()) * shaft_hz
     df = fs / n
     hw = comb_window_bins(df, shaft_hz, top / shaft_hz, settings.speed_search,
@@ -368,10 +420,10 @@ def diagnose(
     _validate(x, float(fs), float(shaft_hz), settings)
     _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     _warn_speed(float(shaft_hz))
-    orders, windows = _window_bins(float(fs), x.shape[0], [float(shaft_hz)], geometry,
-                                   settings)
+    orders, windows, min_band, n_shaft = _window_bins(float(fs), x.shape[0],
+                                                      [float(shaft_hz)], geometry, settings)
     out = _core_jit(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, windows,
-                    float(fs), settings)
+                    float(fs), settings, min_band, n_shaft)
     return _assemble(jax.tree.map(np.asarray, out), float(fs), float(shaft_hz), geometry,
                      settings)
 
@@ -389,9 +441,10 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
         _validate(x, float(fs), float(s), settings)
         _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
         _warn_speed(float(s))
-    orders, windows = _window_bins(float(fs), xs.shape[1], speeds, geometry, settings)
+    orders, windows, min_band, n_shaft = _window_bins(float(fs), xs.shape[1], speeds,
+                                                      geometry, settings)
     out = _core_batch(jnp.asarray(xs), jnp.asarray(speeds), orders, windows, float(fs),
-                      settings)
+                      settings, min_band, n_shaft)
     out = jax.tree.map(np.asarray, out)
     return [_assemble(jax.tree.map(lambda a: a[i], out), float(fs), float(speeds[i]),
                       geometry, settings) for i in range(xs.shape[0])]

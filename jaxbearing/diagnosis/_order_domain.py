@@ -28,11 +28,13 @@ from ._diagnose import (
     DiagnosisSettings,
     _assemble,
     _band_and_whiten,
+    _method_signal,
     _scales,
     _test_families,
     _validate,
     as_geometry,
     family_orders,
+    line_support,
 )
 
 
@@ -69,9 +71,10 @@ def _squared_envelope(x, fs, lo, hi, edge_fraction):
     return jnp.abs(jnp.fft.ifft(jnp.fft.fft(x) * gain)) ** 2
 
 
-_whiten_jit = jax.jit(_band_and_whiten, static_argnums=(1, 2))
+_whiten_jit = jax.jit(_band_and_whiten, static_argnums=(1, 2, 3))
 _envelope_jit = jax.jit(_squared_envelope, static_argnums=(1, 4))
-_test_jit = jax.jit(_test_families)
+_test_jit = jax.jit(_test_families, static_argnums=(6,))
+_method_jit = jax.jit(_method_signal, static_argnums=(1, 2, 4, 5))
 
 
 def diagnose_order_domain(
@@ -88,8 +91,9 @@ def diagnose_order_domain(
       (`angle_from_tacho`, NaN outside its pulses: those ends are dropped), or from a
       speed profile (`angle_from_profile`).
     - `geometry`, `settings`: as in `diagnose`.
-    - `samples_per_rev`: the angle grid (default: the power of 2 that puts the highest
-      line tested, stretched by the speed search, below 0.4 of the grid's Nyquist order).
+    - `samples_per_rev`: the angle grid (default: the power of 2, at least 32, that
+      keeps the highest line tested, stretched by the speed search, at the fastest speed
+      below 0.8 of the anti-alias cut-off set at the slowest speed).
 
     **Returns:** a `Diagnosis` whose frequencies are orders times the mean shaft speed
     (`shaft_hz`), and whose `evidence` also gives each family's first line in orders.
@@ -107,20 +111,30 @@ def diagnose_order_domain(
     _validate(x, float(fs), mean_hz, settings)
     orders = family_orders(geometry, settings.harmonics)
     top = max(float(np.max(np.asarray(o))) for o in orders.values())
+    low = min(float(np.min(np.asarray(o))) for o in orders.values())
+    speed = np.diff(angle[first:last]) * fs / (2 * np.pi)
+    f_min, f_max = float(np.min(speed)), float(np.max(speed))
     if samples_per_rev is None:
-        samples_per_rev = 2 ** math.ceil(math.log2(top * (1 + settings.speed_search) / 0.2))
+        # angular_resample's anti-alias cut-off is 0.4 spr f_min Hz; the top line reaches
+        # top (1 + search) f_max Hz: keep it below 0.8 of the cut-off.
+        need = top * (1 + settings.speed_search) * (f_max / f_min) / 0.32
+        samples_per_rev = max(32, 2 ** math.ceil(math.log2(need)))
     revs = (angle[last - 1] - angle[first]) / (2 * np.pi)
     if revs < 20:
         raise ValueError(f"the record covers {revs:.3g} shaft revolutions; order-domain "
                          "diagnosis needs at least 20")
-    xw, kg, bands = _whiten_jit(jnp.asarray(x), float(fs), settings)
+    min_band, n_shaft = line_support(top, f_max, settings)
+    if settings.fmax_fraction * fs - settings.fmin_hz < min_band:
+        raise ValueError(f"at {f_max * 60:g} rpm the fault lines need an envelope band "
+                         f"{min_band:.4g} Hz wide; fs = {fs:g} Hz leaves "
+                         f"{settings.fmax_fraction * fs - settings.fmin_hz:.4g} Hz")
+    xw, kg, bands = _whiten_jit(jnp.asarray(x), float(fs), settings, min_band)
     # The floor window in orders: floor_halfwidth_hz at the mean speed.
     d_order = 1.0 / revs
     hw = comb_window_bins(d_order, 1.0, top, settings.speed_search,
                           settings.floor_halfwidth_hz / mean_hz)
     if (top * (1 + settings.speed_search) + hw * d_order > samples_per_rev / 2
-            or float(np.min(np.asarray(orders["inner_race"]))) * (1 - settings.speed_search)
-            < (hw + 2) * d_order):
+            or low * (1 - settings.speed_search) < (hw + 2) * d_order):
         raise ValueError(f"samples_per_rev = {samples_per_rev} cannot hold the lines up to "
                          f"order {top:.3g} with their floor windows, or the record is too "
                          "short for them")
@@ -128,14 +142,14 @@ def diagnose_order_domain(
     windows = jnp.asarray(null_windows(settings.null_draws, n_lines, hw, settings.null_seed))
     out = {"band": {}, "sk": kg.best_sk}
     for method in settings.methods:
-        lo, hi = bands[method]
-        env2 = _envelope_jit(xw, float(fs), lo, hi, settings.edge_fraction)
+        y, lo, hi = _method_jit(xw, float(fs), method, bands, settings, min_band)
+        env2 = _envelope_jit(y, float(fs), lo, hi, settings.edge_fraction)
         _, e = angular_resample(env2, angle, samples_per_rev)
         e = e - jnp.mean(e)
         window = jnp.asarray(np.hanning(e.shape[0]))
         power = (jnp.abs(jnp.fft.rfft(e * window)) * 2.0 / jnp.sum(window)) ** 2
         df = samples_per_rev / e.shape[0]
-        out[method] = _test_jit(power, df, 1.0, orders, windows, _scales(settings))
+        out[method] = _test_jit(power, df, 1.0, orders, windows, _scales(settings), n_shaft)
         out["band"][method] = jnp.stack([lo, hi])
     out = jax.tree.map(np.asarray, out)
     result = _assemble(out, float(fs), mean_hz, geometry, settings)

@@ -84,6 +84,11 @@ def plot_waveform_and_envelope(
 FAMILY_OF = {"outer_race": "bpfo", "inner_race": "bpfi", "ball": "2bsf"}
 
 
+def p_text(p: float) -> str:
+    """A p-value for a label: two digits, and "< 1e-300" where it underflows to 0."""
+    return "< 1e-300" if p == 0 else f"= {p:.2g}"
+
+
 def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=3,
                    title=None, prewhiten=True):
     """The squared envelope spectrum that `diagnose` tested, on `ax`: of the pre-whitened
@@ -118,7 +123,7 @@ def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=
             ax.axvline(h * f0, color=color, lw=1.3 if strong else 0.7,
                        ls="--" if strong else ":", alpha=0.95 if strong else 0.6,
                        label=(f"{label} x{ev.get('speed_scale', 1.0):.4f} = {f0:.1f} Hz: "
-                              f"p = {p:.2g}" if h == 1 and p is not None else None))
+                              f"p {p_text(p)}" if h == 1 and p is not None else None))
         if strong and family != "bpfo":
             spacing = ff["fr"] if family == "bpfi" else ff["ftf"]
             for side in (f0 - spacing, f0 + spacing):

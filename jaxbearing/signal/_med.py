@@ -35,9 +35,11 @@ def _filter(x, f):
 def med_filter(x: Float[Array, " n"], taps: int = 64, iterations: int = 30
                ) -> tuple[Array, Array]:
     """The MED filter of `x` and its output: `(f, y)`, `f` of `taps` taps (unit norm),
-    `y = f * x` (same length as `x`). The kurtosis of `y` is at least that of the delay
-    filter's output (`x` itself) for records where the iteration converges, which a test
-    checks on impacts through a resonance."""
+    `y = f * x` (same length as `x`). The iteration is not guaranteed to converge in
+    `iterations` steps (on noise it does not settle in 30); a test checks that on impacts
+    through a resonance it raises the kurtosis threefold and reaches the fixed point.
+    Taper the record first: pre-whitened or not, the jump between its ends is an impulse
+    that MED locks onto."""
     if taps < 2 or iterations < 1:
         raise ValueError(f"taps must be >= 2 and iterations >= 1, got {taps}, {iterations}")
     x = jnp.asarray(x)

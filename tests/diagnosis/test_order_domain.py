@@ -129,3 +129,11 @@ def test_speed_profile_csv_drives_order_tracking(tmp_path, capsys):
     assert "covers" in capsys.readouterr().err
     assert main(["diagnose", str(npz), "--speed-profile", str(profile), "--rpm", "1800"]) == 2
     assert "not both" in capsys.readouterr().err
+
+
+def test_order_domain_takes_every_method():
+    _, x, angle, _ = run_up("outer_race", duration=1.0)
+    settings = jb.DiagnosisSettings(methods=("kurtogram", "full_band", "med"))
+    res = jb.diagnose_order_domain(x, FS, angle, CWRU, settings)
+    assert res.fault == "outer_race" and res.method in settings.methods
+    assert set(res.evidence["outer_race"]) >= {"method", "p_value", "first_line_order"}

@@ -70,7 +70,7 @@ def test_the_tail_is_the_empirical_one_below_q90_and_falls_exponentially_above()
 
 
 def test_the_comb_finds_lines_placed_at_a_known_speed_factor():
-    # An impulse train at BPFO x 1.017 (the rpm 1.7 % low), exciting a 3 kHz ringing,
+    # An impulse train at BPFO x 1.017 (the rpm 1.7 % low), exciting a 3.5 kHz ringing,
     # each impact jittered by 1 % of the period (slip; a strictly periodic train is a
     # discrete spectrum, which pre-whitening removes by design): the fitted factor is
     # 1.017 to the grid step and the record's resolution.
@@ -81,11 +81,28 @@ def test_the_comb_finds_lines_placed_at_a_known_speed_factor():
     for t0 in np.arange(0.0, t[-1] - 0.01, 1 / rate):
         k = max(0, int((t0 + rng.normal() * 0.01 / rate) * FS))
         tail = t[: N - k][:300]
-        x[k:k + tail.size] += np.exp(-tail * 800) * np.sin(2 * np.pi * 3000 * tail)
+        x[k:k + tail.size] += np.exp(-tail * 800) * np.sin(2 * np.pi * 3500 * tail)
     res = jb.diagnose(x, FS, FR, CWRU)
     assert res.fault == "outer_race"
     resolution = (FS / N) / (3 * rate)  # one bin at the third harmonic, 0.15 %
-    assert res.speed_scale == pytest.approx(1.017, abs=2 * resolution + 1.5e-4)
+    assert res.speed_scale == pytest.approx(1.017, abs=3 * resolution)  # jitter widens
+
+
+def test_the_speed_factor_is_the_centre_of_exact_lines():
+    # A strictly periodic train (no pre-whitening, which would remove it as discrete):
+    # its lines are exact, and the factor must sit within half a bin of the third
+    # harmonic of 1.012 (argmax over a flat max-of-3 plateau would miss by 1-2 bins).
+    t = np.arange(N) / FS
+    rate = float(CWRU.bpfo_order) * FR * 1.012
+    x = np.random.default_rng(4).normal(size=N) * 0.2
+    ring = np.exp(-t[:300] * 800) * np.sin(2 * np.pi * 3500 * t[:300])
+    for t0 in np.arange(0.0, t[-1] - 0.03, 1 / rate):
+        k = int(round(t0 * FS))
+        x[k:k + 300] += ring
+    res = jb.diagnose(x, FS, FR, CWRU, jb.DiagnosisSettings(prewhiten=False))
+    assert res.fault == "outer_race"
+    resolution = (FS / N) / (3 * rate)
+    assert res.speed_scale == pytest.approx(1.012, abs=0.5 * resolution + 1.5e-4)
     assert res.p_values["outer_race"] < 1e-4
     assert res.line_deviation_percent == pytest.approx(100 * (res.speed_scale - 1))
 
@@ -129,3 +146,20 @@ def test_default_band_edges_are_raised_cosine_with_minus_6_db_at_the_edges():
     np.testing.assert_allclose(g, [0.0, 0.0, 0.5, 1.0, 1.0, 0.5, 0.0], atol=1e-12)
     brick = np.asarray(jb.band_gain(f, 1000.0, 2000.0, 0.0))
     np.testing.assert_array_equal(brick, [0, 0, 1, 1, 1, 1, 0])
+
+
+@pytest.mark.parametrize("rpm", [1797.0, 3000.0])
+def test_false_alarm_rate_on_noise_and_on_shaft_modulated_noise(rpm):
+    # 40 records each of white noise, and of noise modulated once per revolution (a
+    # healthy machine's shaft harmonics in the envelope, no bearing line). Expected
+    # alarms at alpha = 0.01: 0.4 per set; P(more than 3) < 1e-3. At 3000 rpm the lines
+    # reach 850 Hz: narrow bands whose SES does not carry them must not be chosen, and
+    # a comb stretched onto one shaft harmonic must not count it.
+    rng = np.random.default_rng(int(rpm))
+    t = np.arange(N) / FS
+    fr = rpm / 60
+    burst = 1 + 3 * np.exp(-((np.mod(fr * t, 1.0) - 0.5) ** 2) / (2 * 0.03**2))
+    for name, make in (("noise", lambda: rng.normal(size=N)),
+                       ("shaft-modulated", lambda: rng.normal(size=N) * burst)):
+        alarms = sum(jb.diagnose(make(), FS, fr, CWRU).fault != "normal" for _ in range(40))
+        assert alarms <= 3, (name, rpm, alarms)
