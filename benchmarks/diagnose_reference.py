@@ -4,9 +4,9 @@ Same steps and settings, written again with loops and SciPy: cepstrum pre-whiten
 kurtogram of the Tukey-tapered record (FFT form, same band tree and eligibility), squared
 envelope spectrum of the selected band with raised-cosine edges (`scipy.signal.hilbert` on
 the FFT band-passed signal), and the comb test of each family: a loop over speed factors,
-the median floor of every second bin, and the same Monte Carlo null (the same seeded
-NumPy draws). `tests/dynamics/test_reference_model.py` checks that it gives the same
-p-values as jaxbearing.
+the median floor of every second bin, shaft harmonics left out, and the same Monte Carlo
+null (the same seeded NumPy draws). `tests/dynamics/test_reference_model.py` checks that
+it gives the same p-values as jaxbearing.
 """
 
 import math
@@ -63,9 +63,7 @@ def squared_envelope_spectrum(x, fs, lo, hi, edge_fraction=0.1):
     return f, np.abs(np.fft.rfft(env * w)) * 2 / w.sum()
 
 
-def comb(power, centres, scales, hw):
-    """max over scales of the sum over lines of ln2 * max3(P) / median(P[::2]) per window."""
-    best, best_s = -np.inf, None
+def _windows(power, centres, hw):
     size = 2 * hw + 1
     wins, cidx = [], []
     for c in centres:
@@ -73,12 +71,54 @@ def comb(power, centres, scales, hw):
         start = min(max(k - hw, 0), power.size - size)
         wins.append(power[start:start + size])
         cidx.append(k - start)
-    u = [math.log(2) * w / np.median(w[::2]) for w in wins]
+    return [math.log(2) * w / np.median(w[::2]) for w in wins], cidx
+
+
+def shaft_lines(power, df, shaft_hz, scales, n_shaft, hw, present_above=10.0):
+    """The shaft's factor (harmonics 1-3, sum of log(1 + u) at the nearest bins) and
+    which of its first n_shaft harmonics stand above present_above within h/3 + 1 bins."""
+    centres = np.arange(1, n_shaft + 1) * shaft_hz / df
+    u, cidx = _windows(power, centres, hw)
+    size = 2 * hw + 1
+    best, scale = -np.inf, None
     for s in scales:
         total = 0.0
-        for ui, ci, c in zip(u, cidx, centres):
+        for i in range(3):
+            j = min(max(cidx[i] + int(round(centres[i] * s)) - int(round(centres[i])), 0),
+                    size - 1)
+            total += math.log1p(u[i][j])
+        if total > best:
+            best, scale = total, s
+    present = []
+    for i, c in enumerate(centres):
+        at = int(round(c * scale)) - int(round(c)) + cidx[i]
+        reach = math.ceil((i + 1) / 3 + 1)
+        lo, hi = max(at - reach, 0), min(at + reach, size - 1)
+        present.append(bool(np.max(u[i][lo:hi + 1]) > present_above) if lo <= hi else False)
+    return scale, present
+
+
+def keep_mask(df, shaft_hz, orders, scales, shaft_scale, present, guard_bins=2.0):
+    keep = np.ones((len(scales), len(orders)))
+    for a, s in enumerate(scales):
+        for b, o in enumerate(orders):
+            pos = o * s * shaft_hz
+            for h, there in enumerate(present, start=1):
+                if there and abs(pos - h * shaft_hz * shaft_scale) <= (guard_bins + h / 3) * df:
+                    keep[a, b] = 0.0
+    return keep
+
+
+def comb(power, centres, scales, hw, keep):
+    """max over scales of the sum over the kept lines of ln2 * max3(P) / median(P[::2])."""
+    best, best_s = -np.inf, None
+    size = 2 * hw + 1
+    u, cidx = _windows(power, centres, hw)
+    for a, s in enumerate(scales):
+        total = 0.0
+        for b, (ui, ci, c) in enumerate(zip(u, cidx, centres)):
             j = min(max(ci + int(round(c * s)) - int(round(c)), 1), size - 2)
-            total += max(ui[j - 1], ui[j], ui[j + 1])
+            total += keep[a, b] * max(ui[j - 1], ui[j], ui[j + 1])
         if total > best:
             best, best_s = total, s
     return best, best_s
@@ -98,13 +138,16 @@ def diagnose(x, fs, shaft_hz, family_orders, alpha=0.01, search=0.03, steps=401,
     """p-values of the families with comb orders `family_orders` (dict), the verdict and
     the band."""
     x = prewhiten(np.asarray(x, float))
-    sk, lo, hi = kurtogram_best(x, fs)
+    top = max(max(o) for o in family_orders.values())
+    edge = top * shaft_hz * (1 + search) + floor_hz  # bands at least 1.5 x the top edge
+    sk, lo, hi = kurtogram_best(x, fs, min_bw=max(750.0, 1.5 * edge))
     f, ses = squared_envelope_spectrum(x, fs, lo, hi)
     power = ses**2
     df = f[1] - f[0]
     scales = 1 + search * np.linspace(-1, 1, steps)
-    top = max(max(o) for o in family_orders.values())
     hw = int(16 * math.ceil(max(floor_hz / df, search * top * shaft_hz / df + 2) / 16))
+    n_shaft = int(math.ceil(top * (1 + search))) + 1
+    shaft_scale, present = shaft_lines(power, df, shaft_hz, scales, n_shaft, hw)
     n_lines = max(len(o) for o in family_orders.values())
     rng = np.random.default_rng(seed)
     shape = (draws, n_lines, 2 * hw + 3)
@@ -113,7 +156,8 @@ def diagnose(x, fs, shaft_hz, family_orders, alpha=0.01, search=0.03, steps=401,
     p = {}
     for name, orders in family_orders.items():
         centres = np.asarray(orders) * shaft_hz / df
-        t, _ = comb(power, centres, scales, hw)
+        keep = keep_mask(df, shaft_hz, orders, scales, shaft_scale, present)
+        t, _ = comb(power, centres, scales, hw, keep)
         null = []
         # Each line in a window of its own, centred at bin hw; vectorised over scales.
         idx = [np.clip(hw + np.round(c * scales).astype(int) - int(round(c)), 1, 2 * hw - 1)
@@ -121,11 +165,11 @@ def diagnose(x, fs, shaft_hz, family_orders, alpha=0.01, search=0.03, steps=401,
         for d in range(draws):
             u = [math.log(2) * null_win[d, i] / np.median(null_win[d, i, ::2])
                  for i in range(len(orders))]
-            total = sum(np.maximum.reduce([ui[j - 1], ui[j], ui[j + 1]])
-                        for ui, j in zip(u, idx))
+            total = sum(keep[:, b] * np.maximum.reduce([ui[j - 1], ui[j], ui[j + 1]])
+                        for b, (ui, j) in enumerate(zip(u, idx)))
             null.append(float(np.max(total)))
         p[name] = math.exp(log_p(t, np.asarray(null)))
     level = alpha / 3
     significant = [k for k in p if p[k] < level]
-    fault = min(significant, key=p.get) if significant else "normal"
+    fault = min(significant, key=p.get) if significant else "normal"  # (no edge case here)
     return fault, p, (lo, hi)

@@ -510,5 +510,8 @@ def test_rul_samples_bad_grid_or_ragged_samples():
 
 def test_diagnose_warns_on_an_implausible_speed():
     x = np.random.default_rng(3).normal(size=48_000)
-    with pytest.warns(jb.ImplausibleInputWarning, match="shaft speed 30 rpm"):
+    # The warning comes first; then the lines, below 5 Hz, are refused: their noise-floor
+    # window (+-20 Hz) cannot fit above 0 Hz.
+    with pytest.warns(jb.ImplausibleInputWarning, match="shaft speed 30 rpm"), \
+            pytest.raises(ValueError, match="too close to 0 Hz"):
         jb.diagnose(x, 12_000.0, 0.5, CWRU)

@@ -22,7 +22,7 @@ RESIDENT_BYTES = 2 * 2**30  # what the child may really use
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
-def run_limited(args, timeout_s, cwd):
+def run_limited(args, timeout_s, cwd, resident_bytes=RESIDENT_BYTES):
     """Run `python -m jaxbearing ARGS` limited; assert its peak resident memory."""
     env = os.environ | {"JAX_PLATFORMS": "cpu"}
     code = ("import resource, subprocess, sys; "
@@ -35,7 +35,7 @@ def run_limited(args, timeout_s, cwd):
                        capture_output=True, text=True, timeout=timeout_s, env=env)
     peak = [line for line in r.stderr.splitlines() if line.startswith("MAXRSS_KB")]
     assert peak, r.stderr[-2000:]
-    assert int(peak[-1].split()[1]) * 1024 < RESIDENT_BYTES, peak
+    assert int(peak[-1].split()[1]) * 1024 < resident_bytes, peak
     return r
 
 
@@ -69,9 +69,12 @@ def test_simulate_fast_shaft_and_diagnose_long_record_stay_bounded(tmp_path):
                      "--out", out], 300, tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     # A 60 s record at 48 kHz (2.9 million samples) through the kurtogram and the SES.
+    # Since issue 14 the comb test's Monte Carlo null holds windows that grow with the
+    # record (0.45 GB of the 2.44 GB measured here); the bound for this case is 2.75 GiB.
     x = np.random.default_rng(0).normal(size=60 * 48_000)
     np.savez(tmp_path / "long.npz", acceleration=x, fs=48_000.0, rpm=1797.0)
-    r = run_limited(["diagnose", tmp_path / "long.npz", "--json"], 300, tmp_path)
+    r = run_limited(["diagnose", tmp_path / "long.npz", "--json"], 300, tmp_path,
+                    resident_bytes=int(2.75 * 2**30))
     assert r.returncode == 0, r.stderr[-2000:]
 
 

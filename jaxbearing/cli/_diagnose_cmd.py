@@ -66,7 +66,10 @@ def run(args) -> int:
     if (args.file is None) == (args.example is None):
         raise ValueError("give a recording file or --example NAME (one of the two)")
     if args.example is not None:
-        args.file = jb.example_path(args.example)
+        if args.channel not in (None, "DE"):
+            raise ValueError(f"--example {args.example} is the drive-end (DE) channel only; "
+                             f"--channel {args.channel} does not apply")
+        args.file, args.channel = jb.example_path(args.example), None
     if args.plot is not None:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     if not 0 < args.alpha < 1:
@@ -89,12 +92,14 @@ def run(args) -> int:
                              "pass --rpm, or --speed-profile for variable speed")
         result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
     if args.plot is not None:
-        from ..plot._figures import plot_diagnosis
+        from ..plot._figures import plot_diagnosis, plot_order_diagnosis
 
-        plot_diagnosis(rec.signal, fs, geometry, result,
-                       title=f"{args.file.name} ({rec.channel}), {rpm:g} rpm"
-                             + (" mean, order-tracked" if angle is not None else ""),
-                       path=args.plot)
+        title = f"{args.file.name} ({rec.channel}), {rpm:g} rpm"
+        if angle is not None:
+            plot_order_diagnosis(rec.signal, fs, angle, geometry, result,
+                                 title=title + " mean, order-tracked", path=args.plot)
+        else:
+            plot_diagnosis(rec.signal, fs, geometry, result, title=title, path=args.plot)
     if result.fault != "normal" and abs(result.line_deviation_percent) > 1.0:
         edge = result.evidence[result.fault]["at_search_edge"]
         print(f"jaxbearing diagnose: warning: the {result.fault} lines sit "
@@ -108,14 +113,31 @@ def run(args) -> int:
         print(json.dumps(out, default=lambda v: None if v is None else float(v)))
     else:
         ff = result.fault_frequency_hz
-        line = (f"{ff:.2f} Hz vs theory {result.theoretical_frequency_hz:.2f} Hz "
-                f"(speed factor {result.speed_scale:.4f}, by {result.method})" if ff
-                else "no family significant")
+        if ff and angle is not None:
+            ev = result.evidence[result.fault]
+            line = (f"order {ev['first_line_order']:.4f} vs theory "
+                    f"{ev['theoretical_order']:.4f} (order-tracked, mean {rpm:g} rpm; "
+                    f"found in the {result.method} band)")
+        elif ff:
+            line = (f"{ff:.2f} Hz vs theory {result.theoretical_frequency_hz:.2f} Hz "
+                    f"(speed factor {result.speed_scale:.4f}; found in the {result.method} "
+                    "band)")
+        else:
+            line = "no family significant"
         print(f"{args.file.name}: {result.fault}: {line}; band "
               f"{result.band_hz[0]:.0f}-{result.band_hz[1]:.0f} Hz")
         print(f"p-values (significant below alpha/3 = {result.alpha / 3:.3g}): "
-              + ", ".join(f"{k} {v:.2g}" for k, v in result.p_values.items()))
+              + ", ".join(f"{k} {_p(v)}" for k, v in result.p_values.items())
+              + (" [order domain]" if angle is not None else ""))
+        if len(result.significant) > 1:
+            print(f"note: {', '.join(result.significant)} are all significant; a strong "
+                  "fault makes other families' combs meet its harmonics (3 BPFO and "
+                  "2 BPFI differ by 0.7 %), so this is not evidence of several faults")
     return 0
+
+
+def _p(v):
+    return "< 1e-300" if v == 0 else f"{v:.2g}"
 
 
 def _angle(args, rec, fs):

@@ -65,6 +65,9 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
         raise FileNotFoundError(f"no such file: {path}")
     suffix = path.suffix.lower()
     if suffix == ".npz":
+        if channel not in (None, "acceleration"):
+            raise ValueError(f"{path.name}: an .npz holds one channel, 'acceleration'; "
+                             f"--channel {channel} does not apply")
         return _agree(_load_npz(path), fs, "its 'fs' entry")
     if suffix == ".csv":
         return _agree(load_femto_snapshot(path, channel or "horizontal"), fs,

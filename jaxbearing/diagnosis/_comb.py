@@ -169,7 +169,11 @@ def null_comb_statistics(windows, df, shaft_hz, orders, scales, keep=None):
     centres = orders * shaft_hz / df
     n_lines, size = orders.shape[0], windows.shape[-1]
     cidx = jnp.full((n_lines,), (size - 1) // 2)  # the real lines' offsets, own windows
-    return _comb_from_windows(windows[:, :n_lines], cidx, centres, scales, keep)[0]
+    # In batches of 100 draws: all at once, a 60 s record's windows (2401 bins) and their
+    # sorted copies for the median held 2.4 GB.
+    return jax.lax.map(
+        lambda w: _comb_from_windows(w, cidx, centres, scales, keep)[0],
+        windows[:, :n_lines], batch_size=100)
 
 
 def tail_log_p(t, null):

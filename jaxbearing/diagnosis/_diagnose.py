@@ -47,7 +47,7 @@ import numpy as np
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
-from ..signal._filters import band_gain
+from ..signal._envelope import envelope_spectrum
 from ..signal._kurtogram import kurtogram
 from ..signal._med import med_filter
 from ._comb import (
@@ -133,8 +133,11 @@ class Diagnosis:
       2 BPFI differ by 0.7 %), so several significant families are not evidence of
       several faults. Values below ~1e-10 are extrapolated from the null's exponential
       tail and only rank; 0.0 is an underflow.
+    - `significant`: the families below `alpha / 3`. The one of smallest p-value names
+      the fault, preferring one whose speed factor is inside the search to one at its
+      edge.
     - `scores`: the decision statistic in dB, `-10 log10 p` per family; "normal" scores
-      the threshold `-10 log10 (alpha / 3)`. The largest score names the fault.
+      the threshold `-10 log10 (alpha / 3)`.
     - `speed_scale`: the named family's fitted speed factor (1 for normal), and
       `line_deviation_percent` = 100 (speed_scale - 1): how far the lines sit from the
       theory at the stated speed. Evidence that can fail: a fault whose lines sit at the
@@ -161,6 +164,7 @@ class Diagnosis:
     shaft_hz: float
     fs: float
     p_values: dict = dataclasses.field(default_factory=dict)
+    significant: list = dataclasses.field(default_factory=list)
     alpha: float = 0.01
     speed_scale: float = 1.0
     line_deviation_percent: float = 0.0
@@ -192,19 +196,8 @@ def family_lines(geometry: BearingGeometry):
 
 def _ses_power(x, fs, lo, hi, edge_fraction):
     """SES power of `x` in the band [lo, hi] (traced), raised-cosine edges."""
-    n = x.shape[-1]
-    f = np.fft.fftfreq(n, 1.0 / fs)
-    h = np.zeros(n)
-    h[0] = 1.0
-    h[1:(n + 1) // 2] = 2.0
-    if n % 2 == 0:
-        h[n // 2] = 1.0
-    edge = edge_fraction * (hi - lo)
-    gain = jnp.asarray(h) * band_gain(f, lo, hi, edge)
-    env2 = jnp.abs(jnp.fft.ifft(jnp.fft.fft(x) * gain)) ** 2
-    env2 = env2 - jnp.mean(env2)
-    window = jnp.asarray(np.hanning(n))
-    amp = jnp.abs(jnp.fft.rfft(env2 * window)) * 2.0 / jnp.sum(window)
+    _, amp = envelope_spectrum(x, fs, (lo, hi), squared=True,
+                               edge_hz=edge_fraction * (hi - lo))
     return amp**2
 
 
@@ -418,8 +411,8 @@ def diagnose(
     x = np.asarray(signal, dtype=float)
     geometry = as_geometry(geometry)
     _validate(x, float(fs), float(shaft_hz), settings)
-    _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     _warn_speed(float(shaft_hz))
+    _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     orders, windows, min_band, n_shaft = _window_bins(float(fs), x.shape[0],
                                                       [float(shaft_hz)], geometry, settings)
     out = _core_jit(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, windows,
@@ -439,8 +432,8 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
     geometry = as_geometry(geometry)
     for x, s in zip(xs, speeds):
         _validate(x, float(fs), float(s), settings)
-        _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
         _warn_speed(float(s))
+        _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
     orders, windows, min_band, n_shaft = _window_bins(float(fs), xs.shape[1], speeds,
                                                       geometry, settings)
     out = _core_batch(jnp.asarray(xs), jnp.asarray(speeds), orders, windows, float(fs),
@@ -461,7 +454,8 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
         lp = min(0.0, float(r["log_p"]) + math.log(n_methods))  # Bonferroni over methods
         log_p[fam] = lp
         scale = float(r["scale"])
-        lines_db = [float(v) for v in r["lines_db"]]
+        # A line left out (on a shaft harmonic) has no power over the floor: None.
+        lines_db = [float(v) if v > -300 else None for v in r["lines_db"]]
         evidence[fam] = {
             "p_value": math.exp(lp), "statistic": float(r["statistic"]), "method": best,
             "speed_scale": scale,
@@ -478,7 +472,11 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
     scores = {fam: -10 * lp / math.log(10) for fam, lp in log_p.items()}
     scores["normal"] = -10 * math.log10(level)
     significant = [f for f in FAMILIES if log_p[f] < math.log(level)]
-    fault = min(significant, key=log_p.get) if significant else "normal"
+    # A family whose lines sit at the speed search's edge is suspect (its lines may lie
+    # beyond, or be another family's harmonics): it names the fault only when no
+    # significant family sits inside the search.
+    inside = [f for f in significant if not evidence[f]["at_search_edge"]]
+    fault = min(inside or significant, key=log_p.get) if significant else "normal"
     if fault == "normal":
         measured = theoretical = accuracy = method = None
         scale = 1.0
@@ -493,5 +491,6 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
     return Diagnosis(fault, measured, theoretical, accuracy, scores, evidence,
                      (float(band[0]), float(band[1])), float(out["sk"]), shaft_hz, fs,
                      p_values={f: math.exp(v) for f, v in log_p.items()},
+                     significant=significant,
                      alpha=settings.alpha, speed_scale=scale,
                      line_deviation_percent=100 * (scale - 1), method=method)

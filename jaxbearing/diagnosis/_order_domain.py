@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..signal._filters import band_gain
+from ..signal._envelope import analytic_signal
 from ..signal._order import angle_from_speed, angular_resample
 from ._comb import comb_window_bins, null_windows
 from ._diagnose import (
@@ -60,15 +60,7 @@ def angle_from_profile(t_s, rpm, n: int, fs: float) -> np.ndarray:
 
 
 def _squared_envelope(x, fs, lo, hi, edge_fraction):
-    n = x.shape[-1]
-    f = np.fft.fftfreq(n, 1.0 / fs)
-    h = np.zeros(n)
-    h[0] = 1.0
-    h[1:(n + 1) // 2] = 2.0
-    if n % 2 == 0:
-        h[n // 2] = 1.0
-    gain = jnp.asarray(h) * band_gain(f, lo, hi, edge_fraction * (hi - lo))
-    return jnp.abs(jnp.fft.ifft(jnp.fft.fft(x) * gain)) ** 2
+    return jnp.abs(analytic_signal(x, fs, (lo, hi), edge_fraction * (hi - lo))) ** 2
 
 
 _whiten_jit = jax.jit(_band_and_whiten, static_argnums=(1, 2, 3))

@@ -6,5 +6,6 @@ from ._figures import (
     draw_ses_panel as draw_ses_panel,
     p_text as p_text,
     plot_diagnosis as plot_diagnosis,
+    plot_order_diagnosis as plot_order_diagnosis,
     plot_waveform_and_envelope as plot_waveform_and_envelope,
 )

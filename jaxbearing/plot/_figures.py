@@ -131,7 +131,7 @@ def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=
     ax.set_xlim(0, fmax)
     ax.set_ylim(min(-5.0, db.min()), 1.1 * db.max() + 1)
     ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("SES power over its median (dB)")
+    ax.set_ylabel("squared envelope spectrum (SES): power over its median (dB)")
     band = diagnosis.band_hz
     ax.set_title(title or f"{diagnosis.fault}; band {band[0]:.0f}-{band[1]:.0f} Hz",
                  fontsize=9)
@@ -156,6 +156,63 @@ def plot_diagnosis(signal, fs, geometry, diagnosis, *, title="", path=None):
     draw_ses_panel(ax, signal, fs, geometry, diagnosis,
                    title=f"{title}\n{verdict}; band {band[0]:.0f}-{band[1]:.0f} Hz "
                          f"(kurtogram SK {diagnosis.spectral_kurtosis:.2f})")
+    if path is not None:
+        save_figure(fig, path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def plot_order_diagnosis(signal, fs, angle, geometry, diagnosis, *, title="", path=None,
+                         samples_per_rev=None):
+    """The order spectrum that `diagnose_order_domain` tested: the squared envelope of the
+    pre-whitened signal in `diagnosis.band_hz`, resampled to uniform shaft angle, as
+    power over its median in dB against order, each family's first 3 lines marked at its
+    fitted speed factor with its p-value."""
+    import math
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..signal._cepstrum import prewhiten as _prewhiten
+    from ..signal._envelope import analytic_signal
+    from ..signal._order import angular_resample, order_spectrum
+
+    x = np.asarray(signal, float)
+    x = np.asarray(_prewhiten(x - x.mean()))
+    env2 = np.abs(np.asarray(analytic_signal(x, fs, diagnosis.band_hz))) ** 2
+    ff = {"bpfo": float(geometry.bpfo_order), "bpfi": float(geometry.bpfi_order),
+          "2bsf": 2 * float(geometry.bsf_order)}
+    top = 3.3 * ff["bpfi"]
+    spr = samples_per_rev or max(64, 2 ** math.ceil(math.log2(4 * top)))
+    _, e = angular_resample(env2, angle, spr)
+    orders, amp = order_spectrum(e, spr)
+    power = np.asarray(amp) ** 2
+    keep = (orders > 0.3) & (orders <= top)
+    db = 10 * np.log10(power[keep] / np.median(power[keep]))
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    ax.plot(orders[keep], db, lw=0.6, color="k")
+    family_of = {"bpfo": "outer_race", "bpfi": "inner_race", "2bsf": "ball"}
+    named = FAMILY_OF.get(diagnosis.fault)
+    for family, o0 in ff.items():
+        label, color = FAMILY_STYLE[family]
+        ev = diagnosis.evidence.get(family_of[family], {})
+        o0 = o0 * ev.get("speed_scale", 1.0)
+        p = diagnosis.p_values.get(family_of[family])
+        strong = family == named
+        for h in (1, 2, 3):
+            ax.axvline(h * o0, color=color, lw=1.3 if strong else 0.7,
+                       ls="--" if strong else ":", alpha=0.95 if strong else 0.6,
+                       label=(f"{label} x{ev.get('speed_scale', 1.0):.4f} = order {o0:.3f}: "
+                              f"p {p_text(p)}" if h == 1 and p is not None else None))
+    ax.set_xlabel("order (multiples of the shaft speed)")
+    ax.set_ylabel("squared-envelope power over its median (dB)")
+    band = diagnosis.band_hz
+    ax.set_title(f"{title}\n{diagnosis.fault}; band {band[0]:.0f}-{band[1]:.0f} Hz, order "
+                 "spectrum of the squared envelope (pre-whitened)", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7,
+              title=f"significant: p < alpha/3 = {diagnosis.alpha / 3:.2g}", title_fontsize=7)
     if path is not None:
         save_figure(fig, path, dpi=120)
         plt.close(fig)

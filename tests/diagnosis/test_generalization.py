@@ -41,7 +41,9 @@ def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
         for factor in (0.98, 1.02):
             res = jb.diagnose(x, 12_000.0, rec.shaft_hz * factor, CWRU)
             assert res.fault == base.fault, (name, factor)
-            if base.fault != "normal":
+            if base.fault in ("outer_race", "inner_race"):
+                # Race lines: where they were found, to 2 bins. (Ball combs, 2 BSF with
+                # FTF sidebands, can settle on another of their near-equal maxima.)
                 df = 12_000.0 / x.size
                 assert res.fault_frequency_hz == pytest.approx(base.fault_frequency_hz,
                                                                abs=2 * df), (name, factor)

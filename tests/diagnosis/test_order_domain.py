@@ -117,9 +117,14 @@ def test_speed_profile_csv_drives_order_tracking(tmp_path, capsys):
     rows = ["t_s,rpm"] + [f"{ti:.6f},{si * 60:.6f}" for ti, si in zip(t[::600], speed[::600])]
     rows.append(f"{t[-1]:.6f},{speed[-1] * 60:.6f}")
     profile.write_text("\n".join(rows) + "\n")
-    assert main(["diagnose", str(npz), "--speed-profile", str(profile), "--json"]) == 0
+    png = tmp_path / "runup.png"
+    assert main(["diagnose", str(npz), "--speed-profile", str(profile), "--json",
+                 "--plot", str(png)]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["fault"] == "inner_race" and out["domain"] == "order"
+    assert png.stat().st_size > 10_000  # the order spectrum that was tested
+    assert main(["diagnose", str(npz), "--speed-profile", str(profile)]) == 0
+    assert "order-tracked" in capsys.readouterr().out
     # Bad profiles: one line each, exit 2.
     (tmp_path / "bad.csv").write_text("time,speed\n0,1\n")
     assert main(["diagnose", str(npz), "--speed-profile", str(tmp_path / "bad.csv")]) == 2
