@@ -187,13 +187,6 @@ def family_orders(geometry: BearingGeometry, harmonics: int = 3) -> dict:
     }
 
 
-def family_lines(geometry: BearingGeometry):
-    """Orders (multiples of fr) of each family's first line and its sideband spacing."""
-    first = jnp.stack([geometry.bpfo_order, geometry.bpfi_order, 2 * geometry.bsf_order])
-    side = jnp.stack([jnp.zeros(()), jnp.ones(()), geometry.cage_order])
-    return first, side
-
-
 def _ses_power(x, fs, lo, hi, edge_fraction):
     """SES power of `x` in the band [lo, hi] (traced), raised-cosine edges."""
     _, amp = envelope_spectrum(x, fs, (lo, hi), squared=True,
