@@ -203,11 +203,18 @@ def test_fs_that_contradicts_an_npz_is_an_error(tmp_path):
 
 
 def test_diagnose_speed_whose_lines_leave_the_spectrum_is_an_error(files, capsys):
-    assert_one_line_error(capsys, ["diagnose", files / "12k_Drive_End_IR007_0_105.mat",
-                                   "--rpm", "1e6"], "above what fs = 12000 Hz resolves")
+    # 1e6 rpm is also implausible, so its warning comes first; then one error line.
+    rc, err, _ = run_cli(capsys, "diagnose", files / "12k_Drive_End_IR007_0_105.mat",
+                         "--rpm", "1e6")
+    assert rc == 2, err
+    assert len(err) == 2, err
+    assert "warning:" in err[0] and "outside the plausible range" in err[0], err
+    assert "error:" in err[1] and "Traceback" not in err[1], err
+    assert "above what fs = 12000 Hz resolves" in err[1], err
     x = np.random.default_rng(2).normal(size=24_000)
-    with pytest.raises(ValueError, match="lowest fault line"):
-        jb.diagnose(x, 12_000.0, 1 / 60, CWRU)
+    with pytest.warns(jb.ImplausibleInputWarning, match="1 rpm is outside"):
+        with pytest.raises(ValueError, match="lowest fault line"):
+            jb.diagnose(x, 12_000.0, 1 / 60, CWRU)
 
 
 @pytest.mark.parametrize(

@@ -33,13 +33,21 @@ def test_off_load_zone_outer_race_records_are_named_right(data_dir):
 
 
 def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
-    # Every record (its first 5 s), its rpm scaled by 0.98 and 1.02: the verdict stays (the
+    # Every record (its first 5 s), its speed scaled by 0.98 and 1.02: the verdict stays (the
     # comb's speed search spans +-3 %), and the named line stays where it was found.
+    # The 2 % are on top of the true speed. Where the file's rpm is itself off by more than
+    # the 1 % that slip explains (OR007@12_1: its lines sit 1.7 % above theory at the file's
+    # rpm, MANIFEST), the true speed is the one the signal shows, file rpm x fitted factor;
+    # otherwise it is the file's rpm, with the lines' own -0.3..+0.5 % offsets left in.
     # experiments/cwru_diagnosis.py does the same on 10 s with 0.99 and 1.01 too.
     for name, rec, x in _cwru_12k(data_dir, 60_000):
         base = jb.diagnose(x, 12_000.0, rec.shaft_hz, CWRU)
+        true_hz = rec.shaft_hz
+        if abs(base.speed_scale - 1.0) > 0.01:
+            true_hz = rec.shaft_hz * base.speed_scale
         for factor in (0.98, 1.02):
-            res = jb.diagnose(x, 12_000.0, rec.shaft_hz * factor, CWRU)
+            given_hz = true_hz * factor
+            res = jb.diagnose(x, 12_000.0, given_hz, CWRU)
             assert res.fault == base.fault, (name, factor)
             if base.fault in ("outer_race", "inner_race"):
                 # Race lines: where they were found, to 2 bins. (Ball combs, 2 BSF with
@@ -47,4 +55,6 @@ def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
                 df = 12_000.0 / x.size
                 assert res.fault_frequency_hz == pytest.approx(base.fault_frequency_hz,
                                                                abs=2 * df), (name, factor)
-                assert res.speed_scale * factor == pytest.approx(base.speed_scale, abs=2e-3)
+                # The same speed found from either start: given x factor, to 0.2 %.
+                assert res.speed_scale * given_hz == pytest.approx(
+                    base.speed_scale * rec.shaft_hz, rel=2e-3), (name, factor)
