@@ -73,6 +73,14 @@ def test_console_script_help_documents_every_option():
     assert bad.returncode == 2 and "invalid choice" in bad.stderr
 
 
+@pytest.mark.parametrize("command", [[], ["simulate"], ["diagnose"], ["identify"], ["rul"]])
+def test_every_help_page_prints(command, capsys):
+    # argparse %-formats help strings: a lone "%" in one of them breaks every --help.
+    assert main([*command, "--help"]) == 0
+    text = capsys.readouterr().out
+    assert "usage: jaxbearing" in text and len(text.splitlines()) > 5
+
+
 def test_diagnose_json_contract(data_dir, capsys):
     path = data_dir / "cwru" / "12k_drive_end" / "12k_Drive_End_OR007@6_0_130.mat"
     assert main(["diagnose", str(path), "--json"]) == 0

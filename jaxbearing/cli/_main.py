@@ -35,7 +35,7 @@ def build_parser() -> Parser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
         module.add_arguments(sub.add_parser(
-            name, help=module.HELP, description=module.HELP,
+            name, help=module.HELP.replace("%", "%%"), description=module.HELP,  # help is %-formatted
             epilog=getattr(module, "EPILOG", None),
             formatter_class=argparse.RawDescriptionHelpFormatter))
     return parser
