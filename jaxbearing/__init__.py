@@ -37,10 +37,12 @@ from .data import (
 from .diagnosis import (
     Diagnosis as Diagnosis,
     DiagnosisSettings as DiagnosisSettings,
+    ShaftSpeedEstimate as ShaftSpeedEstimate,
     angle_from_profile as angle_from_profile,
     diagnose as diagnose,
     diagnose_batch as diagnose_batch,
     diagnose_order_domain as diagnose_order_domain,
+    estimate_shaft_speed as estimate_shaft_speed,
     family_orders as family_orders,
     frequency_accuracy as frequency_accuracy,
 )

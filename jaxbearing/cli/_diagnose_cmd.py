@@ -86,10 +86,7 @@ def run(args) -> int:
         result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
         rpm = result.shaft_hz * 60.0
     else:
-        rpm = args.rpm or rec.rpm
-        if rpm is None:
-            raise ValueError(f"{args.file.name}: shaft speed unknown (the file has none): "
-                             "pass --rpm, or --speed-profile for variable speed")
+        rpm, rpm_source, estimate = _shaft_rpm(args, rec, fs)
         result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
     if args.plot is not None:
         from ..plot._figures import plot_diagnosis, plot_order_diagnosis
@@ -110,6 +107,10 @@ def run(args) -> int:
         out = result.to_json() | {"file": str(args.file), "channel": rec.channel,
                                   "rpm": rpm, "bearing": bearing, "label": rec.label,
                                   "domain": "order" if angle is not None else "time"}
+        if angle is None:
+            out |= {"rpm_source": rpm_source,
+                    "rpm_estimate": estimate.shaft_hz * 60 if estimate is not None
+                    and estimate.reliable else None}
         print(json.dumps(out, default=lambda v: None if v is None else float(v)))
     else:
         ff = result.fault_frequency_hz
@@ -134,6 +135,39 @@ def run(args) -> int:
                   "fault makes other families' combs meet its harmonics (3 BPFO and "
                   "2 BPFI differ by 0.7 %), so this is not evidence of several faults")
     return 0
+
+
+def _shaft_rpm(args, rec, fs):
+    """`(rpm, source, estimate)`: the speed diagnosed at, where it came from ("option",
+    "file" or "signal"), and the shaft-harmonic estimate near it (None where the record is
+    too short for one). A file with no speed gets the estimate near its nominal speed."""
+    import jaxbearing as jb
+
+    name = args.file.name
+    rpm, source = (args.rpm, "option") if args.rpm else (rec.rpm, "file")
+    if rpm is None:
+        nominal = (rec.extra or {}).get("nominal_rpm")
+        if nominal is None:
+            raise ValueError(f"{name}: shaft speed unknown (the file has none): pass --rpm, "
+                             "or --speed-profile for variable speed")
+        est = jb.estimate_shaft_speed(rec.signal, fs, nominal / 60.0)
+        if not est.reliable:
+            raise ValueError(f"{name}: the file states no shaft speed, and its spectrum "
+                             f"shows no clear shaft harmonics within 10 % of the nominal "
+                             f"{nominal:g} rpm: pass --rpm")
+        print(f"jaxbearing diagnose: warning: {name} states no shaft speed; "
+              f"{est.shaft_hz * 60:.1f} rpm from its shaft harmonics (near the nominal "
+              f"{nominal:g} rpm of its load)", file=sys.stderr)
+        return est.shaft_hz * 60.0, "signal", est
+    try:
+        est = jb.estimate_shaft_speed(rec.signal, fs, rpm / 60.0)
+    except ValueError:  # too short, or harmonics above fs/2: no check, the speed stands
+        return rpm, source, None
+    if est.reliable and abs(est.shaft_hz * 60.0 / rpm - 1) > 0.01:
+        print(f"jaxbearing diagnose: warning: the shaft harmonics put the speed at "
+              f"{est.shaft_hz * 60:.1f} rpm, {100 * (est.shaft_hz * 60 / rpm - 1):+.2f} % "
+              f"from the {source}'s {rpm:g} rpm", file=sys.stderr)
+    return rpm, source, est
 
 
 def _p(v):

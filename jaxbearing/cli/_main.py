@@ -34,8 +34,8 @@ def build_parser() -> Parser:
     parser.add_argument("--version", action="version", version=f"jaxbearing {installed}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name, module in SUBCOMMANDS.items():
-        module.add_arguments(sub.add_parser(
-            name, help=module.HELP.replace("%", "%%"), description=module.HELP,  # help is %-formatted
+        module.add_arguments(sub.add_parser(  # argparse %-formats help, not description
+            name, help=module.HELP.replace("%", "%%"), description=module.HELP,
             epilog=getattr(module, "EPILOG", None),
             formatter_class=argparse.RawDescriptionHelpFormatter))
     return parser

@@ -23,6 +23,9 @@ _NAME = re.compile(
 _NORMAL = re.compile(r"^normal_(?P<load>\d)_(?P<num>\d+)$")
 _RATE = re.compile(r"^(?P<rate>12k|48k)_")
 _FAULTS = {"IR": "inner_race", "OR": "outer_race", "B": "ball"}
+# The motor speed CWRU's test-rig page lists for each load (hp): a nominal speed, for
+# files that hold no `X###RPM` entry (the record's own speed is then estimated near it).
+NOMINAL_RPM = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}
 CHANNELS = ("DE", "FE", "BA")
 
 
@@ -32,11 +35,13 @@ def parse_cwru_name(name: str) -> dict:
     stem = pathlib.Path(name).stem
     if m := _NORMAL.match(stem):
         return {"fs": 48_000.0, "label": "normal", "load_hp": int(m["load"]),
-                "number": int(m["num"]), "bearing": "cwru-6205-de", "size_in": 0.0}
+                "number": int(m["num"]), "bearing": "cwru-6205-de", "size_in": 0.0,
+                "nominal_rpm": NOMINAL_RPM.get(int(m["load"]))}
     if m := _NAME.match(stem):
         return {"fs": 12_000.0 if m["rate"] == "12k" else 48_000.0,
                 "label": _FAULTS[m["fault"]], "size_in": int(m["size"]) / 1000,
                 "load_hp": int(m["load"]), "number": int(m["num"]),
+                "nominal_rpm": NOMINAL_RPM.get(int(m["load"])),
                 "position": m["pos"] and f"{m['pos']}:00",
                 "bearing": "cwru-6205-de" if m["end"] == "Drive" else "cwru-6203-fe"}
     if m := _RATE.match(stem):  # an unknown name that still states its rate

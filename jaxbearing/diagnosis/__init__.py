@@ -14,3 +14,7 @@ from ._order_domain import (
     angle_from_profile as angle_from_profile,
     diagnose_order_domain as diagnose_order_domain,
 )
+from ._shaft_speed import (
+    ShaftSpeedEstimate as ShaftSpeedEstimate,
+    estimate_shaft_speed as estimate_shaft_speed,
+)

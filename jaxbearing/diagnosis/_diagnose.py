@@ -48,7 +48,7 @@ from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
 from ..signal._envelope import envelope_spectrum
-from ..signal._kurtogram import kurtogram
+from ..signal._kurtogram import kurtogram, tukey_window
 from ..signal._med import med_filter
 from ._comb import (
     LN2,
@@ -252,17 +252,11 @@ def _method_signal(x, fs, method, bands, settings, min_band):
     band, or for "med" the MED filter's output (of the Tukey-tapered record: untapered,
     MED locks onto the wrap-around impulse at the ends) and its own kurtogram's band."""
     if method == "med":
-        y = med_filter(x * jnp.asarray(_tukey(x.shape[-1], settings.taper)),
+        y = med_filter(x * tukey_window(x.shape[-1], settings.taper),
                        settings.med_taps)[1]
         lo, hi, _ = _kurtogram_band(y, fs, settings, min_band)
         return y, lo, hi
     return (x, *bands[method])
-
-
-def _tukey(n, fraction):
-    import scipy.signal
-
-    return np.ones(n) if fraction == 0 else scipy.signal.windows.tukey(n, fraction)
 
 
 def _kurtogram_band(x, fs, settings, min_band):
@@ -283,16 +277,24 @@ def _core_batch(xs, speeds, orders, windows, fs, settings, min_band, n_shaft):
                                                 min_band, n_shaft), (xs, speeds))
 
 
-def _window_bins(fs, n, speeds, geometry, settings):
-    """The combs' orders and the line-free null windows (their half-width in bins covers
-    the floor window and the speed search of the highest line)."""
+def _comb_layout(fs, n, fr_max, geometry, settings):
+    """`(orders, top_order, hw, min_band, n_shaft)` of the combs at shaft speeds up to
+    `fr_max`: the families' orders, the highest, the half-width in bins of each line's
+    window (floor window and speed search), and `line_support`'s band and shaft count."""
     orders = family_orders(geometry, settings.harmonics)
     top = max(float(np.max(np.asarray(o))) for o in orders.values())
-    hw = comb_window_bins(fs / n, float(np.max(speeds)), top, settings.speed_search,
+    hw = comb_window_bins(fs / n, fr_max, top, settings.speed_search,
                           settings.floor_halfwidth_hz)
+    return orders, top, hw, *line_support(top, fr_max, settings)
+
+
+def _window_bins(fs, n, speeds, geometry, settings):
+    """The combs' orders and the line-free null windows."""
+    orders, _, hw, min_band, n_shaft = _comb_layout(fs, n, float(np.max(speeds)), geometry,
+                                                    settings)
     n_lines = max(int(o.shape[0]) for o in orders.values())
     windows = jnp.asarray(null_windows(settings.null_draws, n_lines, hw, settings.null_seed))
-    return orders, windows, *line_support(top, float(np.max(speeds)), settings)
+    return orders, windows, min_band, n_shaft
 
 
 def line_support(top_order, fr_max, settings):
@@ -324,26 +326,22 @@ def as_geometry(geometry) -> BearingGeometry:
 def _check_lines(fs, n, shaft_hz, geometry, settings):
     """Every line `diagnose` reads (each family's comb, stretched by the speed search, with
     its floor window) must lie inside the envelope spectrum, and be resolvable."""
-    orders = {k: np.asarray(v) for k, v in family_orders(geometry, settings.harmonics).items()}
-    top = max(float(o.max()) for o in orders.values()) * shaft_hz * (1 + settings.speed_search)
+    orders, top_order, hw, min_band, _ = _comb_layout(fs, n, shaft_hz, geometry, settings)
+    top = top_order * shaft_hz * (1 + settings.speed_search)
     limit = fs / 2 - settings.floor_halfwidth_hz
     if top > limit:
         raise ValueError(
             f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz, above what fs = "
             f"{fs:g} Hz resolves ({limit:.4g} Hz): check the shaft speed (rpm, not Hz?) "
             f"and the sampling rate")
-    min_band, _ = line_support(top / shaft_hz / (1 + settings.speed_search), shaft_hz,
-                               settings)
     if settings.fmax_fraction * fs - settings.fmin_hz < min_band:
         raise ValueError(
             f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz: their envelope "
             f"band must be at least {min_band:.4g} Hz wide, and fs = {fs:g} Hz leaves "
             f"{settings.fmax_fraction * fs - settings.fmin_hz:.4g} Hz above "
             f"{settings.fmin_hz:g} Hz: record at a higher rate, or check the shaft speed")
-    low = min(float(o.min()) for o in orders.values()) * shaft_hz
+    low = min(float(np.min(np.asarray(o))) for o in orders.values()) * shaft_hz
     df = fs / n
-    hw = comb_window_bins(df, shaft_hz, top / shaft_hz, settings.speed_search,
-                          settings.floor_halfwidth_hz)
     if low < 3 * df or low / df < hw + 2:
         raise ValueError(
             f"at {shaft_hz * 60:g} rpm the lowest fault line ({low:.3g} Hz) is too close to "

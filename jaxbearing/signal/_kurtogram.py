@@ -83,6 +83,14 @@ def _validate(x, fs, max_level, min_bandwidth, fmin, fmax):
     return max_level
 
 
+def tukey_window(n: int, fraction: float):
+    """A Tukey window of `n` samples, `fraction` of them in its two cosine tapers (ones
+    when `fraction` is 0): it takes the jump between a record's ends out of its spectrum."""
+    import scipy.signal
+
+    return jnp.asarray(np.ones(n) if fraction == 0 else scipy.signal.windows.tukey(n, fraction))
+
+
 def kurtogram(
     x: Float[Array, "... n"],
     fs: float,
@@ -112,10 +120,7 @@ def kurtogram(
     n = x.shape[-1]
     fmax = fs / 2 if fmax is None else fmax
     x = x - jnp.mean(x, axis=-1, keepdims=True)
-    if taper > 0:
-        import scipy.signal
-
-        x = x * jnp.asarray(scipy.signal.windows.tukey(n, taper))
+    x = x * tukey_window(n, taper)
     spectrum = jnp.fft.fft(x, axis=-1)
     levels, los, his, sks = [], [], [], []
     for level, width, starts in _layout(n, fs, max_level):

@@ -1,0 +1,133 @@
+"""The shaft speed from the record's own spectrum: a harmonic sum near a guess.
+
+A rotating shaft's unbalance and misalignment put lines at its speed and harmonics in the
+raw vibration spectrum. Their sum, `sum_k log(1 + u(k f))` over the first `harmonics`
+harmonics of a candidate speed `f` (`u`: each harmonic's power over the median of its
+neighbourhood), peaks at the shaft speed. Searched over the whole plausible range it
+locks on other line families as well: on the 41 CWRU records, searched over 10-70 Hz, it
+found the shaft within 1 % on about half (20-22 of 41; 1.8 and 2 times the speed on the
+others), so it refines a guess within `+-search` (default 10 %) instead: the file's rpm,
+a nominal speed, or the user's.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+class ShaftSpeedEstimate(eqx.Module):
+    """The harmonic-sum estimate of a shaft speed.
+
+    - `shaft_hz`: the estimate (Hz).
+    - `guess_hz`, `search`: it was searched within `guess_hz (1 +- search)`.
+    - `harmonic_power`: the normalised power `u` of harmonics 1..K at the estimate
+      (Exp(1)-like where there is no line).
+    - `harmonics_found`: how many of them exceed 10 (the probability of that without a
+      line is about 4.5e-5 per bin); below 2 the estimate is a guess, not a measurement.
+    - `at_search_edge`: the estimate lies within a bin of the search's edge (the speed may
+      lie outside).
+    """
+
+    shaft_hz: float
+    guess_hz: float
+    search: float
+    harmonic_power: jax.Array
+    harmonics_found: int
+    at_search_edge: bool
+
+    @property
+    def reliable(self) -> bool:
+        return self.harmonics_found >= 2 and not self.at_search_edge
+
+
+def _harmonic_sum(power, df, candidates, harmonics, floor_bins):
+    """Scores of `candidates` (Hz) and the normalised power of each harmonic's nearest
+    bin: `(S,)`, `(S, K)`. (A max over neighbouring bins would flatten the score over
+    +-1 bin of the fundamental, and its argmax would sit at the plateau's low end.)"""
+    n = power.shape[-1]
+    k = jnp.arange(1, harmonics + 1, dtype=float)
+    centre = jnp.round(k * jnp.mean(candidates) / df).astype(int)  # (K,)
+    # One floor per harmonic: the median of its neighbourhood, which spans the search.
+    span = 2 * floor_bins + 1
+    start = jnp.clip(centre - floor_bins, 0, n - span)
+    win = jax.vmap(lambda s: jax.lax.dynamic_slice_in_dim(power, s, span))(start)
+    floor = jnp.median(win, axis=-1)  # (K,)
+    idx = jnp.round(candidates[:, None] * k[None, :] / df).astype(int)  # (S, K)
+    u = jnp.log(2.0) * power[jnp.clip(idx, 0, n - 1)] / floor[None, :]
+    return jnp.sum(jnp.log1p(u), axis=-1), u
+
+
+def estimate_shaft_speed(x, fs: float, guess_hz: float, search: float = 0.10,
+                         harmonics: int = 10) -> ShaftSpeedEstimate:
+    """Refine a shaft speed from the record's raw spectrum (see the module docstring).
+
+    **Arguments:**
+
+    - `x`: the record (1-D, at least 20 shaft revolutions).
+    - `fs`: its sampling rate (Hz).
+    - `guess_hz`: the speed to refine (Hz), e.g. the file's rpm / 60 or a nominal speed.
+    - `search`: the relative half-width of the search (0 < search <= 0.3; default 0.1).
+    - `harmonics`: how many shaft harmonics are summed (default 10).
+
+    On the 41 CWRU records in `../shared/data`, guessed at the nominal speed of their load,
+    it falls within 0.11 % (10 s) and 0.15 % (5 s) of the file's rpm on 40, and 1.35 %
+    above it on OR007@12_1, whose BPFO comb also puts the speed 1.25-1.56 % above the
+    file's. Shorter records resolve less: at 2 s, 37 of 41 within 1 %.
+    """
+    x = jnp.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"x must be 1-D, got shape {x.shape}")
+    if not (np.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs must be a positive number, got {fs}")
+    if not (np.isfinite(guess_hz) and guess_hz > 0):
+        raise ValueError(f"guess_hz must be a positive number of Hz, got {guess_hz}")
+    if not 0 < search <= 0.3:
+        raise ValueError(f"search must be in (0, 0.3], got {search}")
+    if not (isinstance(harmonics, int) and harmonics >= 1):
+        raise ValueError(f"harmonics must be a positive integer, got {harmonics!r}")
+    n = x.shape[0]
+    df = fs / n
+    top = harmonics * guess_hz * (1 + search)
+    if top + 2.0 > fs / 2:
+        raise ValueError(f"the {harmonics} shaft harmonics of {guess_hz * 60:g} rpm reach "
+                         f"{top:.4g} Hz, above fs/2 = {fs / 2:g} Hz")
+    if n / fs * guess_hz * (1 - search) < 20:
+        raise ValueError(f"the record holds {n / fs * guess_hz:.3g} revolutions at "
+                         f"{guess_hz * 60:g} rpm; at least 20 are needed")
+    if not bool(jnp.all(jnp.isfinite(x))):
+        raise ValueError("x holds NaN or inf")
+    # Candidates a tenth of the top harmonic's bin apart; each harmonic's floor window
+    # spans the search at that harmonic and 2 Hz either side.
+    # (At least 2048 of them, a multiple of 1024: one compiled program per record length.)
+    step = df / (2 * harmonics)
+    count = 1024 * max(2, int(np.ceil((2 * search * guess_hz / step + 1) / 1024)))
+    candidates = jnp.linspace(guess_hz * (1 - search), guess_hz * (1 + search), count)
+    floor_bins = int(np.ceil((harmonics * guess_hz * search + 2.0) / df))
+    floor_bins = min(floor_bins, (n // 2 - 1) // 2)
+    return _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search)
+
+
+@eqx.filter_jit
+def _estimate_core(x, df, candidates, harmonics, floor_bins):
+    xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
+    power = jnp.abs(jnp.fft.rfft(xw)) ** 2
+    score, u = _harmonic_sum(power, df, candidates, harmonics, floor_bins)
+    # The score is piecewise constant: the centre of the best plateau around the argmax.
+    first = jnp.argmax(score)
+    on = score >= score[first] - 1e-9 * jnp.abs(score[first])
+    i = jnp.arange(score.shape[0])
+    run = jnp.cumsum(~on)  # plateau label: constant along a run of `on`
+    same = on & (run == run[first])
+    best = jnp.round(jnp.sum(jnp.where(same, i, 0)) / jnp.sum(same)).astype(int)
+    return candidates[best], u[best], best
+
+
+def _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search):
+    shaft, u, best = _estimate_core(x, df, candidates, harmonics, floor_bins)
+    best = int(best)
+    edge = max(1, int(np.ceil(df / (candidates[1] - candidates[0]))))
+    return ShaftSpeedEstimate(
+        shaft_hz=float(shaft), guess_hz=float(guess_hz), search=float(search),
+        harmonic_power=u, harmonics_found=int(jnp.sum(u > 10.0)),
+        at_search_edge=bool(best < edge or best >= candidates.shape[0] - edge))

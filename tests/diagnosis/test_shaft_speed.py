@@ -1,0 +1,112 @@
+"""The shaft speed from the record's spectrum: exact harmonics, noise, the CWRU records
+(the files' rpm and the MANIFEST's offsets as the truth), and the command line's use of
+it for files that state no speed."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.io
+
+import jaxbearing as jb
+from jaxbearing.cli import main
+
+
+FS = 12_000.0
+
+
+def _harmonics(f0, seconds=5.0, noise=1.0, seed=0):
+    t = np.arange(int(seconds * FS)) / FS
+    rng = np.random.default_rng(seed)
+    x = sum(0.1 * np.cos(2 * np.pi * k * f0 * t + rng.uniform(0, 2 * np.pi))
+            for k in range(1, 11))
+    return x + noise * rng.normal(size=t.size)
+
+
+def test_exact_harmonics_in_noise_are_found_to_the_resolution():
+    # 10 harmonics of 29.37 Hz, amplitude 0.1 each, in unit white noise (each line
+    # ~19 dB over its bin's noise at 5 s), guessed 6 % low: the estimate is within the
+    # 10th harmonic's resolution, df / 10 = 0.02 Hz (0.07 %).
+    f0 = 29.37
+    est = jb.estimate_shaft_speed(_harmonics(f0), FS, f0 * 0.94)
+    assert est.shaft_hz == pytest.approx(f0, rel=7e-4)
+    assert est.harmonics_found == 10 and est.reliable
+
+
+def test_noise_alone_finds_no_harmonics():
+    # Under the null each harmonic's u is about Exp(1); at the best of ~2000 candidates
+    # its ten values are the largest of many, yet rarely above 10 (p ~ 4.5e-5 each).
+    found = [jb.estimate_shaft_speed(np.random.default_rng(s).normal(size=60_000), FS,
+                                     29.95).harmonics_found for s in range(10)]
+    assert max(found) <= 1, found
+    assert not any(jb.estimate_shaft_speed(np.random.default_rng(s).normal(size=60_000),
+                                           FS, 29.95).reliable for s in range(3))
+
+
+def test_a_speed_outside_the_search_is_flagged_at_its_edge():
+    # The truth 0.3 % above the search's top (29 x 1.1): the first harmonics' main lobes
+    # pull the estimate to the edge, which is flagged, and the estimate is not reliable.
+    est = jb.estimate_shaft_speed(_harmonics(29.0 * 1.1 * 1.003), FS, 29.0)
+    assert est.at_search_edge and not est.reliable
+    assert est.shaft_hz == pytest.approx(29.0 * 1.1, abs=FS / 60_000)  # within a bin
+
+
+def test_cwru_records_speed_from_their_nominal_load_speed(data_dir):
+    # 5 s of every CWRU record, guessed at the nominal speed of its load (CWRU's table):
+    # the estimate lies within 0.2 % of the file's rpm (measured: at most 0.15 %), except OR007@12_1, whose BPFO comb
+    # sits 1.72 % above theory at the file's rpm where the other records' sit 0.16-0.47 %
+    # above (slip): its shaft is therefore 1.25-1.56 % faster than the file says, and the
+    # estimate must say so (1.0-2.0 %).
+    off = {}
+    for path in sorted((data_dir / "cwru").glob("*/*.mat")):
+        rec = jb.load_cwru(path)
+        x = np.asarray(rec.signal[: int(5 * rec.fs)])
+        est = jb.estimate_shaft_speed(x, rec.fs, rec.extra["nominal_rpm"] / 60.0)
+        assert est.reliable, path.name
+        off[path.name] = 100 * (est.shaft_hz / rec.shaft_hz - 1)
+    assert len(off) >= 41
+    odd = off.pop("12k_Drive_End_OR007@12_1_158.mat")
+    assert 1.0 < odd < 2.0, odd
+    worst = max(off, key=lambda k: abs(off[k]))
+    assert abs(off[worst]) < 0.2, (worst, off[worst])
+
+
+def test_bad_arguments_are_named():
+    x = _harmonics(29.0)
+    with pytest.raises(ValueError, match="search must be in"):
+        jb.estimate_shaft_speed(x, FS, 29.0, search=0.5)
+    with pytest.raises(ValueError, match="at least 20 are needed"):
+        jb.estimate_shaft_speed(x[:2000], FS, 29.0)
+    with pytest.raises(ValueError, match="above fs/2"):
+        jb.estimate_shaft_speed(x, FS, 700.0)
+    with pytest.raises(ValueError, match="guess_hz must be a positive"):
+        jb.estimate_shaft_speed(x, FS, float("nan"))
+
+
+def test_cli_estimates_the_speed_of_a_file_that_states_none(data_dir, tmp_path, capsys):
+    # A real inner-race record saved without its X###RPM entry: the command estimates the
+    # speed near the nominal 1772 rpm of its 1 hp load, says so, and diagnoses at it.
+    rec = jb.load_cwru(data_dir / "cwru" / "12k_drive_end" / "12k_Drive_End_IR007_1_106.mat")
+    path = tmp_path / "12k_Drive_End_IR007_1_106.mat"
+    scipy.io.savemat(path, {"X106_DE_time": np.asarray(rec.signal[:60_000])[:, None]})
+    assert main(["diagnose", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["rpm_source"] == "signal" and out["fault"] == "inner_race"
+    assert out["rpm"] == pytest.approx(rec.rpm, rel=1e-3)
+    assert "states no shaft speed" in captured.err and "nominal 1772 rpm" in captured.err
+
+
+def test_cli_warns_when_the_stated_speed_contradicts_the_harmonics(data_dir, capsys):
+    path = data_dir / "cwru" / "12k_drive_end" / "12k_Drive_End_IR007_1_106.mat"
+    rpm = jb.load_cwru(path).rpm
+    assert main(["diagnose", str(path), "--json", "--rpm", f"{rpm * 1.015:.1f}"]) == 0
+    captured = capsys.readouterr()
+    assert "shaft harmonics put the speed at" in captured.err and "-1.4" in captured.err
+    out = json.loads(captured.out)
+    assert out["rpm_source"] == "option"
+    assert out["rpm_estimate"] == pytest.approx(rpm, rel=1e-3)
+    assert main(["diagnose", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "shaft harmonics" not in captured.err
+    assert json.loads(captured.out)["rpm_source"] == "file"
