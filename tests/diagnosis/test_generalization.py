@@ -32,8 +32,12 @@ def test_off_load_zone_outer_race_records_are_named_right(data_dir):
             assert res.p_values["outer_race"] < 1e-6, name
 
 
-def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
-    # Every record (its first 5 s), its speed scaled by 0.98 and 1.02: the verdict stays (the
+@pytest.mark.parametrize("records", [
+    "1 hp",  # one record of every fault kind, size and position (and the normal one)
+    pytest.param("all", marks=pytest.mark.slow),  # all 41: 4 min here on 2 cores
+])
+def test_verdicts_survive_a_two_percent_rpm_error(data_dir, records):
+    # The records (their first 5 s), the speed scaled by 0.98 and 1.02: the verdict stays (the
     # comb's speed search spans +-3 %), and the named line stays where it was found.
     # The 2 % are on top of the true speed. Where the file's rpm is itself off by more than
     # the 1 % that slip explains (OR007@12_1: its lines sit 1.7 % above theory at the file's
@@ -41,6 +45,8 @@ def test_verdicts_survive_a_two_percent_rpm_error(data_dir):
     # otherwise it is the file's rpm, with the lines' own -0.3..+0.5 % offsets left in.
     # experiments/cwru_diagnosis.py does the same on 10 s with 0.99 and 1.01 too.
     for name, rec, x in _cwru_12k(data_dir, 60_000):
+        if records == "1 hp" and rec.extra["load_hp"] != 1 and rec.label != "normal":
+            continue
         base = jb.diagnose(x, 12_000.0, rec.shaft_hz, CWRU)
         true_hz = rec.shaft_hz
         if abs(base.speed_scale - 1.0) > 0.01:
