@@ -10,7 +10,8 @@
 #    other: fit on 0.007" and test on 0.021", the reverse, fit on 0-1 hp and test on
 #    2-3 hp, the reverse. The outer-race faults at 3:00 and 12:00 are never used to choose.
 # 2. **Speed robustness.** Every record again with its rpm scaled by 0.98, 0.99, 1.01,
-#    1.02: how many verdicts change.
+#    1.02: how many verdicts change. And the shaft speed from the signal alone
+#    (`jb.estimate_shaft_speed` near the nominal speed of the load) against the file's.
 # 3. **False alarms.** The record-level alarm rate (min p < alpha/3) on Gaussian noise,
 #    on simulated healthy bearings, on phase-randomised surrogates of every record (same
 #    spectrum, no cyclostationarity), and on segments of the normal record, against alpha.
@@ -94,9 +95,14 @@ def load_all(data):
     for path in _records(pathlib.Path(data)):
         rec = jb.load_cwru(path)
         x, fs = _signal_12k(rec)
+        # The speed from the signal alone, near the nominal speed of the record's load.
+        est = jb.estimate_shaft_speed(x, fs, rec.extra["nominal_rpm"] / 60.0)
         info = {"record": path.name, "number": rec.extra["number"], "rpm": rec.rpm,
                 "load_hp": rec.extra["load_hp"], "size_in": rec.extra.get("size_in", 0.0),
-                "position": rec.extra.get("position") or "-", "true": rec.label}
+                "position": rec.extra.get("position") or "-", "true": rec.label,
+                "rpm_from_signal": est.shaft_hz * 60.0,
+                "rpm_from_signal_reliable": est.reliable,
+                "rpm_from_signal_off_percent": 100 * (est.shaft_hz / rec.shaft_hz - 1)}
         recs.append((path, rec, x, fs, info))
     return recs
 
@@ -371,6 +377,16 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
            "| rpm factor | verdicts changed |", "|---|---|"]
     md += [f"| {f} | {len(c)} of {len(rows)}{': ' + ', '.join(c) if c else ''} |"
            for f, c in changed.items()]
+    off = [r["rpm_from_signal_off_percent"] for r in rows]
+    far = [f"{r['record']} {r['rpm_from_signal_off_percent']:+.2f} %" for r in rows
+           if abs(r["rpm_from_signal_off_percent"]) > 0.2]
+    md += ["", "## Shaft speed from the signal", "",
+           "`jb.estimate_shaft_speed` near the nominal speed of each record's load (CWRU's "
+           "table: 1797, 1772, 1750, 1730 rpm), against the file's rpm: "
+           f"{sum(abs(v) <= 0.2 for v in off)} of {len(off)} within 0.2 % (median |off| "
+           f"{np.median(np.abs(off)):.3f} %), "
+           f"{sum(r['rpm_from_signal_reliable'] for r in rows)} reliable"
+           + (f"; further off: {', '.join(far)}" if far else "") + "."]
     md += ["", "## False alarms (record-level: min p < alpha/3)", "",
            "| signals | n | alpha 0.01 | alpha 0.05 | alpha 0.1 |", "|---|---|---|---|---|"]
     md += [f"| {k} | {v['n']} | {v['0.01']:.3f} | {v['0.05']:.3f} | {v['0.1']:.3f} |"

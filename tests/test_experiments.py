@@ -3,6 +3,7 @@
 import importlib.util
 import pathlib
 
+import numpy as np
 import pytest
 
 
@@ -41,6 +42,41 @@ def test_cwru_diagnosis_smoke(tmp_path, monkeypatch, data_dir):
                  "simulated_vs_measured.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert set(result["comparisons"]) == set(module.COMPARE)
+
+
+@pytest.mark.slow
+def test_spall_size_study_smoke(tmp_path, monkeypatch):
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    module = _load("spall_size_study")
+    result = module.main(out=tmp_path, plot=True)
+    assert set(result["studies"]) == {"outer_depth", "outer_width", "inner_depth",
+                                      "inner_width"}
+    geometry = module.jb.get_bearing("cwru-6205-de")
+    rb = geometry.ball_diameter / 2
+    for name, rows in result["studies"].items():
+        assert all(r["ok"] for r in rows)
+        assert all(np.isfinite(r["line_g2"]) and np.isfinite(r["line_over_floor_db"])
+                   for r in rows), name
+        # The curvature cap against its small-angle closed form, the sagitta difference
+        # s^2 / 2 (1/rb -+ 1/R) of a chord 2 s = 2 R h (outer: concave, inner: convex).
+        kind = name.split("_")[0]
+        radius = module._race_radius(kind, geometry)
+        sign = -1 if kind == "outer" else 1
+        for r in rows:
+            s = radius * r["width_rad"] / 2
+            cap = s**2 / 2 * (1 / rb + sign / radius)
+            assert r["effective_depth_m"] == pytest.approx(min(r["depth_m"], cap), rel=2e-3)
+    depth = result["studies"]["outer_depth"]
+    assert any(r["depth_m"] < r["effective_depth_m"] * 1.0001 for r in depth)  # below cap
+    # Above the cap (0.002 rad: 0.058 um) 0.9, 1 and 3 mm give one effective depth.
+    deep = [r["effective_depth_m"] for r in depth if r["depth_m"] >= 0.9e-3]
+    assert max(deep) == pytest.approx(min(deep), rel=1e-12)
+    table = {(r["bearing"], r["rpm"]): r for r in result["fault_frequencies"]}
+    # CWRU's published multipliers for the 6205 drive-end bearing: BPFO 3.5848, BPFI 5.4152.
+    assert table[("cwru-6205-de", 1797)]["BPFO_order"] == pytest.approx(3.5848, rel=2e-4)
+    assert table[("cwru-6205-de", 1797)]["BPFI_order"] == pytest.approx(5.4152, rel=2e-4)
+    assert (tmp_path / "results.md").stat().st_size > 0
+    assert (tmp_path / "spall_size.png").stat().st_size > 0
 
 
 @pytest.mark.slow

@@ -111,6 +111,9 @@ def run(args) -> int:
             out |= {"rpm_source": rpm_source,
                     "rpm_estimate": estimate.shaft_hz * 60 if estimate is not None
                     and estimate.reliable else None}
+        else:  # the mean speed of the order tracking
+            out |= {"rpm_source": "profile" if args.speed_profile else "encoder",
+                    "rpm_estimate": None}
         print(json.dumps(out, default=lambda v: None if v is None else float(v)))
     else:
         ff = result.fault_frequency_hz
@@ -150,7 +153,11 @@ def _shaft_rpm(args, rec, fs):
         if nominal is None:
             raise ValueError(f"{name}: shaft speed unknown (the file has none): pass --rpm, "
                              "or --speed-profile for variable speed")
-        est = jb.estimate_shaft_speed(rec.signal, fs, nominal / 60.0)
+        try:
+            est = jb.estimate_shaft_speed(rec.signal, fs, nominal / 60.0)
+        except ValueError as err:
+            raise ValueError(f"{name}: the file states no shaft speed, and it cannot be "
+                             f"estimated ({err}): pass --rpm") from None
         if not est.reliable:
             raise ValueError(f"{name}: the file states no shaft speed, and its spectrum "
                              f"shows no clear shaft harmonics within 10 % of the nominal "
@@ -163,7 +170,10 @@ def _shaft_rpm(args, rec, fs):
         est = jb.estimate_shaft_speed(rec.signal, fs, rpm / 60.0)
     except ValueError:  # too short, or harmonics above fs/2: no check, the speed stands
         return rpm, source, None
-    if est.reliable and abs(est.shaft_hz * 60.0 / rpm - 1) > 0.01:
+    # 1 %, or one bin of the fundamental where the record is short (2 s CWRU records:
+    # estimates up to 1.02 % low, a bin is 1.7 %).
+    allowed = max(0.01, fs / rec.signal.shape[0] / (rpm / 60.0))
+    if est.reliable and abs(est.shaft_hz * 60.0 / rpm - 1) > allowed:
         print(f"jaxbearing diagnose: warning: the shaft harmonics put the speed at "
               f"{est.shaft_hz * 60:.1f} rpm, {100 * (est.shaft_hz * 60 / rpm - 1):+.2f} % "
               f"from the {source}'s {rpm:g} rpm", file=sys.stderr)

@@ -10,6 +10,8 @@ others), so it refines a guess within `+-search` (default 10 %) instead: the fil
 a nominal speed, or the user's.
 """
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -22,29 +24,36 @@ class ShaftSpeedEstimate(eqx.Module):
     - `shaft_hz`: the estimate (Hz).
     - `guess_hz`, `search`: it was searched within `guess_hz (1 +- search)`.
     - `harmonic_power`: the normalised power `u` of harmonics 1..K at the estimate
-      (Exp(1)-like where there is no line).
-    - `harmonics_found`: how many of them exceed 10 (the probability of that without a
-      line is about 4.5e-5 per bin); below 2 the estimate is a guess, not a measurement.
+      (Exp(1) in a bin without a line; at the chosen speed, the best of many candidates,
+      it is biased upwards).
+    - `harmonics_found`: the harmonic numbers (1-based) whose `u` exceeds 10 (about
+      4.5e-5 per bin without a line).
     - `at_search_edge`: the estimate lies within a bin of the search's edge (the speed may
       lie outside).
+
+    `reliable`: at least 2 harmonics found, their numbers with no common divisor (even
+    harmonics alone are as well those of twice the speed, mains harmonics at 2 and 4 fr
+    those of 60 Hz, harmonics 5 and 10 those of 5 times the speed), and not at the edge.
     """
 
     shaft_hz: float
     guess_hz: float
     search: float
     harmonic_power: jax.Array
-    harmonics_found: int
+    harmonics_found: tuple
     at_search_edge: bool
 
     @property
     def reliable(self) -> bool:
-        return self.harmonics_found >= 2 and not self.at_search_edge
+        found = self.harmonics_found
+        return len(found) >= 2 and math.gcd(*found) == 1 and not self.at_search_edge
 
 
 def _harmonic_sum(power, df, candidates, harmonics, floor_bins):
     """Scores of `candidates` (Hz) and the normalised power of each harmonic's nearest
-    bin: `(S,)`, `(S, K)`. (A max over neighbouring bins would flatten the score over
-    +-1 bin of the fundamental, and its argmax would sit at the plateau's low end.)"""
+    bin of the (zero-padded) spectrum `power`, bins `df` apart: `(S,)`, `(S, K)`. (A max
+    over neighbouring bins would flatten the score over +-1 bin of the fundamental, and its
+    argmax would sit at the plateau's low end.)"""
     n = power.shape[-1]
     k = jnp.arange(1, harmonics + 1, dtype=float)
     centre = jnp.round(k * jnp.mean(candidates) / df).astype(int)  # (K,)
@@ -73,7 +82,10 @@ def estimate_shaft_speed(x, fs: float, guess_hz: float, search: float = 0.10,
     On the 41 CWRU records in `../shared/data`, guessed at the nominal speed of their load,
     it falls within 0.11 % (10 s) and 0.15 % (5 s) of the file's rpm on 40, and 1.35 %
     above it on OR007@12_1, whose BPFO comb also puts the speed 1.25-1.56 % above the
-    file's. Shorter records resolve less: at 2 s, 37 of 41 within 1 %.
+    file's. Shorter records are biased: at 2 s, 31 of 41 within 0.2 % and 38 within
+    1.02 % (strong lines that are not shaft harmonics, and the wide main lobes of strong
+    harmonics, pull the sum; the 1 % check of the command line therefore allows at least
+    one bin of the fundamental, `fs / n`).
     """
     x = jnp.asarray(x, dtype=float)
     if x.ndim != 1:
@@ -93,25 +105,29 @@ def estimate_shaft_speed(x, fs: float, guess_hz: float, search: float = 0.10,
         raise ValueError(f"the {harmonics} shaft harmonics of {guess_hz * 60:g} rpm reach "
                          f"{top:.4g} Hz, above fs/2 = {fs / 2:g} Hz")
     if n / fs * guess_hz * (1 - search) < 20:
-        raise ValueError(f"the record holds {n / fs * guess_hz:.3g} revolutions at "
-                         f"{guess_hz * 60:g} rpm; at least 20 are needed")
+        raise ValueError(f"the record holds {n / fs * guess_hz * (1 - search):.3g} "
+                         f"revolutions at {guess_hz * (1 - search) * 60:g} rpm (the search's "
+                         "low end); at least 20 are needed")
     if not bool(jnp.all(jnp.isfinite(x))):
         raise ValueError("x holds NaN or inf")
-    # Candidates a tenth of the top harmonic's bin apart; each harmonic's floor window
-    # spans the search at that harmonic and 2 Hz either side.
-    # (At least 2048 of them, a multiple of 1024: one compiled program per record length.)
-    step = df / (2 * harmonics)
+    # Candidates half a bin of the top harmonic apart; each harmonic's floor window
+    # spans the search at that harmonic and 2 Hz either side. Both sizes are rounded up
+    # (candidates: at least 2048, a multiple of 1024; floor window: a multiple of 64 bins)
+    # so that nearby guesses share one compiled program.
+    pad = 1  # (zero-padding 4x was tried: it does not remove the short-record bias)
+    dfp = df / pad
+    step = dfp / (2 * harmonics)
     count = 1024 * max(2, int(np.ceil((2 * search * guess_hz / step + 1) / 1024)))
     candidates = jnp.linspace(guess_hz * (1 - search), guess_hz * (1 + search), count)
-    floor_bins = int(np.ceil((harmonics * guess_hz * search + 2.0) / df))
-    floor_bins = min(floor_bins, (n // 2 - 1) // 2)
-    return _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search)
+    floor_bins = 64 * int(np.ceil((harmonics * guess_hz * search + 2.0) / dfp / 64))
+    floor_bins = min(floor_bins, (pad * n // 2 - 1) // 2)
+    return _estimate(x, dfp, pad, candidates, harmonics, floor_bins, guess_hz, search)
 
 
 @eqx.filter_jit
-def _estimate_core(x, df, candidates, harmonics, floor_bins):
+def _estimate_core(x, df, pad, candidates, harmonics, floor_bins):
     xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
-    power = jnp.abs(jnp.fft.rfft(xw)) ** 2
+    power = jnp.abs(jnp.fft.rfft(xw, pad * x.shape[0])) ** 2
     score, u = _harmonic_sum(power, df, candidates, harmonics, floor_bins)
     # The score is piecewise constant: the centre of the best plateau around the argmax.
     first = jnp.argmax(score)
@@ -123,11 +139,12 @@ def _estimate_core(x, df, candidates, harmonics, floor_bins):
     return candidates[best], u[best], best
 
 
-def _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search):
-    shaft, u, best = _estimate_core(x, df, candidates, harmonics, floor_bins)
+def _estimate(x, dfp, pad, candidates, harmonics, floor_bins, guess_hz, search):
+    shaft, u, best = _estimate_core(x, dfp, pad, candidates, harmonics, floor_bins)
     best = int(best)
-    edge = max(1, int(np.ceil(df / (candidates[1] - candidates[0]))))
+    edge = max(1, int(np.ceil(pad * dfp / float(candidates[1] - candidates[0]))))
+    found = tuple(int(k) + 1 for k in np.flatnonzero(np.asarray(u) > 10.0))
     return ShaftSpeedEstimate(
         shaft_hz=float(shaft), guess_hz=float(guess_hz), search=float(search),
-        harmonic_power=u, harmonics_found=int(jnp.sum(u > 10.0)),
+        harmonic_power=u, harmonics_found=found,
         at_search_edge=bool(best < edge or best >= candidates.shape[0] - edge))

@@ -39,18 +39,22 @@ def test_off_load_zone_outer_race_records_are_named_right(data_dir):
 def test_verdicts_survive_a_two_percent_rpm_error(data_dir, records):
     # The records (their first 5 s), the speed scaled by 0.98 and 1.02: the verdict stays (the
     # comb's speed search spans +-3 %), and the named line stays where it was found.
-    # The 2 % are on top of the true speed. Where the file's rpm is itself off by more than
-    # the 1 % that slip explains (OR007@12_1: its lines sit 1.7 % above theory at the file's
-    # rpm, MANIFEST), the true speed is the one the signal shows, file rpm x fitted factor;
-    # otherwise it is the file's rpm, with the lines' own -0.3..+0.5 % offsets left in.
+    # The 2 % are on top of the true speed. Where the shaft's own harmonics put the speed
+    # more than 1 % from the file's (jb.estimate_shaft_speed, independent of the fault
+    # combs; OR007@12_1 only: its lines sit 1.7 % above theory at the file's rpm,
+    # MANIFEST), the true speed is the estimate; otherwise it is the file's rpm, with the
+    # lines' own -0.3..+0.5 % offsets left in.
     # experiments/cwru_diagnosis.py does the same on 10 s with 0.99 and 1.01 too.
+    anchored = []
     for name, rec, x in _cwru_12k(data_dir, 60_000):
         if records == "1 hp" and rec.extra["load_hp"] != 1 and rec.label != "normal":
             continue
         base = jb.diagnose(x, 12_000.0, rec.shaft_hz, CWRU)
+        est = jb.estimate_shaft_speed(x, 12_000.0, rec.shaft_hz)
         true_hz = rec.shaft_hz
-        if abs(base.speed_scale - 1.0) > 0.01:
-            true_hz = rec.shaft_hz * base.speed_scale
+        if est.reliable and abs(est.shaft_hz / rec.shaft_hz - 1) > 0.01:
+            true_hz = est.shaft_hz
+            anchored.append(name)
         for factor in (0.98, 1.02):
             given_hz = true_hz * factor
             res = jb.diagnose(x, 12_000.0, given_hz, CWRU)
@@ -64,3 +68,4 @@ def test_verdicts_survive_a_two_percent_rpm_error(data_dir, records):
                 # The same speed found from either start: given x factor, to 0.2 %.
                 assert res.speed_scale * given_hz == pytest.approx(
                     base.speed_scale * rec.shaft_hz, rel=2e-3), (name, factor)
+    assert anchored == ["12k_Drive_End_OR007@12_1_158.mat"]

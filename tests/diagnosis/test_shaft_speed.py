@@ -30,7 +30,7 @@ def test_exact_harmonics_in_noise_are_found_to_the_resolution():
     f0 = 29.37
     est = jb.estimate_shaft_speed(_harmonics(f0), FS, f0 * 0.94)
     assert est.shaft_hz == pytest.approx(f0, rel=7e-4)
-    assert est.harmonics_found == 10 and est.reliable
+    assert est.harmonics_found == tuple(range(1, 11)) and est.reliable
 
 
 def test_noise_alone_finds_no_harmonics():
@@ -38,9 +38,24 @@ def test_noise_alone_finds_no_harmonics():
     # its ten values are the largest of many, yet rarely above 10 (p ~ 4.5e-5 each).
     found = [jb.estimate_shaft_speed(np.random.default_rng(s).normal(size=60_000), FS,
                                      29.95).harmonics_found for s in range(10)]
-    assert max(found) <= 1, found
+    assert max(len(f) for f in found) <= 1, found
     assert not any(jb.estimate_shaft_speed(np.random.default_rng(s).normal(size=60_000),
                                            FS, 29.95).reliable for s in range(3))
+
+
+def test_lines_that_are_not_the_shaft_are_not_reliable():
+    # Even harmonics only (mains harmonics at 60, 120, 180 Hz near a 29.5 Hz shaft guess,
+    # and nothing at the shaft itself): the best speed is 30 Hz, whose harmonics 2, 4, 6
+    # carry the lines; "found" but not reliable, since every found number is even.
+    t = np.arange(60_000) / FS
+    x = sum(0.1 * np.cos(2 * np.pi * 60.0 * m * t) for m in range(1, 6))
+    x = x + np.random.default_rng(0).normal(size=t.size)
+    est = jb.estimate_shaft_speed(x, FS, 29.5)
+    assert est.shaft_hz == pytest.approx(30.0, rel=1e-3)
+    assert est.harmonics_found == (2, 4, 6, 8, 10) and not est.reliable
+    # With the shaft's own odd harmonics present it is reliable again.
+    x = x + sum(0.1 * np.cos(2 * np.pi * 30.0 * k * t) for k in (1, 3, 5))
+    assert jb.estimate_shaft_speed(x, FS, 29.5).reliable
 
 
 def test_a_speed_outside_the_search_is_flagged_at_its_edge():
@@ -53,10 +68,10 @@ def test_a_speed_outside_the_search_is_flagged_at_its_edge():
 
 def test_cwru_records_speed_from_their_nominal_load_speed(data_dir):
     # 5 s of every CWRU record, guessed at the nominal speed of its load (CWRU's table):
-    # the estimate lies within 0.2 % of the file's rpm (measured: at most 0.15 %), except OR007@12_1, whose BPFO comb
-    # sits 1.72 % above theory at the file's rpm where the other records' sit 0.16-0.47 %
-    # above (slip): its shaft is therefore 1.25-1.56 % faster than the file says, and the
-    # estimate must say so (1.0-2.0 %).
+    # the estimate lies within 0.2 % of the file's rpm (measured: at most 0.15 %), except
+    # OR007@12_1, whose BPFO comb sits 1.72 % above theory at the file's rpm where the
+    # other records' sit 0.16-0.47 % above (slip): its shaft is therefore 1.25-1.56 %
+    # faster than the file says, and the estimate must say so (1.0-2.0 %).
     off = {}
     for path in sorted((data_dir / "cwru").glob("*/*.mat")):
         rec = jb.load_cwru(path)
@@ -95,6 +110,11 @@ def test_cli_estimates_the_speed_of_a_file_that_states_none(data_dir, tmp_path, 
     assert out["rpm_source"] == "signal" and out["fault"] == "inner_race"
     assert out["rpm"] == pytest.approx(rec.rpm, rel=1e-3)
     assert "states no shaft speed" in captured.err and "nominal 1772 rpm" in captured.err
+    # Noise under the same name: no shaft harmonics, so the speed must be given.
+    scipy.io.savemat(path, {"X106_DE_time": np.random.default_rng(0).normal(size=(60_000, 1))})
+    assert main(["diagnose", str(path), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "no clear shaft harmonics" in err and "pass --rpm" in err
 
 
 def test_cli_warns_when_the_stated_speed_contradicts_the_harmonics(data_dir, capsys):
