@@ -68,15 +68,14 @@ def _race_radius(kind, geometry):
 
 
 def line_amplitude(acc, fs, f0):
-    """The SES line at `f0` (largest bin within max(1 %, 2 bins), in g^2) and its level
-    over the median SES between 0.5 f0 and 3.5 f0 (dB)."""
+    """The SES line at `f0`: the largest bin within max(1 %, 2 bins), in g^2. (Not over
+    a floor: without slip or noise the simulated SES is all lines, and every bin scales
+    with the spall alike.)"""
     f, a = jb.squared_envelope_spectrum(acc / jb.G, fs, BAND)
     f, a = np.asarray(f), np.asarray(a)
     half = max(0.01 * f0, 2 * fs / acc.shape[-1])
     near = np.abs(f - f0) <= half
-    floor = np.median(a[(f > 0.5 * f0) & (f < 3.5 * f0)])
-    peak = float(a[near].max()) if near.any() else float("nan")
-    return peak, 10 * np.log10(peak / floor)
+    return float(a[near].max()) if near.any() else float("nan")
 
 
 def sweep(kind, widths, depths, duration, key):
@@ -93,10 +92,10 @@ def sweep(kind, widths, depths, duration, key):
     f0 = float(geometry.bpfo(fr) if kind == "outer" else geometry.bpfi(fr))
     rows = []
     for i, (w, d) in enumerate(zip(widths, depths)):
-        peak, over = line_amplitude(res.acceleration[i], FS, f0)
+        peak = line_amplitude(res.acceleration[i], FS, f0)
         rows.append({"kind": kind, "width_rad": float(w), "depth_m": float(d),
                      "effective_depth_m": float(res.effective_depth[i]),
-                     "line_g2": peak, "line_over_floor_db": float(over),
+                     "line_g2": peak, "line_db": float(10 * np.log10(peak)),
                      "rms_g": float(res.features["rms"][i]),
                      "kurtosis": float(res.features["kurtosis"][i]),
                      "ok": bool(res.ok[i]), "fault_hz": f0})
@@ -140,11 +139,11 @@ def main(*, out=pathlib.Path("out/spall_size_study"), seed=0, quick=None, plot=T
                "Effective depth: the drop of a ball into the spall, the smaller of the "
                "nominal depth and the chord depth under the ball's curvature.", "",
                "| width (rad) | nominal depth | effective depth | line (g^2) | "
-               "line over floor (dB) | RMS (g) | kurtosis | ok |",
+               "line (dB re 1 g^2) | RMS (g) | kurtosis | ok |",
                "|---|---|---|---|---|---|---|---|"]
         md += [f"| {r['width_rad']:g} | {r['depth_m'] * 1e3:g} mm | "
                f"{r['effective_depth_m'] * 1e6:.4g} um | {r['line_g2']:.3g} | "
-               f"{r['line_over_floor_db']:.1f} | {r['rms_g']:.4f} | {r['kurtosis']:.2f} | "
+               f"{r['line_db']:.1f} | {r['rms_g']:.4f} | {r['kurtosis']:.2f} | "
                f"{r['ok']} |" for r in rows]
         md.append("")
     md += ["## Theoretical fault frequencies", "",
@@ -166,11 +165,11 @@ def main(*, out=pathlib.Path("out/spall_size_study"), seed=0, quick=None, plot=T
         for kind, color in (("outer", "tab:blue"), ("inner", "tab:red")):
             d = studies[f"{kind}_depth"]
             axes[0].semilogx([r["depth_m"] * 1e3 for r in d],
-                             [r["line_over_floor_db"] for r in d], "o-", color=color,
+                             [r["line_db"] for r in d], "o-", color=color,
                              label=f"{kind} race, {WIDTH_FOR_DEPTHS:g} rad")
             w = studies[f"{kind}_width"]
             axes[1].semilogx([r["width_rad"] for r in w],
-                             [r["line_over_floor_db"] for r in w], "o-", color=color,
+                             [r["line_db"] for r in w], "o-", color=color,
                              label=f"{kind} race, {DEPTH_FOR_WIDTHS * 1e3:g} mm nominal")
         for x in (0.9, 1.0, 3.0):
             axes[0].axvline(x, color="0.6", lw=0.7, ls=":")
@@ -178,7 +177,7 @@ def main(*, out=pathlib.Path("out/spall_size_study"), seed=0, quick=None, plot=T
         axes[0].set_xlabel("nominal spall depth (mm); dotted: the thesis's 0.9, 1, 3 mm")
         axes[1].set_xlabel("spall width (rad)")
         for ax in axes:
-            ax.set_ylabel("fault line over the SES floor (dB)")
+            ax.set_ylabel("SES line at the fault frequency (dB re 1 g$^2$)")
             ax.legend(fontsize=8)
         fig.suptitle(f"fault-line amplitude, CWRU 6205 at {RPM:g} rpm ({duration:g} s)")
         save_figure(fig, out / "spall_size.png", dpi=100)

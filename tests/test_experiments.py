@@ -55,8 +55,7 @@ def test_spall_size_study_smoke(tmp_path, monkeypatch):
     rb = geometry.ball_diameter / 2
     for name, rows in result["studies"].items():
         assert all(r["ok"] for r in rows)
-        assert all(np.isfinite(r["line_g2"]) and np.isfinite(r["line_over_floor_db"])
-                   for r in rows), name
+        assert all(np.isfinite(r["line_g2"]) and r["line_g2"] > 0 for r in rows), name
         # The curvature cap against its small-angle closed form, the sagitta difference
         # s^2 / 2 (1/rb -+ 1/R) of a chord 2 s = 2 R h (outer: concave, inner: convex).
         kind = name.split("_")[0]
@@ -65,12 +64,18 @@ def test_spall_size_study_smoke(tmp_path, monkeypatch):
         for r in rows:
             s = radius * r["width_rad"] / 2
             cap = s**2 / 2 * (1 / rb + sign / radius)
-            assert r["effective_depth_m"] == pytest.approx(min(r["depth_m"], cap), rel=2e-3)
+            # (next order: about (s / rb)^2 / 4 relative, 0.2 % at 0.03 rad)
+            assert r["effective_depth_m"] == pytest.approx(min(r["depth_m"], cap), rel=5e-3)
     depth = result["studies"]["outer_depth"]
     assert any(r["depth_m"] < r["effective_depth_m"] * 1.0001 for r in depth)  # below cap
     # Above the cap (0.002 rad: 0.058 um) 0.9, 1 and 3 mm give one effective depth.
     deep = [r["effective_depth_m"] for r in depth if r["depth_m"] >= 0.9e-3]
     assert max(deep) == pytest.approx(min(deep), rel=1e-12)
+    # Below the cap the line grows with the depth; at and above it, it stays.
+    lines = [r["line_g2"] for r in depth]
+    shallow = [r["line_g2"] for r in depth if r["depth_m"] < r["effective_depth_m"] * 1.0001]
+    assert all(a < b for a, b in zip(shallow, shallow[1:])), shallow
+    assert max(lines) == pytest.approx(lines[-1], rel=1e-6)
     table = {(r["bearing"], r["rpm"]): r for r in result["fault_frequencies"]}
     # CWRU's published multipliers for the 6205 drive-end bearing: BPFO 3.5848, BPFI 5.4152.
     assert table[("cwru-6205-de", 1797)]["BPFO_order"] == pytest.approx(3.5848, rel=2e-4)
