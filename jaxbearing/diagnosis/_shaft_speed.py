@@ -51,7 +51,7 @@ class ShaftSpeedEstimate(eqx.Module):
 
 def _harmonic_sum(power, df, candidates, harmonics, floor_bins):
     """Scores of `candidates` (Hz) and the normalised power of each harmonic's nearest
-    bin of the (zero-padded) spectrum `power`, bins `df` apart: `(S,)`, `(S, K)`. (A max
+    bin of the spectrum `power`, bins `df` apart: `(S,)`, `(S, K)`. (A max
     over neighbouring bins would flatten the score over +-1 bin of the fundamental, and its
     argmax would sit at the plateau's low end.)"""
     n = power.shape[-1]
@@ -114,20 +114,19 @@ def estimate_shaft_speed(x, fs: float, guess_hz: float, search: float = 0.10,
     # spans the search at that harmonic and 2 Hz either side. Both sizes are rounded up
     # (candidates: at least 2048, a multiple of 1024; floor window: a multiple of 64 bins)
     # so that nearby guesses share one compiled program.
-    pad = 1  # (zero-padding 4x was tried: it does not remove the short-record bias)
-    dfp = df / pad
-    step = dfp / (2 * harmonics)
+    # (Zero-padding the spectrum 4x was tried: it does not remove the short-record bias.)
+    step = df / (2 * harmonics)
     count = 1024 * max(2, int(np.ceil((2 * search * guess_hz / step + 1) / 1024)))
     candidates = jnp.linspace(guess_hz * (1 - search), guess_hz * (1 + search), count)
-    floor_bins = 64 * int(np.ceil((harmonics * guess_hz * search + 2.0) / dfp / 64))
-    floor_bins = min(floor_bins, (pad * n // 2 - 1) // 2)
-    return _estimate(x, dfp, pad, candidates, harmonics, floor_bins, guess_hz, search)
+    floor_bins = 64 * int(np.ceil((harmonics * guess_hz * search + 2.0) / df / 64))
+    floor_bins = min(floor_bins, (n // 2 - 1) // 2)
+    return _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search)
 
 
 @eqx.filter_jit
-def _estimate_core(x, df, pad, candidates, harmonics, floor_bins):
+def _estimate_core(x, df, candidates, harmonics, floor_bins):
     xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
-    power = jnp.abs(jnp.fft.rfft(xw, pad * x.shape[0])) ** 2
+    power = jnp.abs(jnp.fft.rfft(xw)) ** 2
     score, u = _harmonic_sum(power, df, candidates, harmonics, floor_bins)
     # The score is piecewise constant: the centre of the best plateau around the argmax.
     first = jnp.argmax(score)
@@ -139,10 +138,10 @@ def _estimate_core(x, df, pad, candidates, harmonics, floor_bins):
     return candidates[best], u[best], best
 
 
-def _estimate(x, dfp, pad, candidates, harmonics, floor_bins, guess_hz, search):
-    shaft, u, best = _estimate_core(x, dfp, pad, candidates, harmonics, floor_bins)
+def _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search):
+    shaft, u, best = _estimate_core(x, df, candidates, harmonics, floor_bins)
     best = int(best)
-    edge = max(1, int(np.ceil(pad * dfp / float(candidates[1] - candidates[0]))))
+    edge = max(1, int(np.ceil(df / float(candidates[1] - candidates[0]))))  # one bin
     found = tuple(int(k) + 1 for k in np.flatnonzero(np.asarray(u) > 10.0))
     return ShaftSpeedEstimate(
         shaft_hz=float(shaft), guess_hz=float(guess_hz), search=float(search),
