@@ -41,7 +41,9 @@ def add_arguments(p):
                    help="channel: DE, FE or BA for CWRU (default DE); horizontal or "
                         "vertical for FEMTO; a channel name for Paderborn")
     p.add_argument("--rpm", type=positive, default=None,
-                   help="shaft speed in rpm (overrides the file's; required if it has none)")
+                   help="shaft speed in rpm (default: the file's; a CWRU-named file with "
+                        "none is diagnosed at the speed its shaft harmonics show near the "
+                        "nominal speed of its load; any other file without one needs it)")
     p.add_argument("--fs", type=positive, default=None,
                    help="sampling rate in Hz (required when the file does not say; an "
                         "error when it contradicts the file)")
@@ -88,6 +90,8 @@ def run(args) -> int:
     else:
         rpm, rpm_source, estimate = _shaft_rpm(args, rec, fs)
         result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
+        if estimate is None:  # a stated speed, checked once it diagnosed (not refused)
+            estimate = _check_stated_speed(args, rec, fs, rpm, rpm_source)
     if args.plot is not None:
         from ..plot._figures import plot_diagnosis, plot_order_diagnosis
 
@@ -141,9 +145,9 @@ def run(args) -> int:
 
 
 def _shaft_rpm(args, rec, fs):
-    """`(rpm, source, estimate)`: the speed diagnosed at, where it came from ("option",
-    "file" or "signal"), and the shaft-harmonic estimate near it (None where the record is
-    too short for one). A file with no speed gets the estimate near its nominal speed."""
+    """`(rpm, source, estimate)`: the speed to diagnose at, where it came from ("option",
+    "file" or "signal"), and, for "signal", the shaft-harmonic estimate near the file's
+    nominal speed (a file with no speed, CWRU-named; None otherwise)."""
     import jaxbearing as jb
 
     name = args.file.name
@@ -166,10 +170,22 @@ def _shaft_rpm(args, rec, fs):
               f"{est.shaft_hz * 60:.1f} rpm from its shaft harmonics (near the nominal "
               f"{nominal:g} rpm of its load)", file=sys.stderr)
         return est.shaft_hz * 60.0, "signal", est
+    return rpm, source, None
+
+
+def _check_stated_speed(args, rec, fs, rpm, source):
+    """Warn where a stated speed contradicts the file's or the record's shaft harmonics;
+    the estimate near it (None where the record is too short for one)."""
+    import jaxbearing as jb
+
+    if source == "option" and rec.rpm and abs(rpm / rec.rpm - 1) > 0.01:
+        print(f"jaxbearing diagnose: warning: --rpm {rpm:g} differs from the "
+              f"{rec.rpm:g} rpm the file states, by {100 * (rpm / rec.rpm - 1):+.1f} %",
+              file=sys.stderr)
     try:
         est = jb.estimate_shaft_speed(rec.signal, fs, rpm / 60.0)
     except ValueError:  # too short, or harmonics above fs/2: no check, the speed stands
-        return rpm, source, None
+        return None
     # 1 %, or one bin of the fundamental where the record is short (2 s CWRU records:
     # estimates up to 1.02 % low, a bin is 1.7 %).
     allowed = max(0.01, fs / rec.signal.shape[0] / (rpm / 60.0))
@@ -177,7 +193,7 @@ def _shaft_rpm(args, rec, fs):
         print(f"jaxbearing diagnose: warning: the shaft harmonics put the speed at "
               f"{est.shaft_hz * 60:.1f} rpm, {100 * (est.shaft_hz * 60 / rpm - 1):+.2f} % "
               f"from the {source}'s {rpm:g} rpm", file=sys.stderr)
-    return rpm, source, est
+    return est
 
 
 def _p(v):

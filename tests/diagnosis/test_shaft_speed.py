@@ -123,6 +123,7 @@ def test_cli_warns_when_the_stated_speed_contradicts_the_harmonics(data_dir, cap
     assert main(["diagnose", str(path), "--json", "--rpm", f"{rpm * 1.015:.1f}"]) == 0
     captured = capsys.readouterr()
     assert "shaft harmonics put the speed at" in captured.err and "-1.4" in captured.err
+    assert f"differs from the {rpm:g} rpm the file states, by +1.5 %" in captured.err
     out = json.loads(captured.out)
     assert out["rpm_source"] == "option"
     assert out["rpm_estimate"] == pytest.approx(rpm, rel=1e-3)
@@ -130,3 +131,7 @@ def test_cli_warns_when_the_stated_speed_contradicts_the_harmonics(data_dir, cap
     captured = capsys.readouterr()
     assert "shaft harmonics" not in captured.err
     assert json.loads(captured.out)["rpm_source"] == "file"
+    # Twice the speed: every harmonic of 2 fr is a shaft harmonic too, so only the file's
+    # own rpm can object.
+    assert main(["diagnose", str(path), "--json", "--rpm", f"{2 * rpm:g}"]) == 0
+    assert "differs from the" in capsys.readouterr().err
