@@ -48,15 +48,15 @@ def static_state(k: np.ndarray) -> np.ndarray:
 
 
 def _softplus(x):
-    return max(x, 0.0) + math.log1p(math.exp(-abs(x)))
+    """Smoothed max(x, 0) in units of the contact length (jaxbearing's C2 polynomial)."""
+    if x > 1.0:
+        return x
+    xc = max(x, -1.0)
+    return (xc + 1.0) ** 3 * (3.0 - xc) / 16.0
 
 
 def _sigmoid(x):
-    if x >= 0:
-        return 1.0 / (1.0 + math.exp(-x))
-    e = math.exp(x)
-    return e / (1.0 + e)
-
+    return 0.5 * (1.0 + math.tanh(0.5 * x))
 
 def rhs(t, y, k, out):
     """Write dy/dt into `out` (10,) for state `y` (10,) and constants `k` from `pack`."""
@@ -79,7 +79,8 @@ def rhs(t, y, k, out):
     for j in range(n):
         xi = k[25 + j * knots + k0] * (1.0 - frac) + k[25 + j * knots + k1] * frac
         phi = 2.0 * math.pi * j / n + cage + phase + slip * (2.0 * math.pi / n) * xi
-        rel = (phi - position + math.pi) % (2.0 * math.pi) - math.pi
+        rel = phi - position
+        rel = rel - 2.0 * math.pi * round(rel / (2.0 * math.pi))
         over = _sigmoid((rel + width / 2) / edge) * _sigmoid((width / 2 - rel) / edge)
         cphi = math.cos(phi)
         sphi = math.sin(phi)

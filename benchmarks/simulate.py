@@ -1,7 +1,10 @@
 """Benchmark: simulated particle-steps per second of the 5-DOF model.
 
 jaxbearing (`simulate` under `jax.vmap`, Tsit5 on a fixed grid) against peers measured in
-the same run on the same model, step and tableau:
+the same run on the same model, step and tableau. Two jax rows: `jax` batches only `kr`
+(the ball angles, spall windows and slip are then the same for every particle and are
+computed once for the batch), `jax-all` batches every parameter (speed, load, kr, kb,
+clearance, slip, spall width and depth, PRNG key), as a swarm or a sweep does:
 
 - `scipy`: `scipy.integrate.solve_ivp(method="RK45", max_step=dt)` on a NumPy vector field
   (`reference_model.rhs_numpy`), one particle after another: what a Python user writes.
@@ -76,7 +79,20 @@ def main(argv=None):
               f"  compile {compile_s:.2f} s", flush=True)
 
     # --- jax
+    def timed(run, *inputs):
+        t0 = time.perf_counter()
+        run(*inputs).block_until_ready()
+        first = time.perf_counter() - t0
+        times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            run(*inputs).block_until_ready()
+            times.append(time.perf_counter() - t0)
+        return min(times), first - min(times)
+
     for batch in args.batches:
+        # Only kr batched: the ball angles, spall windows and slip depend on time alone and
+        # are computed once for the whole batch (the flattering case, kept for comparison).
         kr = jax.numpy.linspace(4.5e9, 5.5e9, batch)
 
         def one(kr_i):
@@ -84,17 +100,28 @@ def main(argv=None):
             return jb.simulate(m, operating, duration=args.duration, fs=fs, key=key,
                                config=config).acceleration
 
-        run = jax.jit(jax.vmap(one))
-        t0 = time.perf_counter()
-        run(kr).block_until_ready()
-        first = time.perf_counter() - t0
-        times = []
-        for _ in range(args.repeats):
-            t0 = time.perf_counter()
-            run(kr).block_until_ready()
-            times.append(time.perf_counter() - t0)
-        best = min(times)
-        record("jax", batch, n_steps, best, first - best)
+        best, compile_s = timed(jax.jit(jax.vmap(one)), kr)
+        record("jax", batch, n_steps, best, compile_s)
+
+        # Every parameter batched, as in a swarm or a sweep: each particle its own speed,
+        # load, stiffnesses, clearance, slip, spall size and PRNG key.
+        u = np.linspace(0.0, 1.0, batch)
+        sweep = {k: jax.numpy.asarray(v) for k, v in dict(
+            fr=fr * (0.95 + 0.1 * u), load=800.0 + 400.0 * u, kr=4.5e9 + 1e9 * u,
+            kb=9e9 + 1e9 * u, c=(0.7 + 0.3 * u) * 1e-6, slip=0.01 + 0.01 * u,
+            width=0.04 + 0.02 * u, depth=(4.0 + 2.0 * u) * 1e-6).items()}
+        keys = jax.random.split(key, batch)
+
+        def each(p, k):
+            params = dataclasses.replace(model.params, kr=p["kr"], kb=p["kb"], c=p["c"],
+                                         slip=p["slip"])
+            m = jb.BearingModel(geometry, params, (jb.OuterRaceFault(p["width"], p["depth"]),))
+            op = jb.OperatingConditions.constant(p["fr"], p["load"])
+            return jb.simulate(m, op, duration=args.duration, fs=fs, key=k,
+                               config=config).acceleration
+
+        best, compile_s = timed(jax.jit(jax.vmap(each)), sweep, keys)
+        record("jax-all", batch, n_steps, best, compile_s)
 
     slip = jb.SlipTable.draw(geometry.n_balls, key=jax.random.split(key)[0])
     k = ref.pack(model, fr, 1000.0, np.asarray(slip.xi))
@@ -154,9 +181,9 @@ def main(argv=None):
     }
     by = {(r["impl"], r["batch"]): r["particle_steps_per_s"] for r in results}
     summary["ratios"] = {
-        f"jax/{peer} at batch {bb}": by[("jax", bb)] / by[(peer, bb)]
-        for peer in ("scipy", "numba") for bb in args.batches if (peer, bb) in by
-        and ("jax", bb) in by
+        f"{impl}/{peer} at batch {bb}": by[(impl, bb)] / by[(peer, bb)]
+        for impl in ("jax", "jax-all") for peer in ("scipy", "numba") for bb in args.batches
+        if (peer, bb) in by and (impl, bb) in by
     }
     for name, ratio in summary["ratios"].items():
         print(f"{name}: {ratio:.2f}x")

@@ -39,7 +39,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .._checks import check_finite, check_nonnegative, is_concrete, show
 from ._geometry import BearingGeometry
-from ._switches import Smoothing
+from ._switches import Smoothing, smooth_window
 
 
 def _check_spall(width, depth):
@@ -93,6 +93,43 @@ def ball_spall_cap(race_radius, ball_radius, half_angle, *, convex: bool):
     return root - c - (race_radius - ball_radius)
 
 
+class SpallTrack(eqx.Module):
+    """A fault's time-independent constants, computed once per simulation (`AbstractFault.
+    track`): the reachable depths after the curvature cap and the edge scale. Its
+    `depth_reduction` is what the vector field evaluates at every stage of every step.
+
+    - `kind`: `"outer"` (the spall at `position`), `"inner"` (at the shaft angle +
+      `position`) or `"ball"` (ball `ball`, at spin angle `spin_order` x shaft angle +
+      `position`).
+    - `depth`: reachable depth (m); for a ball, against the outer race, and `depth_inner`
+      against the inner race.
+    """
+
+    kind: str = eqx.field(static=True)
+    position: Float[Array, ""]
+    half_width: Float[Array, ""]
+    scale: Float[Array, ""]
+    depth: Float[Array, ""]
+    depth_inner: Float[Array, ""]
+    spin_order: Float[Array, ""]
+    ball: int = eqx.field(static=True)
+    hard: bool = eqx.field(static=True)
+
+    def depth_reduction(self, ball_angles, shaft_angle) -> Float[Array, " n"]:
+        """Depth (m) removed from each ball's deflection at these angles (rad)."""
+        def window(angle):
+            return smooth_window(angle, self.half_width, self.scale, self.hard)
+
+        if self.kind == "outer":
+            return window(ball_angles - self.position) * self.depth
+        if self.kind == "inner":
+            return window(ball_angles - (shaft_angle + self.position)) * self.depth
+        spin = self.spin_order * shaft_angle + self.position
+        facing = window(spin) * self.depth + window(spin + jnp.pi) * self.depth_inner
+        one_hot = jnp.zeros(ball_angles.shape).at[self.ball].set(1.0)
+        return one_hot * facing
+
+
 class AbstractFault(eqx.Module):
     """A localized defect. Concrete faults: `OuterRaceFault`, `InnerRaceFault`, `BallFault`."""
 
@@ -100,6 +137,9 @@ class AbstractFault(eqx.Module):
     depth: eqx.AbstractVar[Float[ArrayLike, ""]]
 
     @abc.abstractmethod
+    def track(self, geometry: BearingGeometry, smoothing: Smoothing) -> SpallTrack:
+        """This fault's `SpallTrack` on `geometry` with `smoothing`."""
+
     def depth_reduction(
         self,
         ball_angles: Float[Array, " n"],
@@ -108,6 +148,7 @@ class AbstractFault(eqx.Module):
         smoothing: Smoothing,
     ) -> Float[Array, " n"]:
         """Depth (m) removed from each ball's deflection at these angles (rad)."""
+        return self.track(geometry, smoothing).depth_reduction(ball_angles, shaft_angle)
 
     @abc.abstractmethod
     def effective_depth(self, geometry: BearingGeometry) -> Float[Array, ""]:
@@ -140,10 +181,10 @@ class OuterRaceFault(AbstractFault):
         cap = race_spall_cap(ro, rb, self.width / 2, convex=False)
         return jnp.minimum(self.depth, cap)
 
-    def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
+    def track(self, geometry, smoothing):
         _, ro, _ = _radii(geometry)
-        over = smoothing.window(ball_angles - self.position, self.width, ro)
-        return over * self.effective_depth(geometry)
+        return _track("outer", self, smoothing.edge_scale(ro), self.effective_depth(geometry),
+                      smoothing=smoothing)
 
 
 class InnerRaceFault(AbstractFault):
@@ -168,10 +209,10 @@ class InnerRaceFault(AbstractFault):
         cap = race_spall_cap(ri, rb, self.width / 2, convex=True)
         return jnp.minimum(self.depth, cap)
 
-    def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
+    def track(self, geometry, smoothing):
         _, _, ri = _radii(geometry)
-        over = smoothing.window(ball_angles - shaft_angle - self.position, self.width, ri)
-        return over * self.effective_depth(geometry)
+        return _track("inner", self, smoothing.edge_scale(ri), self.effective_depth(geometry),
+                      smoothing=smoothing)
 
 
 class BallFault(AbstractFault):
@@ -211,13 +252,18 @@ class BallFault(AbstractFault):
         """The deeper of the two `effective_depths` (against the convex inner race)."""
         return jnp.maximum(*self.effective_depths(geometry))
 
-    def depth_reduction(self, ball_angles, shaft_angle, geometry, smoothing):
+    def track(self, geometry, smoothing):
         if self.ball >= geometry.n_balls:
             raise ValueError(f"ball index {self.ball} >= n_balls {geometry.n_balls}")
-        rb = geometry.ball_diameter / 2
-        spin = geometry.bsf_order * shaft_angle + self.position
         outer, inner = self.effective_depths(geometry)
-        facing = (smoothing.window(spin, self.width, rb) * outer
-                  + smoothing.window(spin + jnp.pi, self.width, rb) * inner)
-        one_hot = jnp.zeros(ball_angles.shape).at[self.ball].set(1.0)
-        return one_hot * facing
+        return _track("ball", self, smoothing.edge_scale(geometry.ball_diameter / 2), outer,
+                      inner, geometry.bsf_order, smoothing=smoothing)
+
+
+def _track(kind, fault, scale, depth, depth_inner=0.0, spin_order=0.0, *, smoothing):
+    def f(x):
+        return jnp.asarray(x, dtype=float)
+
+    return SpallTrack(kind, f(fault.position), f(fault.width) / 2, f(scale), f(depth),
+                      f(depth_inner), f(spin_order), getattr(fault, "ball", 0),
+                      smoothing.hard)

@@ -45,9 +45,7 @@ from ._operating import OperatingConditions
 from ._parameters import ModelParameters
 from ._slip import SlipTable
 from ._switches import Smoothing
-
-
-HERTZ_EXPONENT = 1.5  # ball bearings (10/9 for rollers)
+from ._vector_field import VectorField
 
 
 def _deeper_than(depth, diameter) -> bool:
@@ -103,52 +101,38 @@ class BearingModel(eqx.Module):
         """The project's default parameters for `geometry` with `faults`."""
         return cls(geometry, ModelParameters.for_bearing(geometry, **param_overrides), faults)
 
+    def vector_field(self, operating: OperatingConditions, slip: SlipTable | None,
+                     support=None) -> VectorField:
+        """The right-hand side at these operating conditions, `slip` (a `SlipTable`, or
+        None for balls locked to the cage) and shaft `support` (a `SupportReference`;
+        None where only the contacts are asked for), with every time-independent
+        quantity computed once (`_vector_field.py`)."""
+        if slip is not None and not isinstance(slip, SlipTable):
+            raise TypeError(f"slip must be a SlipTable or None, got {type(slip).__name__}")
+        tracks = tuple(f.track(self.geometry, self.smoothing) for f in self.faults)
+        return VectorField(self.params, tracks, self.smoothing,
+                           jnp.asarray(self.geometry.cage_order, dtype=float),
+                           jnp.asarray(self.phase, dtype=float), operating, slip, support,
+                           self.geometry.n_balls)
+
     def ball_angles(self, t, operating: OperatingConditions, slip: SlipTable):
         """Shaft angle (rad) and the angle of every ball (rad) at time `t`. `slip` is a
         `SlipTable`, or None for balls locked to the cage (no slip)."""
-        n = self.geometry.n_balls
-        shaft = operating.shaft_angle(t)
-        cage = self.geometry.cage_order * shaft
-        base = 2.0 * jnp.pi * jnp.arange(n) / n + cage + self.phase
-        if slip is None:
-            return shaft, base
-        if not isinstance(slip, SlipTable):
-            raise TypeError(f"slip must be a SlipTable or None, got {type(slip).__name__}")
-        return shaft, base + slip.offsets(cage, self.params.slip)
+        shaft, phi, _, _ = self.vector_field(operating, slip).ball_angles(t)
+        return shaft, phi
 
     def ball_deflections(self, t, q, operating, slip) -> tuple[Array, Array]:
         """Contact deflections $\\delta_j$ (m; positive means contact) and ball angles (rad)."""
-        shaft, phi = self.ball_angles(t, operating, slip)
-        xs, ys, xp, yp = q[0], q[1], q[2], q[3]
-        depth = jnp.zeros_like(phi)
-        for fault in self.faults:
-            depth = depth + fault.depth_reduction(phi, shaft, self.geometry, self.smoothing)
-        delta = (xs - xp) * jnp.cos(phi) + (ys - yp) * jnp.sin(phi) - self.params.c - depth
+        delta, phi, _, _ = self.vector_field(operating, slip).deflections(t, q)
         return delta, phi
 
     def contact_forces(self, t, q, operating, slip) -> tuple[Array, Array]:
         """Total contact force $(f_x, f_y)$ in N that the balls exert against the shaft."""
-        delta, phi = self.ball_deflections(t, q, operating, slip)
-        force = self.params.kb * self.smoothing.positive_part(delta) ** HERTZ_EXPONENT
-        return jnp.sum(force * jnp.cos(phi)), jnp.sum(force * jnp.sin(phi))
+        return self.vector_field(operating, slip).contact_forces(t, q)
 
     def __call__(self, t, y: State, args) -> State:
         operating, slip, support = args
-        p = self.params
-        q, v = y[:5], y[5:]
-        xs, ys, xp, yp, yb = q[0], q[1], q[2], q[3], q[4]
-        vxs, vys, vxp, vyp, vyb = v[0], v[1], v[2], v[3], v[4]
-        fx, fy = self.contact_forces(t, q, operating, slip)
-        load = operating.load_n(t)
-        xs0, ys0 = support.at(operating, t)
-        a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
-        a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
-        a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
-        a_yp = (
-            -(p.cp + p.cr) * vyp - (p.kp + p.kr) * yp + p.kr * yb + p.cr * vyb + fy
-        ) / p.mp
-        a_yb = (-p.cr * (vyb - vyp) - p.kr * (yb - yp)) / p.mr
-        return jnp.stack([vxs, vys, vxp, vyp, vyb, a_xs, a_ys, a_xp, a_yp, a_yb])
+        return self.vector_field(operating, slip, support)(t, y)
 
     def resonator_acceleration(self, y: State) -> Float[Array, ""]:
         """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone."""

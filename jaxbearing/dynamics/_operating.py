@@ -53,11 +53,15 @@ class PiecewiseLinear(eqx.Module):
 
     def __call__(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """The value at time `t`."""
+        if self.times.shape[-1] == 1:  # constant: no interpolation in the vector field
+            return self.values[0] + jnp.zeros_like(t, dtype=self.values.dtype)
         return jnp.interp(t, self.times, self.values)
 
     def integral(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """Exact integral of the profile from 0 to `t` (constant extension outside knots)."""
         tk, vk = self.times, self.values
+        if tk.shape[-1] == 1:  # constant
+            return vk[0] * t
         # Integral from tk[0] to each knot (trapezoids are exact for linear segments).
         cumulative = jnp.concatenate(
             [jnp.zeros(1), jnp.cumsum(0.5 * (vk[1:] + vk[:-1]) * jnp.diff(tk))]

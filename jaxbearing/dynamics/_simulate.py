@@ -245,13 +245,12 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
     if config.save_states:
         subs.append(diffrax.SubSaveAt(ts=t_out))
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(model),
+        diffrax.ODETerm(model.vector_field(operating, slip, support)),
         config.solver,
         t0=0.0,
         t1=t1,
         dt0=None,
         y0=y0,
-        args=(operating, slip, support),
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
         max_steps=n_steps,

@@ -6,10 +6,15 @@ undefined gradients, and diffrax expects smooth vector fields (diffrax #729, #36
 each switch has a smooth surrogate whose `sharpness` sets how close it is to the step;
 `Smoothing(hard=True)` gives the exact step functions, used as the reference.
 
-- Contact: $\delta_+ = \ell\,\mathrm{softplus}(\delta / \ell)$ with
-  $\ell = 10^{-8}\,\text{m} / \text{sharpness}$ (far below the micron deflections), so
-  $\delta_+^{3/2}$ is never a negative number to a fractional power and its gradient is
-  finite everywhere.
+- Contact: $\delta_+ = \ell\,s(\delta/\ell)$ with $\ell = 10^{-8}\,\text{m} /
+  \text{sharpness}$ (far below the micron deflections) and
+  $s(x) = (x + 1)^3 (3 - x) / 16$ on $|x| < 1$, $0$ below, $x$ above: the integral of
+  the cubic smoothstep, twice continuously differentiable, so $\delta_+^{3/2}$ is never
+  a negative number to a fractional power and its gradient is finite everywhere; outside
+  $\pm\ell$ it is the hard switch exactly. (It was $\ell\,\mathrm{softplus}(\delta/\ell)$:
+  an exp and a log1p per ball cost 28 ns per element on XLA:CPU in float64, this
+  polynomial about 1 ns, issue 15. A square-root smoothing, as cheap, has a tail
+  $\ell^2/4|\delta|$ that moved the static equilibrium by 1e-13 m.)
 - Spall edges: products of sigmoids whose length along the surface is fixed,
   `EDGE_LENGTH / sharpness` (the angle is that length over the race or ball radius),
   whatever the spall's size. An edge that grew with the spall (0.5 % of its width, as
@@ -21,7 +26,6 @@ each switch has a smooth surrogate whose `sharpness` sets how close it is to the
 """
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 
 from .._checks import check_positive
@@ -52,18 +56,33 @@ class Smoothing(eqx.Module):
         if self.hard:
             return jnp.maximum(delta, 0.0)
         length = CONTACT_LENGTH / self.sharpness
-        return length * jax.nn.softplus(delta / length)
+        x = jnp.clip(delta / length, -1.0, 1.0)
+        inside = length * (x + 1.0) ** 3 * (3.0 - x) * (1.0 / 16.0)
+        return jnp.where(delta > length, delta, inside)
+
+    def edge_scale(self, radius):
+        """Inverse of twice the edge angle (1/rad) on a surface of `radius` (m): the
+        factor of `smooth_window`."""
+        return self.sharpness * radius / (2.0 * EDGE_LENGTH)
 
     def window(self, angle, width, radius):
         """Smoothed indicator of $|\\text{angle}| < \\text{width}/2$ (angle wrapped), on a
         surface of `radius` (m), whose edges are `EDGE_LENGTH / sharpness` long."""
-        rel = wrap_angle(angle)
-        if self.hard:
-            return (jnp.abs(rel) < width / 2).astype(rel.dtype)
-        edge = EDGE_LENGTH / (self.sharpness * radius)
-        return jax.nn.sigmoid((rel + width / 2) / edge) * jax.nn.sigmoid((width / 2 - rel) / edge)
+        return smooth_window(angle, width / 2, self.edge_scale(radius), self.hard)
+
+
+def smooth_window(angle, half_width, scale, hard: bool = False):
+    """$\\sigma((r + h)/e)\\,\\sigma((h - r)/e)$ with $r$ the wrapped `angle`, $h$ the
+    `half_width` and `scale` $= 1/2e$, written with tanh ($\\sigma(x) = (1 + \\tanh(x/2))/2$:
+    one tanh costs 2 ns per element on XLA:CPU, a sigmoid 7 ns); `hard`: the step itself."""
+    rel = wrap_angle(angle)
+    if hard:
+        return (jnp.abs(rel) < half_width).astype(rel.dtype)
+    rising = jnp.tanh((rel + half_width) * scale)
+    falling = jnp.tanh((half_width - rel) * scale)
+    return 0.25 * (1.0 + rising) * (1.0 + falling)
 
 
 def wrap_angle(angle):
-    """Angle wrapped into $[-\\pi, \\pi)$."""
-    return jnp.mod(angle + jnp.pi, 2.0 * jnp.pi) - jnp.pi
+    """Angle wrapped into $[-\\pi, \\pi]$ (by rounding: cheaper than a modulo)."""
+    return angle - (2.0 * jnp.pi) * jnp.round(angle * (0.5 / jnp.pi))

@@ -1,0 +1,155 @@
+r"""The model's right-hand side, with its time-independent part computed once.
+
+`BearingModel.vector_field(operating, slip, support)` returns a `VectorField`: the
+parameters, the faults' `SpallTrack`s (caps and edge scales) and the cosines of the
+balls' base angles, computed when it is built; its `__call__` is the diffrax vector field
+that `simulate` integrates. `BearingModel.__call__`, `ball_deflections` and
+`contact_forces` go through it too, so the physics is written once.
+
+What one evaluation costs is set by XLA:CPU, in float64 (issue 15, measured on the
+project's 2-core machine): a cosine or a log1p costs 20-28 ns per element, an exp 6 ns, a
+tanh or a square root 2 ns, a multiply 0.5 ns. So
+
+- the balls' contact directions come from one cosine-sine pair per evaluation: ball $j$
+  sits at $\phi_j = \beta_j + a + \Delta_j$ (base angle, cage angle plus phase, slip
+  offset), and $(\cos\phi_j, \sin\phi_j)$ is the rotation of the constant
+  $(\cos\beta_j, \sin\beta_j)$ by $a$ and then by the small $\Delta_j$, whose sine and
+  cosine are Taylor polynomials (`sincos_small`, exact to rounding for $|\Delta| \le 1$
+  rad; the slip offsets are a few hundredths of a radian);
+- the contact's smooth positive part is a polynomial and the spall edges are tanh
+  (`_switches.py`), $\delta_+^{3/2}$ is $\delta_+\sqrt{\delta_+}$ (`x**1.5` costs 10-17
+  ns);
+- XLA fuses a cheap-looking producer into each of its consumers and evaluates it per
+  output element, so a cosine of the cage angle broadcast over 9 balls and read by three
+  fused kernels ran 27 times (measured: 690 -> 86 ns per evaluation and particle once it
+  ran once). `computed_once` puts the values every ball reads (the angles, their
+  cosine and sine, the slip offsets) behind a conditional, which XLA does not fuse
+  through. (`lax.optimization_barrier` did not stop it on XLA:CPU.) Under `vmap` over
+  parameters the time stays unbatched and the conditional stays; were the time batched,
+  it would become a select: the same values, only slower.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from .._custom_types import State
+from ._faults import SpallTrack
+from ._operating import OperatingConditions
+from ._parameters import ModelParameters
+from ._slip import SlipTable
+from ._switches import Smoothing
+
+
+# Taylor coefficients of sin(d)/d and cos(d) in powers of d^2, through d^18: the truncation
+# error at |d| = 1 rad is 1/19! = 8e-18 (sine) and 1/20! = 4e-19 (cosine).
+_SIN = tuple((-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 2))) for k in range(9))
+_COS = tuple((-1.0) ** k / float(np.prod(np.arange(1, 2 * k + 1))) for k in range(10))
+
+
+def _horner(coefficients, x):
+    acc = coefficients[-1]
+    for c in coefficients[-2::-1]:
+        acc = acc * x + c
+    return acc
+
+
+def sincos_small(d):
+    """$(\\sin d, \\cos d)$ of a small angle `d` (rad) by Taylor polynomials: to rounding
+    for $|d| \\le 1$ (a slip offset is a few hundredths), multiplies and adds only."""
+    d2 = d * d
+    return d * _horner(_SIN, d2), _horner(_COS, d2)
+
+
+def computed_once(tree, t):
+    """`tree` unchanged, behind a conditional on `t` that XLA cannot fuse through, so that
+    its values are computed once per evaluation rather than inside every fused kernel
+    that reads them (module docstring). Non-finite `t` gives NaN."""
+    def keep(x):
+        return x
+
+    def nan(x):
+        return jax.tree_util.tree_map(lambda v: jnp.full_like(v, jnp.nan), x)
+
+    return jax.lax.cond(jnp.isfinite(t), keep, nan, tree)
+
+
+class VectorField(eqx.Module):
+    """The 5-DOF model's right-hand side at fixed operating conditions, slip and support.
+
+    Built by `BearingModel.vector_field`; `field(t, y, args)` (args ignored) is
+    $\\dot y$ of the 10 states `(xs, ys, xp, yp, yb, vxs, vys, vxp, vyp, vyb)`.
+    """
+
+    params: ModelParameters
+    tracks: tuple[SpallTrack, ...]
+    smoothing: Smoothing
+    cage_order: Float[Array, ""]
+    phase: Float[Array, ""]
+    operating: OperatingConditions
+    slip: SlipTable | None
+    support: object  # SupportReference, or None where only the contacts are asked for
+    n_balls: int = eqx.field(static=True)
+
+    def _base(self):
+        base = 2.0 * np.pi * np.arange(self.n_balls) / self.n_balls
+        return base, np.cos(base), np.sin(base)
+
+    def ball_angles(self, t):
+        """Shaft angle (rad), ball angles (rad) and their cosines and sines at time `t`."""
+        base, cos_base, sin_base = self._base()
+        shaft = self.operating.shaft_angle(t)
+        cage = self.cage_order * shaft
+        a = cage + self.phase
+        if self.slip is None:
+            offsets = jnp.zeros(self.n_balls, dtype=a.dtype)
+        else:
+            offsets = self.slip.offsets(cage, self.params.slip)
+        shaft, a, cos_a, sin_a, offsets = computed_once(
+            (shaft, a, jnp.cos(a), jnp.sin(a), offsets), t)
+        cos_0 = cos_base * cos_a - sin_base * sin_a  # the base angles turned by a
+        sin_0 = sin_base * cos_a + cos_base * sin_a
+        sin_d, cos_d = sincos_small(offsets)  # then by each ball's slip offset
+        cos_phi = cos_0 * cos_d - sin_0 * sin_d
+        sin_phi = sin_0 * cos_d + cos_0 * sin_d
+        return shaft, base + a + offsets, cos_phi, sin_phi
+
+    def deflections(self, t, q):
+        """Contact deflections $\\delta_j$ (m; positive means contact), ball angles (rad)
+        and their cosines and sines, for the displacements `q` (the first 5 states)."""
+        shaft, phi, cos_phi, sin_phi = self.ball_angles(t)
+        depth = jnp.zeros_like(phi)
+        for track in self.tracks:
+            depth = depth + track.depth_reduction(phi, shaft)
+        delta = (q[0] - q[2]) * cos_phi + (q[1] - q[3]) * sin_phi - self.params.c - depth
+        return delta, phi, cos_phi, sin_phi
+
+    def contact_forces(self, t, q):
+        """Total contact force $(f_x, f_y)$ in N that the balls exert against the shaft."""
+        delta, _, cos_phi, sin_phi = self.deflections(t, q)
+        d = self.smoothing.positive_part(delta)
+        # k_b delta_+^(3/2) (ball bearings), the root behind a double where: delta_+ is
+        # exactly 0 out of contact, where d sqrt(d) would have a NaN gradient
+        touching = d > 0
+        root = jnp.sqrt(jnp.where(touching, d, 1.0))
+        force = self.params.kb * jnp.where(touching, d * root, 0.0)
+        force, cos_phi, sin_phi = computed_once((force, cos_phi, sin_phi), t)
+        return jnp.sum(force * cos_phi), jnp.sum(force * sin_phi)
+
+    def __call__(self, t, y: State, args=None) -> State:
+        p = self.params
+        xs, ys, xp, yp, yb = y[0], y[1], y[2], y[3], y[4]
+        vxs, vys, vxp, vyp, vyb = y[5], y[6], y[7], y[8], y[9]
+        fx, fy = self.contact_forces(t, y)
+        load = self.operating.load_n(t)
+        xs0, ys0 = self.support.at(self.operating, t)
+        a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
+        a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
+        a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
+        a_yp = (
+            -(p.cp + p.cr) * vyp - (p.kp + p.kr) * yp + p.kr * yb + p.cr * vyb + fy
+        ) / p.mp
+        a_yb = (-p.cr * (vyb - vyp) - p.kr * (yb - yp)) / p.mr
+        return jnp.stack([vxs, vys, vxp, vyp, vyb, a_xs, a_ys, a_xp, a_yp, a_yb])
