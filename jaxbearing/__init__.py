@@ -69,6 +69,8 @@ from .dynamics import (
     SlipTable as SlipTable,
     Smoothing as Smoothing,
     SupportReference as SupportReference,
+    UnrolledTsit5 as UnrolledTsit5,
+    VectorField as VectorField,
     bearing_deflection as bearing_deflection,
     decimate as decimate,
     get_bearing as get_bearing,

@@ -1,5 +1,6 @@
 """Stage 1, bearing dynamics: geometry and presets, physical parameters, operating
-conditions, faults, smoothed switches, slip, the 5-DOF model, its statics and `simulate`.
+conditions, faults, smoothed switches, slip, the 5-DOF model and its vector field, its statics, the
+solver and `simulate`.
 
 Imports nothing from the other stages."""
 
@@ -31,9 +32,11 @@ from ._presets import BEARINGS as BEARINGS, get_bearing as get_bearing
 from ._signal import RESULTS as RESULTS, G as G, Signal as Signal
 from ._simulate import SimulationConfig as SimulationConfig, simulate as simulate
 from ._slip import SlipTable as SlipTable
+from ._solver import UnrolledTsit5 as UnrolledTsit5
 from ._statics import (
     bearing_deflection as bearing_deflection,
     static_equilibrium as static_equilibrium,
 )
 from ._support import SupportReference as SupportReference
 from ._switches import Smoothing as Smoothing
+from ._vector_field import VectorField as VectorField

@@ -18,6 +18,7 @@ from ._operating import OperatingConditions
 from ._plausible import warn_implausible
 from ._signal import RESULTS, Signal
 from ._slip import SlipTable
+from ._solver import UnrolledTsit5
 from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
 
 
@@ -27,8 +28,10 @@ class SimulationConfig(eqx.Module):
     - `dt_max`: the largest integration step in s (default 1 us). The step actually used is
       `1 / (fs * q)` with the smallest integer oversampling factor `q` that keeps it under
       `dt_max`; `q` is also the decimation factor of the anti-alias filter.
-    - `solver`: a diffrax explicit solver (default `Tsit5`, 5th order, on a fixed grid:
-      predictable cost and identical step counts across a vmapped batch, diffrax #692).
+    - `solver`: a diffrax explicit solver (default `UnrolledTsit5`: diffrax's `Tsit5`,
+      5th order, with the stages of a step unrolled, 1.3x faster batched on XLA:CPU; on a
+      fixed grid: predictable cost and identical step counts across a vmapped batch,
+      diffrax #692). `diffrax.Tsit5()` gives the same steps to rounding.
     - `initial`: `"static"` (start at the static equilibrium under the load at t = 0, no
       start-up transient) or `"rest"` (released from rest with the balls just touching
       and unloaded: the shaft at its support point, the pedestal and resonator one
@@ -43,7 +46,7 @@ class SimulationConfig(eqx.Module):
     """
 
     dt_max: float = eqx.field(static=True, default=1e-6)
-    solver: diffrax.AbstractSolver = eqx.field(static=True, default=diffrax.Tsit5())
+    solver: diffrax.AbstractSolver = eqx.field(static=True, default=UnrolledTsit5())
     initial: str = eqx.field(static=True, default="static")
     save_states: bool = eqx.field(static=True, default=False)
     adjoint: diffrax.AbstractAdjoint = eqx.field(

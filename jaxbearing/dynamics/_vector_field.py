@@ -107,11 +107,12 @@ class VectorField(eqx.Module):
             offsets = jnp.zeros(self.n_balls, dtype=a.dtype)
         else:
             offsets = self.slip.offsets(cage, self.params.slip)
-        shaft, a, cos_a, sin_a, offsets = computed_once(
-            (shaft, a, jnp.cos(a), jnp.sin(a), offsets), t)
+        sin_d, cos_d = sincos_small(offsets)
+        shaft, a, cos_a, sin_a, offsets, sin_d, cos_d = computed_once(
+            (shaft, a, jnp.cos(a), jnp.sin(a), offsets, sin_d, cos_d), t)
         cos_0 = cos_base * cos_a - sin_base * sin_a  # the base angles turned by a
         sin_0 = sin_base * cos_a + cos_base * sin_a
-        sin_d, cos_d = sincos_small(offsets)  # then by each ball's slip offset
+        # then by each ball's slip offset
         cos_phi = cos_0 * cos_d - sin_0 * sin_d
         sin_phi = sin_0 * cos_d + cos_0 * sin_d
         return shaft, base + a + offsets, cos_phi, sin_phi
