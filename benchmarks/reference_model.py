@@ -47,7 +47,7 @@ def static_state(k: np.ndarray) -> np.ndarray:
     return np.array([k[23], k[24], 0.0, yp, yp, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
-def _softplus(x):
+def _smooth_positive(x):
     """Smoothed max(x, 0) in units of the contact length (jaxbearing's C2 polynomial)."""
     if x > 1.0:
         return x
@@ -85,7 +85,7 @@ def rhs(t, y, k, out):
         cphi = math.cos(phi)
         sphi = math.sin(phi)
         delta = (xs - xp) * cphi + (ys - yp) * sphi - c - over * depth
-        dplus = length * _softplus(delta / length)
+        dplus = length * _smooth_positive(delta / length)
         f = kb * dplus**1.5
         fx += f * cphi
         fy += f * sphi

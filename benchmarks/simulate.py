@@ -135,7 +135,7 @@ def main(argv=None):
         print("numba not installed: skipping its reference")
     if numba is not None:
         ref._sigmoid = numba.njit(ref._sigmoid)  # globals resolved when rhs compiles
-        ref._softplus = numba.njit(ref._softplus)
+        ref._smooth_positive = numba.njit(ref._smooth_positive)
         rhs_nb = numba.njit(ref.rhs)
         rk_nb = numba.njit(cache=False)(ref.rk_fixed)
         t0 = time.perf_counter()

@@ -58,7 +58,7 @@ class Smoothing(eqx.Module):
         length = CONTACT_LENGTH / self.sharpness
         x = jnp.clip(delta / length, -1.0, 1.0)
         inside = length * (x + 1.0) ** 3 * (3.0 - x) * (1.0 / 16.0)
-        return jnp.where(delta > length, delta, inside)
+        return jnp.where(delta >= length, delta, inside)  # >=: the clip halves the slope at l
 
     def edge_scale(self, radius):
         """Inverse of twice the edge angle (1/rad) on a surface of `radius` (m): the

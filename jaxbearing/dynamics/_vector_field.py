@@ -14,7 +14,7 @@ tanh or a square root 2 ns, a multiply 0.5 ns. So
   sits at $\phi_j = \beta_j + a + \Delta_j$ (base angle, cage angle plus phase, slip
   offset), and $(\cos\phi_j, \sin\phi_j)$ is the rotation of the constant
   $(\cos\beta_j, \sin\beta_j)$ by $a$ and then by the small $\Delta_j$, whose sine and
-  cosine are Taylor polynomials (`sincos_small`, exact to rounding for $|\Delta| \le 1$
+  cosine are Taylor polynomials (`sincos_small`, exact to rounding for $|\Delta| \le 2$
   rad; the slip offsets are a few hundredths of a radian);
 - the contact's smooth positive part is a polynomial and the spall edges are tanh
   (`_switches.py`), $\delta_+^{3/2}$ is $\delta_+\sqrt{\delta_+}$ (`x**1.5` costs 10-17
@@ -57,16 +57,20 @@ def _horner(coefficients, x):
 
 
 def sincos_small(d):
-    """$(\\sin d, \\cos d)$ of a small angle `d` (rad) by Taylor polynomials: to rounding
-    for $|d| \\le 1$ (a slip offset is a few hundredths), multiplies and adds only."""
-    d2 = d * d
-    return d * _horner(_SIN, d2), _horner(_COS, d2)
+    """$(\\sin d, \\cos d)$ of a small angle `d` (rad), multiplies and adds only: Taylor
+    polynomials at $d/2$ and the double-angle formulas, to rounding for $|d| \\le 2$ rad
+    (7e-14 at 3 rad; a slip offset is a few hundredths, at most 2 rad for slip <= 0.1 and
+    knots within 19 standard deviations on 6 balls)."""
+    h = 0.5 * d
+    h2 = h * h
+    s, c = h * _horner(_SIN, h2), _horner(_COS, h2)
+    return 2.0 * s * c, 1.0 - 2.0 * s * s
 
 
 def computed_once(tree, t):
     """`tree` unchanged, behind a conditional on `t` that XLA cannot fuse through, so that
     its values are computed once per evaluation rather than inside every fused kernel
-    that reads them (module docstring). Non-finite `t` gives NaN."""
+    that reads them (module docstring). Non-finite `t` gives NaN (every leaf is a float)."""
     def keep(x):
         return x
 

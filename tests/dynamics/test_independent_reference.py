@@ -419,9 +419,9 @@ def test_library_static_equilibrium_matches_reference(spall_under_ball):
     q, result = jb.static_equilibrium(model, operating)
     q = np.asarray(q)
     # (xs0, ys0, 0, -W/kp, -W/kp). The library's Newton stops at 1e-10 um = 1e-16 m; the
-    # default smoothing's softplus changes the forces by kb l^1.5 exp(-delta/l) with the
-    # ball nearest the load-zone edge at |delta| >= 53 l: nothing. Observed 4e-22 and
-    # 9e-22 m (below the rounding of 3e-4 m). Tolerance 1e-15 m.
+    # default smoothing is the hard switch beyond +-l, and the ball nearest the load-zone
+    # edge sits at |delta| >= 53 l: nothing. Observed 4e-22 and 9e-22 m (with the earlier
+    # softplus; below the rounding of 3e-4 m). Tolerance 1e-15 m.
     np.testing.assert_allclose(q, reference.static_state()[:5], rtol=0, atol=1e-15)
     # The balls carry the whole load (the new formulation), in both implementations
     # (1 % asked; observed 3e-12 N of 1000 N in the library, the reference to rounding).

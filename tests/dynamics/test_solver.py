@@ -2,6 +2,7 @@
 output and derivatives to rounding, and fifth order on an exact solution."""
 
 import dataclasses
+import functools
 
 import diffrax
 import jax
@@ -11,6 +12,11 @@ import pytest
 
 import jaxbearing as jb
 from jaxbearing.dynamics._support import SupportReference
+
+
+@functools.lru_cache
+def _field_at(kr: float):
+    return _bearing_field(jnp.asarray(kr))
 
 
 def _bearing_field(kr):
@@ -24,7 +30,8 @@ def _bearing_field(kr):
 
 
 def _solve(solver, kr, n=300, dt=1e-6, ts=None, adjoint=diffrax.RecursiveCheckpointAdjoint()):
-    field = _bearing_field(kr)
+    # the field (its static solve) built once per concrete kr; traced kr builds its own
+    field = _field_at(float(kr)) if isinstance(kr, float) else _bearing_field(kr)
     # start off equilibrium (shaft 2 um down), so the contacts and the resonator move
     y0 = jnp.zeros(10).at[1].set(-2e-5).at[3].set(-3e-4).at[4].set(-3e-4)
     saveat = diffrax.SaveAt(ts=ts) if ts is not None else diffrax.SaveAt(steps=True)
@@ -35,7 +42,7 @@ def _solve(solver, kr, n=300, dt=1e-6, ts=None, adjoint=diffrax.RecursiveCheckpo
 
 
 def test_steps_equal_diffrax_tsit5():
-    kr = jnp.asarray(5.0e9)
+    kr = 5.0e9
     ours = np.asarray(_solve(jb.UnrolledTsit5(), kr))
     theirs = np.asarray(_solve(diffrax.Tsit5(), kr))
     # Same arithmetic in another order: rounding only. The displacements reach 2e-5 m
@@ -46,7 +53,7 @@ def test_steps_equal_diffrax_tsit5():
 
 
 def test_dense_output_equals_diffrax_tsit5():
-    kr = jnp.asarray(5.0e9)
+    kr = 5.0e9
     ts = jnp.linspace(0.0, 300e-6, 37)  # between grid points
     ours = np.asarray(_solve(jb.UnrolledTsit5(), kr, ts=ts))
     theirs = np.asarray(_solve(diffrax.Tsit5(), kr, ts=ts))
@@ -98,16 +105,49 @@ def test_simulate_defaults_to_the_unrolled_step():
 def test_small_angle_sine_and_cosine_are_exact_to_rounding():
     from jaxbearing.dynamics._vector_field import sincos_small
 
-    # The slip offsets' rotation: Taylor polynomials through d^18 (module docstring).
-    # Observed max error 1.1e-16 (one rounding) on |d| <= 1 rad; asked 4e-16.
-    d = np.linspace(-1.0, 1.0, 20001)
+    # The slip offsets' rotation: Taylor polynomials at d/2 and the double angle (module
+    # docstring). Observed max error 2.2e-16 on |d| <= 1 rad and 5.6e-16 on |d| <= 2 rad
+    # (two or three roundings); asked 1e-15. Out there, at 3 rad, the cosine is 7e-14 off.
+    d = np.linspace(-2.0, 2.0, 40001)
     s, c = sincos_small(jnp.asarray(d))
-    assert np.max(np.abs(np.asarray(s) - np.sin(d))) < 4e-16
-    assert np.max(np.abs(np.asarray(c) - np.cos(d))) < 4e-16
+    assert np.max(np.abs(np.asarray(s) - np.sin(d))) < 1e-15
+    assert np.max(np.abs(np.asarray(c) - np.cos(d))) < 1e-15
 
 
-def test_vector_field_is_nan_at_a_non_finite_time():
-    # computed_once's other branch: a NaN time gives NaN, never a silent number.
-    field = _bearing_field(jnp.asarray(5.0e9))
-    dy = field(jnp.nan, jnp.zeros(10).at[1].set(-2e-5))
-    assert np.all(np.isnan(np.asarray(dy)[5:7]))
+def test_computed_once_passes_values_and_gives_nan_at_a_non_finite_time():
+    from jaxbearing.dynamics._vector_field import computed_once
+
+    tree = (jnp.arange(3.0), jnp.asarray(2.5))
+    for t in (0.0, jnp.asarray(1e3)):
+        out = jax.jit(computed_once)(tree, t)
+        np.testing.assert_array_equal(out[0], tree[0])
+        assert float(out[1]) == 2.5
+    for t in (jnp.nan, jnp.inf):
+        out = jax.jit(computed_once)(tree, t)
+        assert np.all(np.isnan(out[0])) and np.isnan(float(out[1]))
+    # under vmap over t (a select then), the same; and derivatives pass through
+    ts = jnp.array([0.0, jnp.nan, 1.0])
+    out = jax.vmap(lambda t: computed_once(tree, t)[1])(ts)
+    assert float(out[0]) == 2.5 and np.isnan(float(out[1])) and float(out[2]) == 2.5
+    assert float(jax.grad(lambda x: computed_once(x * 3.0, 0.0))(2.0)) == 3.0
+
+
+def test_adaptive_steps_and_error_estimate_equal_diffrax_tsit5():
+    # An adaptive solve uses y_error (b_error): the same accepted and rejected steps and
+    # the same solution as diffrax's Tsit5 (observed 3e-14 apart).
+    w = 2 * np.pi * 50.0
+
+    def field(t, y, args):
+        return jnp.stack([y[1], -w * w * y[0] - 5.0 * y[1] ** 3])
+
+    def solve(solver):
+        return diffrax.diffeqsolve(
+            diffrax.ODETerm(field), solver, 0.0, 0.05, 1e-4, jnp.array([1.0, 0.0]),
+            stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-9),
+            saveat=diffrax.SaveAt(ts=jnp.linspace(0.0, 0.05, 11)), max_steps=4096)
+
+    ours, theirs = solve(jb.UnrolledTsit5()), solve(diffrax.Tsit5())
+    assert int(ours.stats["num_accepted_steps"]) == int(theirs.stats["num_accepted_steps"])
+    assert int(ours.stats["num_rejected_steps"]) == int(theirs.stats["num_rejected_steps"])
+    assert int(theirs.stats["num_rejected_steps"]) > 0  # the controller did reject some
+    np.testing.assert_allclose(ours.ys, theirs.ys, rtol=0, atol=1e-12)
