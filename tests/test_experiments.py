@@ -172,14 +172,35 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
     module = _load("femto_rul")
     out = tmp_path / "results.json"
     features = data_dir / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
-    result = module.main(features=features, out=out, plot=True)
+    result = module.main(features=features, out=out, plot=True, previous=False)
     written = json.loads(out.read_text())
     assert set(written) == {"Bearing1_4", "Bearing3_3"}
     for r in written.values():
         assert set(r) == {"rul_s", "rul_5_s", "rul_95_s"}
-        assert 0 <= r["rul_5_s"] <= r["rul_s"] <= r["rul_95_s"]
+        # The Bayes action of the asymmetric score may lie below the 5th percentile.
+        assert 0 <= r["rul_5_s"] <= r["rul_95_s"] and 0 <= r["rul_s"] <= r["rul_95_s"]
     assert 0 <= result["score"] <= 1
+    assert {"RUL = 0", "mean learning life - elapsed", "one-stage exponential"} <= set(
+        result["methods"])
+    assert result["methods"]["RUL = 0"]["score"] == 0.5**5  # any early miss: 100 % error
+    cases = result["protocol"][result["chosen_propagation"]]["cases"]
+    assert all(c["actual_rul_s"] > 0 and c["bearing"] == "Bearing3_1" for c in cases)
     assert (tmp_path / "summary.md").exists() and (tmp_path / "Bearing1_4.png").exists()
+
+
+@pytest.mark.slow
+def test_ims_rul_smoke(tmp_path, monkeypatch, data_dir):
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    module = _load("ims_rul")
+    result = module.main(ims=data_dir / "run_to_failure/ims_nasa_test2_features",
+                         features=data_dir / "run_to_failure/femto_pronostia/features/"
+                         "femto_snapshot_features.csv", out=tmp_path, plot=True)
+    rows = result["rows"]
+    assert [r["fraction"] for r in rows] == [0.8, 0.95]
+    for r in rows:  # the actual RUL is the time left to the end of the test
+        assert r["actual_rul_h"] == pytest.approx(result["end_of_test_h"] - r["now_h"])
+        assert 0 <= r["rul_5_h"] <= r["rul_95_h"]
+    assert (tmp_path / "ims_rul.png").stat().st_size > 0
 
 
 @pytest.mark.slow

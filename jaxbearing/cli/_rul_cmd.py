@@ -102,6 +102,8 @@ def run(args) -> int:
                          "show almost none")
     out = {
         "rul_percentiles": jb.percentiles(finite),
+        # Said, not implied: the percentiles are of the draws that fail within the grid.
+        "rul_percentiles_conditional_on_failure": True,
         "rul_mean": float(np.mean(finite)),
         "current_cycle": now,
         "threshold": args.threshold, "dsigma": args.dsigma,

@@ -38,6 +38,11 @@ from ._paris_bayes import (
     validate_measurements as validate_measurements,
 )
 from ._physics_hi import PhysicsLinkedIndicator as PhysicsLinkedIndicator
+from ._population import (
+    Population as Population,
+    fit_population as fit_population,
+    population_model as population_model,
+)
 from ._rul import (
     alpha_lambda as alpha_lambda,
     percentiles as percentiles,
@@ -45,4 +50,12 @@ from ._rul import (
     phm2012_score as phm2012_score,
     relative_accuracy as relative_accuracy,
     rul_samples as rul_samples,
+)
+from ._two_stage import (
+    Propagation as Propagation,
+    TwoStagePosterior as TwoStagePosterior,
+    TwoStagePrior as TwoStagePrior,
+    latent_path as latent_path,
+    run_two_stage as run_two_stage,
+    two_stage_model as two_stage_model,
 )

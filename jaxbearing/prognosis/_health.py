@@ -62,7 +62,15 @@ def robustness(x, window: int = 5) -> np.ndarray:
     x = _check_sequence(x)
     if np.any(x == 0):
         raise ValueError("robustness divides by the indicator: it must not be 0")
-    trend = np.asarray(moving_average(x, window))
+    # The trend in NumPy float64: `moving_average` is JAX and, without x64, its float32
+    # running sum loses digits over long sequences (10 % off robustness at 1e5 points).
+    if window < 1 or window % 2 == 0:
+        raise ValueError(f"window must be an odd number >= 1, got {window}")
+    k = x.shape[-1]
+    i = np.arange(k)
+    half = np.minimum(np.minimum(window // 2, i), k - 1 - i)
+    c = np.concatenate([np.zeros(x.shape[:-1] + (1,)), np.cumsum(x, axis=-1)], axis=-1)
+    trend = (c[..., i + half + 1] - c[..., i - half]) / (2 * half + 1)
     return np.mean(np.exp(-np.abs((x - trend) / x)), axis=-1)
 
 
@@ -130,17 +138,24 @@ def rank_indicators(indicators: dict, t=None, *, window: int = 5) -> list[dict]:
     return sorted(rows, key=lambda r: -r["score"])
 
 
-def block_average(x, t, size: int):
+def block_average(x, t, size: int, *, align: str = "start"):
     """Means of consecutive blocks of `size` samples of `x`, stamped with the time of each
-    block's last sample (an incomplete final block is dropped)."""
+    block's last sample. `align="start"`: blocks from the first sample, an incomplete
+    final block dropped; `align="end"`: blocks end at the last sample, an incomplete first
+    block dropped (a prognosis then counts from the last sample, not the last complete
+    block)."""
     x = _check_sequence(x)
     t = np.asarray(t, dtype=float)
     if t.shape != x.shape or x.ndim != 1:
         raise ValueError(f"x and t must be 1-D of one length, got {x.shape}, {t.shape}")
     if size < 1 or x.size // size < 3:
         raise ValueError(f"block size {size} leaves fewer than 3 blocks of {x.size} samples")
+    if align not in ("start", "end"):
+        raise ValueError(f"align must be 'start' or 'end', got {align!r}")
     k = x.size // size
-    return t[: k * size].reshape(k, size)[:, -1], x[: k * size].reshape(k, size).mean(axis=1)
+    first = 0 if align == "start" else x.size - k * size
+    t, x = t[first: first + k * size], x[first: first + k * size]
+    return t.reshape(k, size)[:, -1], x.reshape(k, size).mean(axis=1)
 
 
 def normalise_to_healthy(x, healthy_fraction: float = 0.5):

@@ -53,7 +53,9 @@ def paris_crack(cycles, m, c, dsigma, a0) -> Float[Array, "..."]:
     safe_pz = jnp.where(ok, pz, 0.0)
     small = jnp.abs(p) < 1e-8
     safe_p = jnp.where(small, 1.0, p)
-    growth = jnp.where(small, z, jnp.log1p(safe_pz) / safe_p)
+    # Near m = 2 the series z - p z^2/2: its value is z to 1e-8, and its first-order
+    # term keeps the derivative in m exact there.
+    growth = jnp.where(small, z - 0.5 * p * z**2, jnp.log1p(safe_pz) / safe_p)
     return jnp.where(ok, a0 * jnp.exp(growth), jnp.inf)
 
 
@@ -67,7 +69,9 @@ def paris_cycles_to(threshold, m, c, dsigma, a0) -> Float[Array, "..."]:
     safe_p = jnp.where(small, 1.0, p)
     ratio = threshold / a0
     general = a0**p * jnp.expm1(safe_p * jnp.log(ratio)) / (safe_p * k)
-    return jnp.where(small, jnp.log(ratio) / k, general)
+    log_ratio = jnp.log(ratio)
+    series = a0**p * (log_ratio + 0.5 * p * log_ratio**2) / k  # first order in p
+    return jnp.where(small, series, general)
 
 
 class _ParisField(eqx.Module):

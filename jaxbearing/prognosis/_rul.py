@@ -184,9 +184,9 @@ def phm2012_point_estimate(rul_distribution, *, horizon: float | None = None,
     Late predictions cost more than early ones, so it sits below the median when the
     distribution is wide. Candidates are the distribution's quantiles 0.5 ... 99.5 %.
 
-    `horizon`: samples capped there mean "at least this long", not "exactly this": they
-    count in the expectation (as the horizon) but are never candidates, else a large
-    capped mass would make the cap itself the best guess."""
+    `horizon`: samples capped there mean "at least this long": they count in the
+    expectation as the horizon, and the horizon itself is a candidate (it is the Bayes
+    action when enough mass lies there), but their quantiles are not."""
     r = np.asarray(rul_distribution, dtype=float).ravel()
     if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r < 0):
         raise ValueError("the RUL distribution must be non-empty, finite and >= 0 "
@@ -195,6 +195,8 @@ def phm2012_point_estimate(rul_distribution, *, horizon: float | None = None,
     if pool.size == 0:
         return float(horizon)
     candidates = np.quantile(pool, np.linspace(0.005, 0.995, n_candidates))
+    if horizon is not None:
+        candidates = np.append(candidates, float(horizon))
     actual = np.maximum(r, 1e-12)[:, None]
     er = 100.0 * (actual - candidates[None, :]) / actual
     return float(candidates[np.argmax(_phm_accuracy(er).mean(axis=0))])

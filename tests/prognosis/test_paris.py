@@ -220,8 +220,28 @@ def test_phm2012_score():
     assert point < np.median(r)
     expected = [jb.phm2012_score(r, np.full(r.size, p))["score"] for p in (point, 1000.0)]
     assert expected[0] > expected[1]
-    capped = np.concatenate([r, np.full(3000, 1e5)])  # 43 % "at least 1e5"
-    assert jb.phm2012_point_estimate(capped) == 1e5
-    assert jb.phm2012_point_estimate(capped, horizon=1e5) < 1500.0
+    # Capped samples count as the horizon, which is itself a candidate: with 43 % capped
+    # it is the Bayes action (expected A 0.43 against <= 0.37 for any point in the
+    # body), with 10 % capped a point in the body is (checked by brute force).
+    capped = np.concatenate([r, np.full(3000, 1e5)])
+    assert jb.phm2012_point_estimate(capped, horizon=1e5) == 1e5
+    few = np.concatenate([r, np.full(400, 1e5)])
+    point = jb.phm2012_point_estimate(few, horizon=1e5)
+    grid = np.concatenate([np.linspace(400.0, 1600.0, 601), [1e5]])
+    brute = grid[np.argmax([jb.phm2012_score(few, np.full(few.size, g))["score"]
+                            for g in grid])]
+    assert point < 1500.0 and abs(point - brute) < 10.0
     with pytest.raises(ValueError, match="finite"):
         jb.phm2012_point_estimate([1.0, np.inf])
+
+
+def test_derivatives_in_m_are_continuous_through_m_equal_two():
+    # At m = 2 exactly the closed forms take their series branch; its derivative in m
+    # must equal the general branch's, by central differences across m = 2.
+    n, c, dsigma, a0, thr = 2000.0, 1e-9, DSIGMA, A0, 0.05
+    for f, args in ((jb.paris_crack, (n,)), (jb.paris_cycles_to, (thr,))):
+        at_two = float(jax.grad(lambda m: f(*args, m, c, dsigma, a0))(2.0))
+        h = 1e-5
+        fd = (float(f(*args, 2.0 + h, c, dsigma, a0))
+              - float(f(*args, 2.0 - h, c, dsigma, a0))) / (2 * h)
+        assert at_two == pytest.approx(fd, rel=1e-5)

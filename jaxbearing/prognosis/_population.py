@@ -1,0 +1,199 @@
+r"""A population of run-to-failure units: one hierarchical two-stage model (NumPyro)
+whose posterior predictive is the prior of a new unit (`two_stage_model`).
+
+Unit $i$ failed at its last observation $E_i$. Its onset $\tau_i$ and propagation time
+$D_i$ split that life, $\tau_i + D_i = E_i$: the sampled parameter is the propagation
+share $f_i \sim \mathcal U(0, 1)$, $D_i = f_i E_i$, and the population density of
+$(\ln\tau_i, \ln D_i)$ enters as a factor with the constraint's Jacobian,
+$\ln p(\ln\tau_i) + \ln p(\ln D_i) - \ln D_i - \ln(1 - f_i)$ (so the factor integrates
+over $f_i$ to the density of the observed life $E_i$, which informs the population).
+
+Partial pooling (non-centred): $\ln A_i$, $\ln\sigma_i$ and, for the Paris shape, $m_i$
+are Normal around population means with inferred spreads; $\beta_i \sim \mathcal
+N(0, 0.5^2)$; $\kappa$ is shared. Operating conditions shift the means of $\ln\tau$ and
+$\ln D$: $\mu + s_c \delta_c$, $\delta_c \sim \mathcal N(0, 1)$, $s_c \sim$
+HalfNormal(0.5), so two units of a condition inform it without deciding it.
+
+Hyperpriors are weakly informative, on the data's own scale: the mean of $\ln\tau$ is
+$\mathcal N(\ln \tilde E, 1.5^2)$ and that of $\ln D$ is $\mathcal N(\ln(0.1 \tilde E),
+1.5^2)$ with $\tilde E$ the median life; spreads HalfNormal(1) (0.5 for $\ln A$ and
+$\ln\sigma$); the mean of $\ln A$ is $\mathcal N(0, 1)$, of $\ln\sigma$
+$\mathcal N(\ln 0.05, 1)$, of $m$ $\mathcal N(2, 1.5^2)$.
+
+`Population.prior_for(condition)` draws the predictive of a new unit (hyperparameters
+from the posterior, then a unit from them) and moment-matches a multivariate Normal to
+it: a Normal summary of a heavier-tailed mixture, kept with its draws.
+"""
+
+import dataclasses
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import numpyro
+import numpyro.distributions as dist
+from numpyro.diagnostics import summary
+from numpyro.infer import MCMC, NUTS, init_to_median
+
+from .._checks import check_key
+from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
+
+
+def population_model(t, y, mask, ends, condition, n_conditions, *,
+                     propagation: Propagation, smoothing: float, median_life: float):
+    """NumPyro model of padded unit histories `t`, `y` `(units, K)` (`mask` marks the
+    observations), lives `ends` and condition indices `condition` `(units,)`."""
+    n = ends.shape[0]
+    paris = propagation.kind == "paris"
+    mu_on = numpyro.sample("mu_onset", dist.Normal(np.log(median_life), 1.5))
+    sd_on = numpyro.sample("sd_onset", dist.HalfNormal(1.0))
+    mu_du = numpyro.sample("mu_duration", dist.Normal(np.log(0.1 * median_life), 1.5))
+    sd_du = numpyro.sample("sd_duration", dist.HalfNormal(1.0))
+    sd_c = numpyro.sample("sd_condition", dist.HalfNormal(0.5))
+    delta = numpyro.sample("condition_offset",
+                           dist.Normal(0.0, 1.0).expand([n_conditions, 2]).to_event(2))
+    mu_rise = numpyro.sample("mu_rise", dist.Normal(0.0, 1.0))
+    sd_rise = numpyro.sample("sd_rise", dist.HalfNormal(0.5))
+    mu_noise = numpyro.sample("mu_noise", dist.Normal(np.log(0.05), 1.0))
+    sd_noise = numpyro.sample("sd_noise", dist.HalfNormal(0.5))
+    log_kappa = numpyro.sample("log_kappa", dist.Normal(0.0, 1.5))
+    if paris:
+        mu_m = numpyro.sample("mu_m", dist.Normal(2.0, 1.5))
+        sd_m = numpyro.sample("sd_m", dist.HalfNormal(1.0))
+
+    f = numpyro.sample("share", dist.Uniform(0.0, 1.0).expand([n]).to_event(1))
+    eps = numpyro.sample("eps", dist.Normal(0.0, 1.0).expand([n, 3]).to_event(2))
+    beta = numpyro.sample("beta", dist.Normal(0.0, 0.5).expand([n]).to_event(1))
+    duration = f * ends
+    onset = ends - duration
+    log_on, log_du = jnp.log(onset), jnp.log(duration)
+    numpyro.factor("life_split", jnp.sum(
+        dist.Normal(mu_on + sd_c * delta[condition, 0], sd_on).log_prob(log_on)
+        + dist.Normal(mu_du + sd_c * delta[condition, 1], sd_du).log_prob(log_du)
+        - log_du - jnp.log1p(-f)))
+    rise = jnp.exp(mu_rise + sd_rise * eps[:, 0])
+    noise = jnp.exp(mu_noise + sd_noise * eps[:, 1])
+    m = mu_m + sd_m * eps[:, 2] if paris else 2.0 * jnp.ones(n)
+    numpyro.deterministic("onset", onset)
+    numpyro.deterministic("duration", duration)
+    numpyro.deterministic("rise", rise)
+    numpyro.deterministic("noise", noise)
+    numpyro.deterministic("m", m)
+
+    def one(ti, on, du, ri, be, mi):
+        return latent_path(ti, onset=on, duration=du, rise=ri, beta=be, m=mi,
+                           propagation=propagation, smoothing=smoothing)
+
+    mean, u = jax.vmap(one)(t, onset, duration, rise, beta, m)
+    scale = noise[:, None] * (1.0 + jnp.exp(log_kappa) * u)
+    numpyro.sample("obs", dist.StudentT(NU, mean, scale).mask(mask).to_event(2), obs=y)
+
+
+@dataclasses.dataclass(frozen=True)
+class Population:
+    """Posterior of the population model.
+
+    - `samples`: hyperparameters and per-unit values (`onset`, `duration`, `rise`,
+      `noise`, `m`, `beta`, `share`: `(draws, units)`), chains flattened.
+    - `units`, `conditions`: the units' names and the condition labels (in the order of
+      `condition_offset`); `lives`: each unit's life.
+    - `summary` (hyperparameters), `divergences`, `warnings`.
+    """
+
+    propagation: Propagation
+    samples: dict
+    units: tuple
+    conditions: tuple
+    lives: np.ndarray
+    summary: dict
+    divergences: int
+    warnings: list
+
+    def prior_for(self, condition=None, *, key, draws_per_sample: int = 4,
+                  beta: tuple[float, float] = (0.0, 0.5)) -> TwoStagePrior:
+        """The population predictive of a new unit under `condition` (one of
+        `conditions`, or None for a condition not among them: a new offset is drawn),
+        moment-matched to a multivariate Normal over `propagation.names`. The draws are
+        kept (`TwoStagePrior.draws`): the predictive is a heavier-tailed mixture than the
+        Normal, whose tails set the RUL of a unit that is still flat."""
+        check_key("key", key)
+        if condition is not None and condition not in self.conditions:
+            raise ValueError(f"condition {condition!r} is not among the population's "
+                             f"{self.conditions}; pass None for a new condition")
+        s = self.samples
+        n = s["mu_onset"].shape[0] * draws_per_sample
+        k1, k2 = jax.random.split(key)
+        e = np.asarray(jax.random.normal(k1, (n, 5)))
+        rep = lambda name: np.repeat(np.asarray(s[name]), draws_per_sample, axis=0)  # noqa: E731
+        if condition in self.conditions:
+            delta = rep("condition_offset")[:, self.conditions.index(condition), :]
+        else:
+            delta = np.asarray(jax.random.normal(k2, (n, 2)))
+        sd_c = rep("sd_condition")[:, None]
+        cols = {
+            "log_onset": rep("mu_onset") + sd_c[:, 0] * delta[:, 0] + rep("sd_onset") * e[:, 0],
+            "log_duration": (rep("mu_duration") + sd_c[:, 0] * delta[:, 1]
+                             + rep("sd_duration") * e[:, 1]),
+            "log_rise": rep("mu_rise") + rep("sd_rise") * e[:, 2],
+            "log_noise": rep("mu_noise") + rep("sd_noise") * e[:, 3],
+            "log_kappa": rep("log_kappa"),
+        }
+        if self.propagation.kind == "paris":
+            cols["m"] = rep("mu_m") + rep("sd_m") * e[:, 4]
+        names = self.propagation.names
+        x = np.stack([cols[c] for c in names], axis=1)
+        cov = np.cov(x, rowvar=False) + 1e-9 * np.eye(len(names))
+        return TwoStagePrior(names, x.mean(axis=0), cov, beta, draws=x)
+
+
+def fit_population(times, indicators, conditions, *, key, units=None,
+                   propagation: Propagation = Propagation(), num_samples: int = 1000,
+                   num_warmup: int = 1000, num_chains: int = 4, smoothing: float | None = None,
+                   target_accept: float = 0.95, max_tree_depth: int = 10,
+                   progress: bool = False) -> Population:
+    """Posterior of the population model from run-to-failure units: `times[i]`,
+    `indicators[i]` (normalised to the unit's healthy level, > 0; the last observation
+    is the failure) and `conditions[i]` (any hashable label)."""
+    check_key("key", key)
+    n = len(times)
+    if n < 2 or len(indicators) != n or len(conditions) != n:
+        raise ValueError(f"need >= 2 units with one times, indicator and condition each, got "
+                         f"{len(times)}, {len(indicators)}, {len(conditions)}")
+    series = [_check_series(t, h) for t, h in zip(times, indicators)]
+    labels = tuple(dict.fromkeys(conditions))
+    k_max = max(t.size for t, _ in series)
+    t_pad = np.stack([np.pad(t, (0, k_max - t.size), mode="edge") for t, _ in series])
+    y_pad = np.stack([np.pad(np.log(h), (0, k_max - h.size)) for _, h in series])
+    mask = np.stack([np.arange(k_max) < t.size for t, _ in series])
+    ends = np.array([t[-1] for t, _ in series])
+    if smoothing is None:
+        smoothing = float(np.median(np.concatenate([np.diff(t) for t, _ in series]))) / 2
+    cond = np.array([labels.index(c) for c in conditions])
+    kernel = NUTS(population_model, target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
+                  init_strategy=init_to_median(num_samples=15))
+    mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
+                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+    mcmc.run(key, jnp.asarray(t_pad), jnp.asarray(y_pad), jnp.asarray(mask),
+             jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=propagation,
+             smoothing=smoothing, median_life=float(np.median(ends)),
+             extra_fields=("diverging",))
+    grouped = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
+    hyper = [k for k in grouped if k.startswith(("mu_", "sd_")) or k == "log_kappa"]
+    stats = summary({k: grouped[k] for k in hyper}, group_by_chain=True)
+    stats = {k: {q: float(v) for q, v in stats[k].items()} for k in hyper}
+    divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()["diverging"])))
+    notes = [f"r_hat of {k} is {v['r_hat']:.3f} (> 1.01)" for k, v in stats.items()
+             if v["r_hat"] > 1.01]
+    unit_stats = summary({"share": grouped["share"]}, group_by_chain=True)["share"]
+    worst = float(np.max(unit_stats["r_hat"]))
+    if worst > 1.01:  # a unit whose onset the chains place differently
+        notes.append(f"r_hat of a unit's propagation share is {worst:.3f} (> 1.01)")
+    if divergences:
+        notes.append(f"{divergences} divergent transitions")
+    for note in notes:
+        warnings.warn(f"NUTS diagnostics (population): {note}", RuntimeWarning,
+                      stacklevel=2)
+    flat = {k: v.reshape((-1,) + v.shape[2:]) for k, v in grouped.items()}
+    names = tuple(units) if units is not None else tuple(f"unit{i}" for i in range(n))
+    return Population(propagation, flat, names, labels, ends, stats, divergences, notes)

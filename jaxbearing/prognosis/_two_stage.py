@@ -1,0 +1,288 @@
+r"""Two-stage degradation of one unit: a healthy stage, an inferred onset, a propagation
+stage that ends in failure (NumPyro).
+
+The observation is $y_k = \ln h_k$, the log of a health indicator normalised by its
+healthy level, at times $t_k$. The latent path:
+
+- time since onset $x(t) = w\,\mathrm{softplus}((t - \tau)/w)$ (the hinge at the onset
+  $\tau$, smoothed over $w$ so that the posterior is differentiable in $\tau$);
+- propagation fraction $s = \min(x / D, 1)$: 0 while healthy, 1 at failure, reached a
+  propagation time $D$ after the onset;
+- $\ln h(t) = \beta + A\,u(s)$: $\beta$ the healthy level, $A = \ln(L / b)$ the rise
+  from it to the level $L$ at failure, $u$ the shape of the rise (`Propagation`).
+
+Failure is the latent path reaching $L$, at $T_f = \tau + D$ exactly: the RUL of a draw
+is $T_f - t_{now}$ (0 when already past), with no evaluation grid and no measurement
+noise in it, and every draw fails (its percentiles are unconditional). A unit whose
+indicator is still flat gets its RUL from the time to onset plus the propagation time.
+
+Measurement noise belongs to the observations: Student-t ($\nu$ = 5; FEMTO's indicators
+jump) of scale $\sigma (1 + \kappa u)$, growing with the indicator.
+
+The prior of $(\ln\tau, \ln D, \ln A, \ln\sigma[, m], \ln\kappa)$ is a multivariate
+Normal, usually the population predictive of run-to-failure units
+(`fit_population` -> `Population.prior_for`); $\beta \sim \mathcal N$ apart.
+"""
+
+import dataclasses
+import warnings
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import numpyro
+import numpyro.distributions as dist
+from numpyro.diagnostics import summary
+from numpyro.infer import MCMC, NUTS, init_to_sample
+
+from .._checks import check_key
+
+
+NU = 5.0  # Student-t degrees of freedom of the observation noise
+
+
+@dataclasses.dataclass(frozen=True)
+class Propagation:
+    r"""The shape $u(s)$, $u(0) = 0$, $u(1) = 1$, of the rise from onset to failure.
+
+    - `"exponential"`: $u = s$; the indicator grows exponentially in time.
+    - `"paris"`: the Paris law $da/dN = C (\Delta\sigma\sqrt{\pi a})^m$ from $a_0$ at the
+      onset to $a_f$ at failure in normalised time: $a^p = a_0^p + (a_f^p - a_0^p) s$,
+      $p = 1 - m/2$ (the closed form of `paris_crack` with $C$ eliminated by $D$), with
+      the indicator proportional to $a$: $u = \ln(1 + \mathrm{expm1}(pA) s) / (pA)$.
+      $m = 2$ is the exponential shape; $m > 2$ accelerates. $m$ is inferred.
+    - `"paris"` with `observe` (a monotone JAX map $g$ from spall size to indicator, e.g.
+      a `PhysicsLinkedIndicator`) and sizes `a0` -> `af`: the spall follows the same law
+      and $u = \ln(g(a)/g(a_0)) / \ln(g(a_f)/g(a_0))$: the physics says how the
+      indicator rises with the spall.
+    """
+
+    kind: str = "exponential"
+    observe: object = None
+    a0: float | None = None
+    af: float | None = None
+
+    def __post_init__(self):
+        if self.kind not in ("exponential", "paris"):
+            raise ValueError(f"propagation must be 'exponential' or 'paris', got "
+                             f"{self.kind!r}")
+        if self.observe is not None:
+            if self.kind != "paris":
+                raise ValueError("an observe map needs the 'paris' propagation")
+            if not (self.a0 and self.af and 0 < self.a0 < self.af):
+                raise ValueError(f"an observe map needs spall sizes 0 < a0 < af, got "
+                                 f"a0={self.a0!r}, af={self.af!r}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The coordinates of the prior, in order."""
+        core = ("log_onset", "log_duration", "log_rise", "log_noise")
+        return core + (("m",) if self.kind == "paris" else ()) + ("log_kappa",)
+
+    def fraction(self, s, m, rise):
+        """$u(s)$ for exponent `m` and rise $A$ = `rise` (both ignored when exponential)."""
+        if self.kind == "exponential":
+            return s
+        p = 1.0 - m / 2.0
+        if self.observe is None:
+            return _paris_log_fraction(s, p * rise)
+        r = float(np.log(self.af / self.a0))
+        a = self.a0 * jnp.exp(r * _paris_log_fraction(s, p * r))
+        g0, gf = self.observe(jnp.asarray(self.a0)), self.observe(jnp.asarray(self.af))
+        return jnp.log(self.observe(a) / g0) / jnp.log(gf / g0)
+
+
+def _paris_log_fraction(s, q):
+    r"""$\ln(1 + \mathrm{expm1}(q)\,s) / q$, and its series $s + q s (1 - s)/2$ (error
+    below 2e-10) for $|q| < 10^{-4}$, so that $q = 0$ (the exponential limit) has a value
+    and a gradient. $q$ is clipped to $\pm 30$: below $-37$, expm1 rounds to $-1$ and
+    $u(1)$ would be infinite (an exponent $m$ beyond any fitted Paris law)."""
+    q = jnp.clip(q, -30.0, 30.0)
+    small = jnp.abs(q) < 1e-4
+    q_safe = jnp.where(small, 1.0, q)
+    exact = jnp.log1p(jnp.expm1(q_safe) * s) / q_safe
+    return jnp.where(small, s + 0.5 * q * s * (1.0 - s), exact)
+
+
+def latent_path(t, *, onset, duration, rise, beta, m, propagation: Propagation,
+                smoothing):
+    """`(ln h, u)` of the latent path at times `t` (see the module docstring)."""
+    x = smoothing * jax.nn.softplus((t - onset) / smoothing)
+    s = jnp.minimum(x / duration, 1.0)
+    u = propagation.fraction(s, m, rise)
+    return beta + rise * u, u
+
+
+def unpack(z, names):
+    """Named physical values from a prior coordinate vector `z` (last axis)."""
+    v = {n: z[..., i] for i, n in enumerate(names)}
+    return {"onset": jnp.exp(v["log_onset"]), "duration": jnp.exp(v["log_duration"]),
+            "rise": jnp.exp(v["log_rise"]), "noise": jnp.exp(v["log_noise"]),
+            "m": v.get("m", 2.0), "kappa": jnp.exp(v["log_kappa"])}
+
+
+@dataclasses.dataclass(frozen=True)
+class TwoStagePrior:
+    """Multivariate Normal prior of the coordinates `names` (`Propagation.names`), in the
+    time unit of the data, and a Normal `(loc, scale)` of the healthy log level `beta`.
+    `draws`: the population predictive draws it was moment-matched to, when it was."""
+
+    names: tuple[str, ...]
+    mean: np.ndarray
+    cov: np.ndarray
+    beta: tuple[float, float] = (0.0, 0.5)
+    draws: np.ndarray | None = None
+
+    def __post_init__(self):
+        mean, cov = np.asarray(self.mean, float), np.asarray(self.cov, float)
+        k = len(self.names)
+        if mean.shape != (k,) or cov.shape != (k, k):
+            raise ValueError(f"prior mean/cov must be ({k},)/({k}, {k}) for {self.names}, "
+                             f"got {mean.shape}/{cov.shape}")
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            raise ValueError("prior mean/cov contain NaN or inf")
+        try:
+            np.linalg.cholesky(cov)
+        except np.linalg.LinAlgError:
+            raise ValueError("prior covariance is not positive definite") from None
+        if not self.beta[1] > 0:
+            raise ValueError(f"beta prior scale must be > 0, got {self.beta[1]}")
+
+    def sample(self, key, n: int) -> dict:
+        """`n` draws of the physical values (`onset`, `duration`, `rise`, `noise`, `m`,
+        `kappa`) from the Normal; e.g. the prior-only RUL of a unit alive at `now` is
+        `onset + duration - now` over the draws where it is positive."""
+        check_key("key", key)
+        z = jax.random.multivariate_normal(key, jnp.asarray(self.mean),
+                                           jnp.asarray(self.cov), (n,))
+        return {k: np.asarray(v) * np.ones(n) for k, v in unpack(z, self.names).items()}
+
+    def summary(self) -> dict:
+        """Per coordinate: mean and standard deviation."""
+        sd = np.sqrt(np.diag(self.cov))
+        return {n: {"mean": float(m), "sd": float(s)}
+                for n, m, s in zip(self.names, self.mean, sd)}
+
+
+def two_stage_model(t, y=None, *, prior: TwoStagePrior, propagation: Propagation,
+                    smoothing: float, alive_at=None):
+    """NumPyro model of one unit's log indicator `y` at times `t`. `alive_at`: a time
+    the unit is known to run at (right censoring: its failure time lies beyond), as a
+    smooth factor $\\ln\\sigma(10 (T_f - t_a)/w)$ that keeps a gradient."""
+    z = numpyro.sample("z", dist.MultivariateNormal(
+        jnp.asarray(prior.mean), scale_tril=jnp.asarray(np.linalg.cholesky(prior.cov))))
+    beta = numpyro.sample("beta", dist.Normal(*prior.beta))
+    p = unpack(z, prior.names)
+    failure = numpyro.deterministic("failure_time", p["onset"] + p["duration"])
+    if alive_at is not None:  # -10 nats per smoothing width of failure before alive_at
+        numpyro.factor("alive", jax.nn.log_sigmoid(10.0 * (failure - alive_at) / smoothing))
+    mean, u = latent_path(t, onset=p["onset"], duration=p["duration"], rise=p["rise"],
+                          beta=beta, m=p["m"], propagation=propagation,
+                          smoothing=smoothing)
+    scale = p["noise"] * (1.0 + p["kappa"] * u)
+    numpyro.sample("obs", dist.StudentT(NU, mean, scale), obs=y)
+
+
+@dataclasses.dataclass(frozen=True)
+class TwoStagePosterior:
+    """NUTS posterior of one unit.
+
+    - `samples`: `onset`, `duration`, `rise`, `noise`, `m`, `kappa`, `beta`,
+      `failure_time` (time unit of the data), each `(chains * draws,)`.
+    - `rul`: `failure_time - now`, clipped at 0 (every draw fails: unconditional).
+    - `now`: the time the RUL counts from (the last observation unless given).
+    - `summary`, `divergences`, `warnings`; `chain_log_density`: the mean log density of
+      each chain, which shows a chain stuck in another mode (chains start from dispersed
+      prior draws).
+    """
+
+    samples: dict
+    rul: np.ndarray
+    now: float
+    summary: dict
+    divergences: int
+    warnings: list
+    chain_log_density: list
+
+
+def _check_series(t, h):
+    t = np.asarray(t, dtype=float)
+    h = np.asarray(h, dtype=float)
+    if t.ndim != 1 or t.shape != h.shape:
+        raise ValueError(f"times and indicator must be 1-D of one length, got {t.shape} "
+                         f"and {h.shape}")
+    if t.size < 3:
+        raise ValueError(f"need at least 3 indicator values, got {t.size}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
+        raise ValueError("times or indicator contain NaN or inf")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("times must be strictly increasing")
+    if np.any(t < 0):
+        raise ValueError("times must be >= 0 (the unit's age)")
+    if np.any(h <= 0):
+        raise ValueError("the indicator must be > 0 (its log is observed)")
+    return t, h
+
+
+def run_two_stage(t, h, *, prior: TwoStagePrior, key,
+                  propagation: Propagation = Propagation(), now: float | None = None,
+                  alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
+                  num_chains: int = 4, smoothing: float | None = None,
+                  target_accept: float = 0.9, max_tree_depth: int = 10,
+                  progress: bool = False) -> TwoStagePosterior:
+    """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
+    level, > 0) at times `t`. `now` (default `t[-1]`): the time the RUL counts from, e.g.
+    the last snapshot when `t` are block times. `alive`: the unit still runs at `now`
+    (a test that goes on), so its failure lies beyond (right censoring). Chains start
+    from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
+    divergences, or when the chains' mean log densities differ by more than 2 nats (a
+    missed mode)."""
+    t, h = _check_series(t, h)
+    check_key("key", key)
+    if not isinstance(prior, TwoStagePrior) or prior.names != propagation.names:
+        raise ValueError(f"prior must be a TwoStagePrior over {propagation.names}")
+    now = float(t[-1]) if now is None else float(now)
+    if not now >= t[-1]:
+        raise ValueError(f"now = {now:g} lies before the last observation ({t[-1]:g})")
+    w = float(np.median(np.diff(t))) / 2 if smoothing is None else float(smoothing)
+    if not w > 0:
+        raise ValueError(f"smoothing must be > 0, got {w}")
+    kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
+                  max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
+    mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
+                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+    mcmc.run(key, jnp.asarray(t), jnp.asarray(np.log(h)), prior=prior,
+             propagation=propagation, smoothing=w, alive_at=now if alive else None,
+             extra_fields=("diverging", "potential_energy"))
+    return _posterior(mcmc, prior.names, now)
+
+
+def _posterior(mcmc, names, now):
+    grouped = mcmc.get_samples(group_by_chain=True)
+    z = np.asarray(grouped["z"])
+    p = {k: np.asarray(v) * np.ones(z.shape[:2]) for k, v in unpack(z, names).items()}
+    if "m" not in names:  # the exponential shape: m = 2 is not a parameter
+        del p["m"]
+    p["beta"] = np.asarray(grouped["beta"])
+    p["failure_time"] = np.asarray(grouped["failure_time"])
+    stats = summary(p, group_by_chain=True)
+    stats = {n: {k: float(v) for k, v in stats[n].items()} for n in p}
+    extra = mcmc.get_extra_fields(group_by_chain=True)
+    divergences = int(np.sum(np.asarray(extra["diverging"])))
+    chain_lp = (-np.asarray(extra["potential_energy"]).mean(axis=1)).tolist()
+    notes = []
+    for n, st in stats.items():
+        if st["r_hat"] > 1.01:
+            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
+        if st["n_eff"] < 100:
+            notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
+    if divergences:
+        notes.append(f"{divergences} divergent transitions")
+    if len(chain_lp) > 1 and max(chain_lp) - min(chain_lp) > 2.0:
+        notes.append(f"chains' mean log densities differ by {max(chain_lp) - min(chain_lp):.1f}"
+                     " nats: a chain sits in another mode")
+    for note in notes:
+        warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=3)
+    flat = {k: v.reshape(-1) for k, v in p.items()}
+    rul = np.maximum(flat["failure_time"] - now, 0.0)
+    return TwoStagePosterior(flat, rul, now, stats, divergences, notes, chain_lp)

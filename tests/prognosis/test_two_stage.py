@@ -1,0 +1,232 @@
+"""Two-stage degradation (healthy, onset, propagation) and its population model: the
+propagation shape against the Paris law's closed form, the latent path's limits, the
+posterior on synthetic histories with a known truth, censoring, and bad input."""
+
+import warnings
+
+import jax
+import numpy as np
+import pytest
+
+import jaxbearing as jb
+from jaxbearing.prognosis._two_stage import _paris_log_fraction
+
+
+def test_paris_shape_is_the_closed_form_with_c_eliminated():
+    # A spall from a0 to af under the Paris law, its duration D from the closed form: the
+    # normalised log size at N = s D equals the shape u(s) (the indicator prop. to a).
+    m, c, dsigma, a0, af = 3.3, 2e-12, 80.0, 1e-4, 2e-3
+    duration = float(jb.paris_cycles_to(af, m, c, dsigma, a0))
+    s = np.linspace(0.0, 1.0, 41)
+    a = np.asarray(jb.paris_crack(s * duration, m, c, dsigma, a0))
+    expected = np.log(a / a0) / np.log(af / a0)
+    prop = jb.Propagation("paris")
+    got = np.asarray(prop.fraction(s, m, np.log(af / a0)))
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    # m = 2 is exponential growth: u = s, and the series near it joins the exact form.
+    np.testing.assert_allclose(np.asarray(prop.fraction(s, 2.0, 1.3)), s, atol=1e-15)
+    for q in (0.99e-4, 1.01e-4, -1.01e-4):
+        series = s + 0.5 * q * s * (1 - s)
+        exact = np.log1p(np.expm1(q) * s) / q
+        np.testing.assert_allclose(np.asarray(_paris_log_fraction(s, q)),
+                                   series if abs(q) < 1e-4 else exact, atol=1e-12)
+        np.testing.assert_allclose(series, exact, atol=1e-9)
+
+
+def test_paris_shape_through_an_observe_map_spans_zero_to_one():
+    x = np.linspace(0.0, 3e-3, 7)
+    curve = jb.MonotoneInterpolant.fit(x, 1.0 + 500.0 * x**1.5)
+    prop = jb.Propagation("paris", observe=curve, a0=1e-5, af=3e-3)
+    s = np.linspace(0.0, 1.0, 101)
+    u = np.asarray(prop.fraction(s, 3.0, 0.0))
+    assert u[0] == pytest.approx(0.0, abs=1e-12) and u[-1] == pytest.approx(1.0, rel=1e-12)
+    assert np.all(np.diff(u) >= -1e-12)
+
+
+def test_latent_path_is_flat_before_onset_and_at_the_failure_level_at_failure():
+    t = np.array([0.0, 500.0, 900.0, 1000.0 + 400.0, 1000.0 + 800.0])
+    path, u = jb.prognosis.latent_path(t, onset=1000.0, duration=800.0, rise=1.5, beta=0.1,
+                                       m=2.0, propagation=jb.Propagation(), smoothing=5.0)
+    path = np.asarray(path)
+    # 20 smoothing widths before the onset the hinge is exp(-20) * 5 s from zero.
+    np.testing.assert_allclose(path[:3], 0.1, atol=1e-8)
+    assert path[3] == pytest.approx(0.1 + 1.5 * 0.5, abs=1e-8)
+    assert path[4] == pytest.approx(0.1 + 1.5, abs=1e-12)  # failure: beta + A exactly
+
+
+def _history(key, onset, duration, rise, noise, stop, step=100.0):
+    t = np.arange(step, stop + step / 2, step)
+    path, _ = jb.prognosis.latent_path(t, onset=onset, duration=duration, rise=rise,
+                                       beta=0.0, m=2.0, propagation=jb.Propagation(),
+                                       smoothing=step / 2)
+    y = np.asarray(path) + noise * np.asarray(jax.random.normal(key, t.shape))
+    return t, np.exp(y)
+
+
+def _prior(onset, duration, rise, noise, spread=0.5):
+    names = jb.Propagation().names
+    mean = np.log([onset, duration, rise, noise, 0.2])
+    return jb.TwoStagePrior(names, mean, np.diag([spread, spread, 0.3, 0.3, 0.3]) ** 2)
+
+
+def _run(t, h, prior, key, **kw):
+    # Short chains: diagnostics warnings are recorded, and the chains' agreement on the
+    # failure time is asserted (r-hat < 1.05) instead.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        post = jb.run_two_stage(t, h, prior=prior, key=key, num_samples=300,
+                                num_warmup=300, num_chains=4, **kw)
+    assert post.summary["failure_time"]["r_hat"] < 1.05
+    return post
+
+
+def test_posterior_brackets_the_true_failure_time_of_a_rising_unit(getkey):
+    onset, duration, rise, noise = 6000.0, 2000.0, 1.4, 0.05
+    t, h = _history(getkey(), onset, duration, rise, noise, stop=7200.0)
+    # The prior's centre is off the truth by 30 % in onset and duration.
+    prior = _prior(1.3 * onset, 0.7 * duration, rise, noise)
+    post = _run(t, h, prior, getkey())
+    true_rul = onset + duration - t[-1]
+    lo, hi = np.percentile(post.rul, [5, 95])
+    assert lo <= true_rul <= hi
+    # The data (12 blocks of rise) place the onset within 300 s (3 blocks).
+    assert abs(np.median(post.samples["onset"]) - onset) < 300.0
+    assert set(post.summary) >= {"onset", "duration", "rise", "noise", "beta",
+                                 "failure_time"}
+    assert "m" not in post.summary  # the exponential shape has no exponent
+
+
+def test_a_flat_unit_gets_time_to_onset_plus_propagation_and_stays_alive(getkey):
+    # Flat for 5000 s; the prior puts the onset at 4000 s (median), so the posterior onset
+    # must move past now; every draw's RUL is the onset's remainder plus the duration.
+    t, h = _history(getkey(), 1e9, 1000.0, 1.4, 0.05, stop=5000.0)
+    prior = _prior(4000.0, 1000.0, 1.4, 0.05)
+    post = _run(t, h, prior, getkey())
+    assert np.mean(post.samples["onset"] > 4800.0) > 0.9
+    np.testing.assert_allclose(post.rul, np.maximum(
+        post.samples["onset"] + post.samples["duration"] - t[-1], 0.0))
+    assert np.median(post.rul) > np.median(post.samples["duration"])
+    assert np.mean(post.rul == 0.0) < 0.01  # alive at now: censoring keeps it running
+
+
+def test_censoring_makes_the_difference_for_a_unit_past_the_failure_level(getkey):
+    # The indicator has risen past the prior's failure level: without knowing the unit
+    # still runs, most draws say it has failed (RUL 0); alive, none do.
+    onset, duration, rise = 3000.0, 1000.0, 2.0
+    t, h = _history(getkey(), onset, duration, rise, 0.05, stop=4100.0)
+    prior = _prior(onset, duration, 1.0, 0.05, spread=0.3)
+    dead = _run(t, h, prior, getkey(), alive=False)
+    alive = _run(t, h, prior, getkey(), alive=True)
+    assert np.mean(dead.rul == 0.0) > 0.5
+    # Alive: no draw fails more than one smoothing width (50 s, the factor's -10 nats)
+    # before now.
+    assert np.mean(alive.samples["failure_time"] < t[-1] - 50.0) < 0.01
+
+
+def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
+    truth = [(4000.0, 800.0), (6000.0, 600.0), (8000.0, 1200.0), (5000.0, 900.0)]
+    times, inds = [], []
+    for onset, duration in truth:
+        t, h = _history(getkey(), onset, duration, 1.2, 0.05, stop=onset + duration)
+        times.append(t)
+        inds.append(h)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pop = jb.fit_population(times, inds, ["a", "a", "b", "b"], key=getkey(),
+                                units=list("ABCD"), num_samples=200, num_warmup=300,
+                                num_chains=2)
+    onsets = np.median(pop.samples["onset"], axis=0)
+    np.testing.assert_allclose(onsets, [o for o, _ in truth], atol=300.0)
+    np.testing.assert_allclose(pop.lives, [o + d for o, d in truth])
+    prior = pop.prior_for("a", key=getkey())
+    assert prior.names == jb.Propagation().names
+    assert prior.draws.shape[1] == len(prior.names)
+    # The predictive duration is centred on the units' mean log duration (6.74), not on
+    # the hyperprior's centre ln(0.1 x median life) = 6.44.
+    log_duration = prior.summary()["log_duration"]
+    assert abs(log_duration["mean"] - np.mean(np.log([d for _, d in truth]))) < 0.2
+    new = pop.prior_for(None, key=getkey())  # a new condition: its offset is drawn
+    assert np.isfinite(new.summary()["log_onset"]["sd"])
+    with pytest.raises(ValueError, match="not among the population"):
+        pop.prior_for("c", key=getkey())
+
+
+def test_population_life_split_factor_integrates_to_the_density_of_the_life():
+    # One unit of life E: integrating the model's factor over the share f (uniform base
+    # measure) must give the density of E = tau + D for independent lognormal tau, D.
+    from numpyro import handlers
+
+    mu_on, sd_on, mu_du, sd_du, life = np.log(6000.0), 0.4, np.log(900.0), 0.7, 7500.0
+    f = np.linspace(1e-6, 1 - 1e-6, 200_001)
+    fixed = {"mu_onset": mu_on, "sd_onset": sd_on, "mu_duration": mu_du,
+             "sd_duration": sd_du, "sd_condition": 0.0, "share": f}
+    model = handlers.substitute(jb.prognosis.population_model, data=fixed)
+    trace = handlers.trace(handlers.seed(model, 0)).get_trace(
+        np.zeros((f.size, 3)) + np.arange(3.0), np.zeros((f.size, 3)),
+        np.zeros((f.size, 3), bool), np.full(f.size, life), np.zeros(f.size, int), 1,
+        propagation=jb.Propagation(), smoothing=1.0, median_life=life)
+    # Each share f is one "unit" of the same life: the factor sums their terms.
+    from scipy import integrate, stats
+
+    on, du = (1 - f) * life, f * life
+    log_terms = (stats.norm.logpdf(np.log(on), mu_on, sd_on)
+                 + stats.norm.logpdf(np.log(du), mu_du, sd_du) - np.log(du) - np.log1p(-f))
+    # The model's summed factor equals the sum of these per-unit terms (to rounding).
+    total = float(trace["life_split"]["fn"].log_prob(trace["life_split"]["value"]))
+    assert total == pytest.approx(float(np.sum(log_terms)), rel=1e-12)
+    integral = integrate.trapezoid(np.exp(log_terms), f)
+    tau = np.linspace(1.0, life - 1.0, 400_001)
+    density = integrate.trapezoid(stats.lognorm.pdf(tau, sd_on, scale=np.exp(mu_on))
+                                  * stats.lognorm.pdf(life - tau, sd_du, scale=np.exp(mu_du)),
+                                  tau)
+    assert integral == pytest.approx(density, rel=1e-4)
+
+
+def test_paris_population_and_prior_carry_the_exponent(getkey):
+    times, inds = [], []
+    for onset, duration in [(4000.0, 800.0), (6000.0, 600.0), (5000.0, 900.0)]:
+        t, h = _history(getkey(), onset, duration, 1.2, 0.05, stop=onset + duration)
+        times.append(t)
+        inds.append(h)
+    prop = jb.Propagation("paris")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pop = jb.fit_population(times, inds, ["a"] * 3, key=getkey(), propagation=prop,
+                                num_samples=100, num_warmup=150, num_chains=2)
+    prior = pop.prior_for("a", key=getkey())
+    assert prior.names == prop.names and "m" in prior.names
+    m = prior.summary()["m"]
+    assert np.isfinite(m["mean"]) and m["sd"] > 0
+    assert np.all(np.isfinite(pop.samples["m"]))
+
+
+def test_bad_input_is_refused_before_sampling(getkey):
+    t, h = _history(getkey(), 1e9, 1000.0, 1.0, 0.05, stop=2000.0)
+    prior = _prior(3000.0, 1000.0, 1.0, 0.05)
+    with pytest.raises(ValueError, match="NaN"):
+        jb.run_two_stage(t, np.where(t > 500, np.nan, h), prior=prior, key=getkey())
+    with pytest.raises(ValueError, match="> 0"):
+        jb.run_two_stage(t, -h, prior=prior, key=getkey())
+    with pytest.raises(ValueError, match="before the last observation"):
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), now=t[-1] - 10)
+    with pytest.raises(ValueError, match="TwoStagePrior over"):
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), propagation=jb.Propagation("paris"))
+    with pytest.raises(ValueError, match="positive definite"):
+        jb.TwoStagePrior(prior.names, prior.mean, -np.eye(5))
+    with pytest.raises(ValueError, match="'exponential' or 'paris'"):
+        jb.Propagation("linear")
+    with pytest.raises(ValueError, match="0 < a0 < af"):
+        jb.Propagation("paris", observe=lambda a: a, a0=1e-3, af=1e-4)
+    with pytest.raises(ValueError, match=">= 2 units"):
+        jb.fit_population([t], [h], ["a"], key=getkey())
+
+
+def test_block_average_aligned_on_the_end_keeps_the_last_sample():
+    x = np.arange(33.0)
+    t = 10.0 * x
+    tb, xb = jb.block_average(x, t, 10, align="end")
+    assert tb[-1] == t[-1] and xb[-1] == pytest.approx(np.mean(x[-10:]))
+    ts, _ = jb.block_average(x, t, 10)
+    assert ts[-1] == t[29]
+    with pytest.raises(ValueError, match="align"):
+        jb.block_average(x, t, 10, align="middle")
