@@ -214,3 +214,16 @@ def test_smoothing_sweep_smoke(tmp_path):
     # full run 2.2 %); RMS stays within the goal even here.
     assert result["report_worst"]["rms"] < module.GOAL["rms"]
     assert result["report_worst"]["kurtosis"] < 2 * module.GOAL["kurtosis"]
+
+
+@pytest.mark.slow
+def test_rul_coverage_smoke(tmp_path, monkeypatch):
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    module = _load("rul_coverage")
+    result = module.main(out=tmp_path)
+    assert result["histories"] == 6
+    for row in result["rows"]:
+        assert 0.0 <= row["pit"] <= 1.0 and row["true_rul"] > 0
+    levels = [c["empirical"] for c in result["calibration"]]
+    assert levels == sorted(levels)  # nested central intervals hold more
+    assert (tmp_path / "calibration.png").stat().st_size > 0

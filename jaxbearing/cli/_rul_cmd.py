@@ -25,17 +25,24 @@ def add_arguments(p):
                    help="stress range in MPa, as C is calibrated (default 75)")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--a0", type=positive, default=None,
-                       help="fixed initial crack (m; default 0.01 unless --infer-a0)")
-    group.add_argument("--infer-a0", action="store_true", help="infer a0 (lognormal prior)")
+                       help="fix the initial crack at this size (m; default: inferred)")
+    group.add_argument("--infer-a0", action="store_true",
+                       help="infer a0 (the default; kept for scripts that pass it)")
+    p.add_argument("--a0-prior", type=positive, default=0.01,
+                   help="median of the lognormal prior of an inferred a0 (m; log-sd 0.25, "
+                        "the tutorial's; default 0.01)")
     p.add_argument("--samples", type=count(10), default=1000,
                    help="draws per chain (default 1000)")
     p.add_argument("--warmup", type=count(1), default=None,
                    help="warm-up draws (default: samples)")
     p.add_argument("--chains", type=count(1), default=4, help="chains (default 4)")
     p.add_argument("--seed", type=integer, default=0, help="PRNG seed (default 0)")
+    p.add_argument("--noisy-path", action="store_true",
+                   help="failure at the first crossing of a noisy predicted path on a "
+                        "1-cycle grid (the tutorial's way; default: the latent, noise-free "
+                        "crack crossing the threshold, exact and grid-free)")
     p.add_argument("--no-noise", action="store_true",
-                   help="RUL of the noise-free predicted path (default: with measurement "
-                        "noise, as the tutorial)")
+                   help="the latent crossing (the default; kept for scripts that pass it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -78,7 +85,11 @@ def run(args) -> int:
     if crack[-1] >= args.threshold:
         raise ValueError(f"the last measurement {crack[-1]:g} already reaches the threshold "
                          f"{args.threshold:g}")
-    a0 = None if args.infer_a0 else (0.01 if args.a0 is None else args.a0)
+    a0 = args.a0  # None: inferred
+    if a0 is None and args.a0_prior >= crack.max():
+        raise ValueError(f"--a0-prior {args.a0_prior:g} is at or above every measurement "
+                         f"(largest {crack.max():g}): give the median of the initial crack "
+                         "in the data's units")
     if a0 is not None and a0 >= args.threshold:
         raise ValueError(f"--a0 {a0:g} is at or above --threshold {args.threshold:g}")
     if a0 is not None and a0 > crack.max():
@@ -90,10 +101,10 @@ def run(args) -> int:
         post = jb.run_nuts(cycles, crack, args.dsigma, key=k_mcmc, a0=a0,
                            num_samples=args.samples, num_warmup=args.warmup or args.samples,
                            num_chains=args.chains,
-                           priors=jb.ParisPriors(a0=(float(np.log(crack[0])), 0.25)))
+                           priors=jb.ParisPriors(a0=(float(np.log(args.a0_prior)), 0.25)))
     now = float(cycles[-1])
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
-                         noise=not args.no_noise)
+                         noise=args.noisy_path)
     finite = rul[np.isfinite(rul)]
     if finite.size == 0:
         raise ValueError(f"no posterior path reaches --threshold {args.threshold:g} within "
@@ -117,7 +128,7 @@ def run(args) -> int:
             "never_failing_fraction": float(np.mean(~np.isfinite(rul))),
             "wall_s": post.seconds_with_compile,
         },
-        "noise_in_prediction": not args.no_noise,
+        "noise_in_prediction": bool(args.noisy_path),
     }
     if args.json:
         print(json.dumps(out))

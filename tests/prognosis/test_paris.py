@@ -245,3 +245,43 @@ def test_derivatives_in_m_are_continuous_through_m_equal_two():
         fd = (float(f(*args, 2.0 + h, c, dsigma, a0))
               - float(f(*args, 2.0 - h, c, dsigma, a0))) / (2 * h)
         assert at_two == pytest.approx(fd, rel=1e-5)
+
+
+def test_rul_cli_latent_crossing_matches_a_grid_posterior(data_dir, capsys):
+    # Issue 16: failure is the latent crack crossing the threshold (no grid, no noise in
+    # the prediction). An independent 2-D grid posterior over (m, ln C) (s sits at its
+    # prior, N(1e-3, 1e-5^2), a0 fixed at 0.01) gives the RUL percentiles; NUTS through
+    # the CLI must agree within 2 %.
+    from scipy import stats
+
+    from jaxbearing.cli import main
+
+    path = data_dir / "paris_tutorial" / "crack_measurements.csv"
+    cycles, crack = np.loadtxt(path, delimiter=",", skiprows=1, unpack=True)
+    m = np.linspace(3.0, 5.0, 401)[:, None]
+    log_c = np.linspace(-27.0, -19.0, 801)[None, :]
+    a = np.asarray(jb.paris_crack(cycles[:, None, None], m, np.exp(log_c), DSIGMA, 0.01))
+    ok = np.all(np.isfinite(a), axis=0)  # paths that blew up before 1500 cycles: weight 0
+    a = np.where(np.isfinite(a), a, 1.0)
+    s = 1e-3
+    zeta = np.sqrt(np.log1p((s / a) ** 2))
+    eta = np.log(a) - zeta**2 / 2
+    loglik = np.sum(stats.norm.logpdf(np.log(crack[:, None, None]), eta, zeta)
+                    - np.log(crack[:, None, None]), axis=0)
+    loglik = np.where(ok, loglik, -np.inf)
+    logp = loglik + stats.norm.logpdf(m, 4.0, 0.2) + stats.norm.logpdf(log_c, -23.0, 1.1)
+    w = np.exp(logp - logp.max())
+    p = 1 - m / 2
+    k = np.exp(log_c) * (DSIGMA * np.sqrt(np.pi)) ** m
+    with np.errstate(invalid="ignore", divide="ignore"):
+        eol = np.where(ok, (0.05**p - 0.01**p) / (p * k), 0.0)
+    rul = (eol - 1500.0).ravel()
+    order = np.argsort(rul)
+    cdf = np.cumsum(w.ravel()[order]) / w.sum()
+    grid = {q: float(np.interp(q / 100, cdf, rul[order])) for q in (5, 50, 95)}
+    assert main(["rul", "--csv", str(path), "--threshold", "0.05", "--a0", "0.01",
+                 "--samples", "1000", "--chains", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["noise_in_prediction"] is False
+    for q, v in grid.items():
+        assert out["rul_percentiles"][str(q)] == pytest.approx(v, rel=0.02)
