@@ -4,6 +4,7 @@ repository root (the one block that reads the full CWRU set is skipped without i
 import pathlib
 import re
 
+import numpy as np
 import pytest
 
 
@@ -27,6 +28,8 @@ def test_readme_has_the_tour():
 @pytest.mark.filterwarnings("ignore:not at a minimum:RuntimeWarning")
 @pytest.mark.filterwarnings("ignore:.*free parameters ended at the search bounds:RuntimeWarning")
 @pytest.mark.filterwarnings("ignore:the identified noise:RuntimeWarning")
+# The two-stage block samples 300 draws: NUTS says so when its diagnostics are marginal.
+@pytest.mark.filterwarnings("ignore:NUTS diagnostics:RuntimeWarning")
 def test_every_python_block_runs(monkeypatch):
     monkeypatch.chdir(ROOT)
     namespace: dict = {}
@@ -45,6 +48,8 @@ def test_every_python_block_runs(monkeypatch):
     pct = namespace["jb"].percentiles(namespace["rul"])
     assert 1100 < pct["50"] < 1700
     assert 0 < namespace["ind"].failure_size <= 3e-3
+    lo, hi = np.percentile(namespace["unit"].rul, [5, 95])  # the two-stage block
+    assert lo <= 600.0 <= hi
     runup = namespace["runup"]  # the order-domain block
     assert runup.fault == "outer_race"
     assert runup.evidence["outer_race"]["first_line_order"] == pytest.approx(3.5848, rel=3e-3)
