@@ -4,34 +4,39 @@
 # The challenge's task: from the six learning bearings (run to failure) and each test
 # bearing's data up to its truncation point, predict the test bearing's RUL in seconds.
 #
-# 1. Health indicators. Time features of every snapshot, averaged over blocks of 10
-#    snapshots (100 s) and normalised by the bearing's healthy level (median of the first
-#    half of the data it has), ranked on the learning bearings by monotonicity,
-#    robustness, trendability and prognosability. RMS (horizontal) is used, as in the
-#    thesis, since the bearing physics links it to the spall size.
-# 2. Physics-linked indicator. The FEMTO bearing (13 balls of 3.5 mm, pitch 25.6 mm) is
-#    simulated with an outer-race spall growing 0 -> 3 mm (one vmapped batch); the
-#    simulated RMS against spall length, up to its peak (the failure size), is the map
-#    g(a). The measured, normalised RMS is h(a) = sqrt(1 + (gamma g(a))^2), with gamma
-#    set so that h(failure size) is the learning bearings' median indicator at failure.
-# 3. Priors. The Paris law grows the spall from a0 = 10 um; cycles are shaft revolutions,
-#    dsigma the radial load in kN. Each learning bearing is fitted by least squares
-#    (optimistix LM). The priors of m and of the log growth rate at a0 (in place of ln C,
-#    with which m is strongly correlated) are Normals of their median and scaled MAD; the
-#    noise prior comes from the learning bearings' block scatter.
-# 4. Prediction. For each test bearing, NUTS (NumPyro) on its blocks up to truncation; the
-#    RUL is, per posterior sample, the time for the spall to reach the failure size
-#    (exact crossing), 0 if already past it, converted to seconds. `rul_s` is the point
-#    that maximises the expected challenge score under that distribution (the Bayes
-#    action: late errors cost more, so it sits below the median); `rul_5_s`, `rul_95_s`
-#    are the 5th and 95th percentiles. Scored with the challenge's score (higher is
-#    better; 1 is perfect); the score of the posterior median is reported beside it.
+# **The method (issue 16): a two-stage, population-informed Bayesian model.**
+#
+# 1. Indicator: the horizontal RMS of every snapshot, averaged over blocks of 10
+#    snapshots (100 s) aligned on the last snapshot (so that the RUL counts from the last
+#    snapshot, not the last complete block), normalised by the bearing's healthy level
+#    (the median of the first half of the blocks it has). The time and spectral features
+#    are ranked by monotonicity, robustness, trendability and prognosability on the
+#    learning bearings only (reported; the RMS is used, as the physics links it to the
+#    spall).
+# 2. Population: one hierarchical NumPyro model over the six learning bearings
+#    (`jb.fit_population`): each has a healthy stage, an onset and a propagation stage
+#    that ends at its recorded failure; onset and propagation times, the rise to failure,
+#    the noise and (Paris shape) the exponent are partially pooled, with per-condition
+#    offsets of the onset and propagation times.
+# 3. A test bearing: NUTS on its own blocks up to truncation with the population
+#    predictive for its condition as prior (`jb.run_two_stage`); RUL per draw = onset +
+#    propagation - now. A bearing that is still flat gets the time to onset plus the
+#    propagation time. `rul_s` is the Bayes action of the challenge's score.
+# 4. Protocol: the propagation shape (exponential or Paris) is chosen by
+#    leave-one-bearing-out on the learning bearings, each truncated at 50, 70 and 90 % of
+#    its life (their RULs are known); only then are the 11 test bearings run, once. The
+#    actual RULs only score.
+# 5. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
+#    elapsed time (0 when past); a one-stage exponential fit of the same indicator; the
+#    previous method (Paris law from t = 0 through the physics-linked indicator, `--previous`);
+#    PHM 2012 score and mean absolute percentage error, with 95 % bootstrap intervals over
+#    bearings.
 #
 #     python experiments/femto_rul.py --features \
 #         ../shared/data/run_to_failure/femto_pronostia/features/femto_snapshot_features.csv \
 #         --out out/femto_rul/results.json
 #
-# `SMOKE_TEST=1` shrinks the simulation, the samples and the set of test bearings.
+# `--quick` (or `SMOKE_TEST=1`) shrinks the samples, the protocol and the set of test bearings.
 
 # %%
 import argparse
@@ -57,13 +62,19 @@ BLOCK = 10  # snapshots per indicator value (100 s)
 A0 = 1e-5  # m: initial spall of the Paris law
 HORIZON_S = 100_000.0  # RULs are capped here (3.6x the longest learning life)
 FEATURES = ("h_rms_g", "v_rms_g", "h_kurtosis", "h_crest_factor", "h_skewness", "h_p2p_g")
+SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entropy",
+            "h_spectral_kurtosis_max", "h_env_bpfo_db", "h_env_bpfi_db", "v_band_96_104k")
+SPECTRAL_CSV = "femto_snapshot_spectral_features.csv"
+FRACTIONS = (0.5, 0.7, 0.9)  # truncation points of the leave-one-bearing-out protocol
+CANDIDATES = ("exponential", "paris")
 DEFAULT_CSV = pathlib.Path(
     "../shared/data/run_to_failure/femto_pronostia/features/femto_snapshot_features.csv")
 
 
 def indicator(cols, column="h_rms_g"):
-    """(time s, normalised block-mean indicator) of one bearing."""
-    t, x = jb.block_average(cols[column], cols["t_elapsed_nominal_s"], BLOCK)
+    """(time s, normalised block-mean indicator) of one bearing: blocks aligned on the
+    last snapshot, so that the last value is stamped with the last snapshot's time."""
+    t, x = jb.block_average(cols[column], cols["t_elapsed_nominal_s"], BLOCK, align="end")
     if column.endswith("_skewness"):
         x = jb.shifted_to_one(x)  # signed, near 0: robustness divides by it
     h, _ = jb.normalise_to_healthy(x)
@@ -115,17 +126,178 @@ def robust_normal(values, floor):
     return med, max(float(1.4826 * np.median(np.abs(v - med))), floor)
 
 
+def condition_of(cols):
+    return int(cols["condition"][0])
+
+
+def previous_method(learning, test, keys, *, draws, chains, smoke):
+    """The method before issue 16 (a baseline): the Paris law from a 10 um spall at t = 0
+    through the physics-linked indicator, priors from least-squares fits of the learning
+    bearings, NUTS per test bearing from one starting point."""
+    series = [indicator(c) for c in learning.values()]
+    deg, ind = physics_indicator(next(keys), smoke)
+    level_at_failure = float(np.median([h[-1] for _, h in series]))
+    ind = ind.calibrated(level_at_failure)
+    fits = fit_learning(learning, series, ind)
+    rate = jb.ParisPriors(rate_at=A0)
+    for f in fits.values():
+        f["log_rate"] = float(rate.log_rate_of(f["m"], f["log_c"], f["dsigma"]))
+    noise = float(np.median([f["noise"] for f in fits.values()]))
+    priors = jb.ParisPriors(m=robust_normal([f["m"] for f in fits.values()], 0.5),
+                            log_c=robust_normal([f["log_rate"] for f in fits.values()], 0.5),
+                            rate_at=A0, background=(0.0, 0.15), noise=(noise, noise / 2))
+    out = {}
+    for name, cols in test.items():
+        t, h = indicator(cols)
+        rpm, dsigma = operating(cols)
+        cycles = t * rpm / 60.0
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            post = jb.run_nuts(cycles, h, dsigma, key=next(keys), a0=A0, priors=priors,
+                               observe=ind, num_samples=draws, num_warmup=draws,
+                               num_chains=chains, target_accept=0.95)
+        now = float(cols["t_elapsed_nominal_s"][-1]) * rpm / 60.0
+        rul_cycles = jb.rul_samples(post.samples, now, ind.failure_size, dsigma, noise=False)
+        rul_s = np.clip(rul_cycles, 0.0, HORIZON_S * rpm / 60.0) * 60.0 / rpm
+        out[name] = {"rul_s": jb.phm2012_point_estimate(rul_s, horizon=HORIZON_S),
+                     "rul_median_s": jb.percentiles(rul_s)["50"]}
+    return out, {"level_at_failure": level_at_failure, "failure_spall_m": ind.failure_size,
+                 "learning_fits": fits}
+
+
+def fit_population(learning: dict, propagation, key, cfg):
+    series = [indicator(c) for c in learning.values()]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        pop = jb.fit_population([t for t, _ in series], [h for _, h in series],
+                                [condition_of(c) for c in learning.values()], key=key,
+                                units=list(learning), propagation=jb.Propagation(propagation),
+                                num_samples=cfg["draws"], num_warmup=cfg["draws"],
+                                num_chains=cfg["chains"], max_tree_depth=cfg["depth"])
+    return pop, [str(w.message) for w in caught]
+
+
+def predict(pop, cols, key, cfg, *, keep=False):
+    """RUL distribution (s) of one bearing from its rows `cols` (up to "now")."""
+    t, h = indicator(cols)
+    k1, k2 = jax.random.split(key)
+    prior = pop.prior_for(condition_of(cols), key=k1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        post = jb.run_two_stage(t, h, prior=prior, key=k2, propagation=pop.propagation,
+                                now=float(cols["t_elapsed_nominal_s"][-1]),
+                                num_samples=cfg["draws"], num_warmup=cfg["draws"],
+                                num_chains=cfg["chains"])
+    pct = jb.percentiles(post.rul)
+    row = {"rul_s": jb.phm2012_point_estimate(post.rul), "rul_5_s": pct["5"],
+           "rul_median_s": pct["50"], "rul_95_s": pct["95"],
+           "onset_s": float(np.median(post.samples["onset"])),
+           "p_onset_passed": float(np.mean(post.samples["onset"] < post.now)),
+           "divergences": post.divergences,
+           "chain_log_density": [round(v, 2) for v in post.chain_log_density],
+           "sampler_warnings": [str(w.message) for w in caught]}
+    jax.clear_caches()  # each data length compiles anew: free the old executables
+    return (row, post, (t, h)) if keep else row
+
+
+def truncated(cols, fraction):
+    """The rows of a run-to-failure bearing up to `fraction` of its life."""
+    t = cols["t_elapsed_nominal_s"]
+    keep = t <= fraction * t[-1]
+    return {k: v[keep] for k, v in cols.items()}
+
+
+def leave_one_out(learning, propagation, keys, cfg):
+    """Leave-one-bearing-out on the learning bearings: each is predicted at the
+    truncation points `cfg["fractions"]` from a population of the other five."""
+    cases = []
+    for held in cfg.get("held_out") or learning:
+        others = {b: c for b, c in learning.items() if b != held}
+        pop, _ = fit_population(others, propagation, next(keys), cfg)
+        life = float(learning[held]["t_elapsed_nominal_s"][-1])
+        for frac in cfg["fractions"]:
+            cols = truncated(learning[held], frac)
+            now = float(cols["t_elapsed_nominal_s"][-1])
+            row = predict(pop, cols, next(keys), cfg)
+            row.update(bearing=held, fraction=frac, now_s=now, actual_rul_s=life - now)
+            cases.append(row)
+    actual = np.array([c["actual_rul_s"] for c in cases])
+    point = np.array([c["rul_s"] for c in cases])
+    score = jb.phm2012_score(actual, point)
+    inside = np.mean([c["rul_5_s"] <= c["actual_rul_s"] <= c["rul_95_s"] for c in cases])
+    return {"cases": cases, "score": score["score"],
+            "mape": float(np.mean(np.abs(score["percent_error"]))),
+            "coverage_5_95": float(inside)}
+
+
+def exponential_baseline(cols, level, cap):
+    """One-stage exponential model of the same indicator: ln h = a + b t by least squares
+    on the second half of the bearing's blocks, extrapolated to the learning bearings'
+    median level at failure; `cap` when it does not rise (b <= 0)."""
+    t, h = indicator(cols)
+    half = t.size // 2
+    b, a = np.polyfit(t[half:], np.log(h[half:]), 1)
+    now = float(cols["t_elapsed_nominal_s"][-1])
+    if b <= 0:
+        return cap
+    return float(np.clip((np.log(level) - a) / b - now, 0.0, cap))
+
+
+def bootstrap(actual: dict, predicted: dict, key, n=2000):
+    """95 % intervals of the PHM score and the MAPE, resampling bearings."""
+    names = sorted(actual)
+    sc = jb.phm2012_score(actual, predicted)
+    acc = np.array([sc["accuracy"][b] for b in names])
+    err = np.abs(np.array([sc["percent_error"][b] for b in names]))
+    idx = np.asarray(jax.random.randint(key, (n, len(names)), 0, len(names)))
+    s, m = acc[idx].mean(axis=1), err[idx].mean(axis=1)
+    return {"score": sc["score"], "score_95": [float(np.percentile(s, 2.5)),
+                                               float(np.percentile(s, 97.5))],
+            "mape": float(err.mean()), "mape_95": [float(np.percentile(m, 2.5)),
+                                                   float(np.percentile(m, 97.5))]}
+
+
+def spectral_ranking(features, learning):
+    """The four criteria of the spectral features on the learning bearings."""
+    path = pathlib.Path(features).parent / SPECTRAL_CSV
+    if not path.is_file():
+        return []
+    import csv
+
+    rows = {}
+    with path.open(newline="") as fh:
+        for r in csv.DictReader(fh):
+            if r["bearing"] in learning:
+                rows.setdefault(r["bearing"], {})[int(float(r["snapshot"]))] = r
+    series, fractions = {}, []
+    for name, cols in learning.items():
+        snaps = [int(s) for s in cols["snapshot"]]
+        part = {"t_elapsed_nominal_s": cols["t_elapsed_nominal_s"]}
+        for f in SPECTRAL:
+            part[f] = np.array([float(rows[name][s][f]) for s in snaps])
+            if f.endswith("_db"):
+                part[f] = 10 ** (part[f] / 10)  # power ratio: positive, as robustness needs
+        for f in SPECTRAL:
+            series.setdefault(f, []).append(indicator(part, f)[1])
+        t, _ = indicator(part, SPECTRAL[0])
+        fractions.append(t / t[-1])
+    return jb.rank_indicators(series, fractions)
+
+
 def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json"),
-         seed: int = 0, draws: int = 1000, chains: int = 4, bearings=None,
-         plot: bool = True) -> dict:
+         seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
+         plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
+         candidates=CANDIDATES, protocol_run: bool = True) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
-    if SMOKE_TEST:
-        draws, chains = 150, 2
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS}
+    if quick:
+        cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))
         bearings = bearings or ["Bearing1_4", "Bearing3_3"]
-    keys = iter(jax.random.split(jax.random.key(seed), 64))
+        candidates = candidates[:1]
+    keys = iter(jax.random.split(jax.random.key(seed), 256))
     learning, test = jb.femto_split(jb.load_femto_features(features))
     if bearings:
         unknown = sorted(set(bearings) - set(test))
@@ -133,123 +305,137 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
             raise ValueError(f"not FEMTO test bearings: {unknown}")
         test = {b: test[b] for b in bearings}
 
-    # 1. Health indicators ranked on the learning bearings.
+    # 1. Indicators ranked on the learning bearings only.
     series = {f: [indicator(c, f) for c in learning.values()] for f in FEATURES}
     life_fraction = [t / t[-1] for t, _ in series["h_rms_g"]]
     ranking = jb.rank_indicators({f: [h for _, h in s] for f, s in series.items()},
                                  life_fraction)
+    spectral = spectral_ranking(features, learning)
 
-    # 2. Physics-linked indicator, calibrated on the learning bearings' level at failure.
-    deg, ind = physics_indicator(next(keys), SMOKE_TEST)
-    level_at_failure = float(np.median([h[-1] for _, h in series["h_rms_g"]]))
-    ind = ind.calibrated(level_at_failure)
+    # 2. The protocol: the propagation shape chosen by leave-one-bearing-out.
+    # Each candidate's cases are written as they complete (a long run keeps its work).
+    protocol = {}
+    if protocol_run:
+        for c in candidates:
+            protocol[c] = leave_one_out(learning, c, keys, cfg)
+            write_text(folder / "protocol.json", json.dumps(protocol, indent=2, default=float))
+        chosen = max(protocol, key=lambda c: protocol[c]["score"])
+    else:  # the shape fixed beforehand, not chosen: the first candidate
+        chosen = candidates[0]
 
-    # 3. Priors from the learning bearings.
-    fits = fit_learning(learning, series["h_rms_g"], ind)
-    rate = jb.ParisPriors(rate_at=A0)
-    for f in fits.values():
-        f["log_rate"] = float(rate.log_rate_of(f["m"], f["log_c"], f["dsigma"]))
-    priors = jb.ParisPriors(
-        m=robust_normal([f["m"] for f in fits.values()], 0.5),
-        log_c=robust_normal([f["log_rate"] for f in fits.values()], 0.5),
-        rate_at=A0,
-        background=(0.0, 0.15),
-        noise=(float(np.median([f["noise"] for f in fits.values()])),
-               float(np.median([f["noise"] for f in fits.values()])) / 2),
-    )
-
-    # 4. Each test bearing, from its data up to truncation.
+    # 3. The test bearings, once, with the chosen shape.
+    pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg)
     results, details = {}, {}
     for name, cols in test.items():
-        t, h = indicator(cols)
-        rpm, dsigma = operating(cols)
-        cycles = t * rpm / 60.0
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            post = jb.run_nuts(cycles, h, dsigma, key=next(keys), a0=A0, priors=priors,
-                               observe=ind, num_samples=draws, num_warmup=draws,
-                               num_chains=chains, target_accept=0.95)
-        # RUL: the spall reaching the failure size (exact crossing); a bearing whose
-        # posterior spall is already past it has RUL 0.
-        rul_cycles = jb.rul_samples(post.samples, float(cycles[-1]), ind.failure_size,
-                                    dsigma, noise=False)
-        never = float(np.mean(~np.isfinite(rul_cycles)))
-        beyond = float(np.mean(rul_cycles * 60.0 / rpm >= HORIZON_S))
-        rul_s = np.clip(rul_cycles, 0.0, HORIZON_S * rpm / 60.0) * 60.0 / rpm
-        pct = jb.percentiles(rul_s)
-        point = jb.phm2012_point_estimate(rul_s, horizon=HORIZON_S)
-        results[name] = {"rul_s": point, "rul_5_s": pct["5"], "rul_95_s": pct["95"]}
-        details[name] = {
-            "current_time_s": float(cols["t_elapsed_nominal_s"][-1]),
-            "rul_mean_s": float(np.mean(rul_s)),
-            "rul_median_s": pct["50"],
-            "actual_rul_s": jb.FEMTO_TEST_RUL_S[name],
-            "share_never_failing": never,
-            "share_beyond_horizon": beyond,
-            "last_indicator": float(h[-1]),
-            "posterior": {k: {"mean": v["mean"], "std": v["std"], "r_hat": v["r_hat"],
-                              "n_eff": v["n_eff"]} for k, v in post.summary.items()},
-            "divergences": post.divergences,
-            "sampler_warnings": [str(w.message) for w in caught],
-        }
+        row, post, (t, h) = predict(pop, cols, next(keys), cfg, keep=True)
+        results[name] = {k: row[k] for k in ("rul_s", "rul_5_s", "rul_95_s")}
+        details[name] = {**row, "current_time_s": float(cols["t_elapsed_nominal_s"][-1]),
+                         "actual_rul_s": jb.FEMTO_TEST_RUL_S[name],
+                         "last_indicator": float(h[-1])}
         if plot:
-            _plot_bearing(folder / f"{name}.png", name, t, h, post, ind, dsigma, rpm,
-                          level_at_failure, results[name], details[name], next(keys))
+            _plot_bearing(folder / f"{name}.png", name, t, h, post, pop.propagation,
+                          results[name], details[name])
+
+    # 4. Baselines on the same bearings.
     actual = {b: jb.FEMTO_TEST_RUL_S[b] for b in results}
+    lives = np.array([float(c["t_elapsed_nominal_s"][-1]) for c in learning.values()])
+    level = float(np.median([h[-1] for _, h in series["h_rms_g"]]))
+    now = {b: float(c["t_elapsed_nominal_s"][-1]) for b, c in test.items()}
+    table = {
+        "RUL = 0": {b: 0.0 for b in results},
+        "mean learning life - elapsed": {b: max(lives.mean() - now[b], 0.0) for b in results},
+        "one-stage exponential": {b: exponential_baseline(test[b], level, float(lives.max()))
+                                  for b in results},
+    }
+    previous_info = None
+    if previous:
+        prev, previous_info = previous_method(learning, test, keys, draws=cfg["draws"],
+                                              chains=cfg["chains"], smoke=quick)
+        table["previous (Paris from t = 0)"] = {b: prev[b]["rul_s"] for b in results}
+    table[f"two-stage population ({chosen})"] = {b: r["rul_s"] for b, r in results.items()}
+    table[f"two-stage population ({chosen}), median"] = {b: d["rul_median_s"]
+                                                         for b, d in details.items()}
+    scores = {m: bootstrap(actual, p, next(keys)) for m, p in table.items()}
     score = jb.phm2012_score(actual, {b: r["rul_s"] for b, r in results.items()})
-    score_median = jb.phm2012_score(actual, {b: d["rul_median_s"] for b, d in details.items()})
     write_text(out, json.dumps(results, indent=2))
     summary = {
-        "score": score["score"], "score_with_median": score_median["score"],
-        "percent_error": score["percent_error"],
-        "accuracy": score["accuracy"], "indicator_ranking": ranking,
-        "level_at_failure": level_at_failure, "failure_spall_m": ind.failure_size,
-        "gain": float(ind.gain), "a0_m": A0, "learning_fits": fits,
-        "priors": {"m": priors.m, "log_rate_at_a0": priors.log_c, "noise": priors.noise,
-                   "log_background": priors.background},
-        "bearings": details, "draws": draws, "chains": chains,
+        "score": score["score"], "percent_error": score["percent_error"],
+        "accuracy": score["accuracy"], "methods": scores, "predictions": table,
+        "chosen_propagation": chosen,
+        "protocol": {c: {k: v for k, v in p.items()} for c, p in protocol.items()},
+        "population": {"summary": pop.summary, "divergences": pop.divergences,
+                       "warnings": pop_warnings,
+                       "units": {u: {k: float(np.median(pop.samples[k][:, i]))
+                                     for k in ("onset", "duration", "rise", "noise", "m")}
+                                 for i, u in enumerate(pop.units)}},
+        "indicator_ranking": ranking, "spectral_ranking": spectral,
+        "previous_method": previous_info, "bearings": details, "settings": cfg,
     }
-    write_text(folder / "summary.json", json.dumps(summary, indent=2))
-    _table(folder / "summary.md", results, details, score, score_median, ranking)
+    write_text(folder / "summary.json", json.dumps(summary, indent=2, default=float))
+    _table(folder / "summary.md", results, details, scores, protocol, chosen, ranking,
+           spectral)
     if plot:
-        _plot_overview(folder / "learning_and_physics.png", series, learning, deg, ind,
-                       level_at_failure)
+        _plot_population(folder / "learning_population.png", learning, pop)
     return {"results": results, **summary}
 
 
-def _table(path, results, details, score, score_median, ranking):
-    lines = ["| bearing | t at truncation (s) | RUL 5 % | median | RUL 95 % | point `rul_s` |"
-             " actual | Er (%) | A |", "|---|---|---|---|---|---|---|---|---|"]
+def _table(path, results, details, scores, protocol, chosen, ranking, spectral):
+    lines = ["## Test bearings (two-stage population model, "
+             f"{chosen} propagation)\n",
+             "| bearing | t at truncation (s) | RUL 5 % | median | RUL 95 % | point `rul_s` |"
+             " actual | P(onset passed) |", "|---|---|---|---|---|---|---|---|"]
     for b, r in results.items():
         d = details[b]
         lines.append(f"| {b} | {d['current_time_s']:.0f} | {r['rul_5_s']:.0f} | "
                      f"{d['rul_median_s']:.0f} | {r['rul_95_s']:.0f} | {r['rul_s']:.0f} | "
-                     f"{d['actual_rul_s']:.0f} | "
-                     f"{score['percent_error'][b]:.1f} | {score['accuracy'][b]:.3f} |")
-    lines.append(f"\nPHM 2012 score (mean A, higher is better): {score['score']:.3f} with the "
-                 f"point estimates; {score_median['score']:.3f} with the medians\n")
+                     f"{d['actual_rul_s']:.0f} | {d['p_onset_passed']:.2f} |")
+    lines += ["\n## Methods on the same bearings (95 % bootstrap intervals over bearings)\n",
+              "| method | PHM 2012 score | MAPE (%) |", "|---|---|---|"]
+    for m, s in scores.items():
+        lines.append(f"| {m} | {s['score']:.3f} [{s['score_95'][0]:.3f}, "
+                     f"{s['score_95'][1]:.3f}] | {s['mape']:.0f} [{s['mape_95'][0]:.0f}, "
+                     f"{s['mape_95'][1]:.0f}] |")
+    if not protocol:
+        lines.append(f"\nNo leave-one-bearing-out run (`--no-protocol`): the shape "
+                     f"({chosen}) was fixed beforehand, not chosen.")
+    lines += ["\n## Leave-one-bearing-out on the learning bearings (chooses the shape)\n",
+              "| propagation | cases | PHM score | MAPE (%) | 5-95 % coverage |",
+              "|---|---|---|---|---|"]
+    for c, p in protocol.items():
+        lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3f} | {p['mape']:.0f} | "
+                     f"{p['coverage_5_95']:.2f} |")
+    lines.append("\n## Indicators ranked on the learning bearings\n")
     lines.append(jb.ranking_table(ranking))
+    if spectral:
+        lines.append("\n" + jb.ranking_table(spectral))
     write_text(path, "\n".join(lines) + "\n")
 
 
-def _plot_bearing(path, name, t, h, post, ind, dsigma, rpm, level, result, detail, key):
-    grid_s = np.linspace(0.0, t[-1] + 3 * max(result["rul_95_s"], detail["actual_rul_s"]), 300)
-    grid = grid_s * rpm / 60.0
+def _paths(post, propagation, grid, n=300):
     s = post.samples
-    idx = np.arange(0, s["m"].size, max(s["m"].size // 400, 1))
-    a = jb.paris_crack(grid[None, :], s["m"][idx, None], np.exp(s["log_c"][idx, None]),
-                       dsigma, s["a0"][idx, None])
-    a = np.where(np.isfinite(a), a, 1e3)
-    b = s["background"][idx, None] if "background" in s else 1.0
-    paths = np.sqrt(b**2 + (np.asarray(ind(a)) ** 2 - float(ind.background) ** 2))
+    idx = np.arange(0, s["onset"].size, max(s["onset"].size // n, 1))
+    m = s["m"][idx, None] if "m" in s else 2.0
+    path, _ = jb.prognosis.latent_path(
+        grid[None, :], onset=s["onset"][idx, None], duration=s["duration"][idx, None],
+        rise=s["rise"][idx, None], beta=s["beta"][idx, None], m=m, propagation=propagation,
+        smoothing=50.0)
+    return np.exp(np.asarray(path))
+
+
+def _plot_bearing(path, name, t, h, post, propagation, result, detail):
+    end = detail["current_time_s"] + 1.5 * max(result["rul_95_s"], detail["actual_rul_s"])
+    grid = np.linspace(0.0, end, 400)
+    paths = _paths(post, propagation, grid)
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, h, ".", ms=3, label="normalised RMS (blocks of 100 s)")
-    ax.fill_between(grid_s, np.percentile(paths, 5, 0), np.percentile(paths, 95, 0),
-                    alpha=0.3, label="predicted path, 90 % band")
-    ax.plot(grid_s, np.percentile(paths, 50, 0), lw=1)
-    ax.axhline(level, color="k", ls=":", label="level at failure")
-    ax.axvline(t[-1] + detail["actual_rul_s"], color="r", ls="--", label="actual end of life")
-    ax.axvline(t[-1] + result["rul_s"], color="g", ls="--", label="predicted (point)")
+    ax.fill_between(grid, np.percentile(paths, 5, 0), np.percentile(paths, 95, 0),
+                    alpha=0.3, label="latent path, 90 % band")
+    ax.plot(grid, np.percentile(paths, 50, 0), lw=1)
+    ax.axvline(detail["current_time_s"], color="k", ls=":", label="truncation (now)")
+    ax.axvline(detail["current_time_s"] + detail["actual_rul_s"], color="r", ls="--",
+               label="actual end of life")
+    ax.axvline(detail["current_time_s"] + result["rul_s"], color="g", ls="--",
+               label="predicted (point)")
     ax.set(xlabel="time (s)", ylabel="RMS / healthy RMS", title=name, yscale="log")
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -257,39 +443,51 @@ def _plot_bearing(path, name, t, h, post, ind, dsigma, rpm, level, result, detai
     plt.close(fig)
 
 
-def _plot_overview(path, series, learning, deg, ind, level):
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for (t, h), name in zip(series["h_rms_g"], learning):
-        axes[0].plot(t, h, lw=0.8, label=name)
-    axes[0].axhline(level, color="k", ls=":", label="level at failure (median)")
-    axes[0].set(xlabel="time (s)", ylabel="RMS / healthy RMS", yscale="log",
-                title="learning bearings")
-    axes[0].legend(fontsize=7)
-    a = np.linspace(0, deg.length[-1], 300)
-    axes[1].plot(deg.length * 1e3, deg.features["rms"], "o", ms=3, label="simulated RMS (g)")
-    fault = np.sqrt(np.asarray(ind(a)) ** 2 - float(ind.background) ** 2) / float(ind.gain)
-    axes[1].plot(a * 1e3, fault, label="g(a) as the indicator uses it (linear past a_f)")
-    axes[1].axvline(ind.failure_size * 1e3, color="k", ls=":", label="failure size")
-    axes[1].set(xlabel="outer-race spall length (mm)", ylabel="RMS (g)",
-                title="FEMTO bearing, simulated")
-    axes[1].legend(fontsize=7)
+def _plot_population(path, learning, pop):
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, (name, cols) in enumerate(learning.items()):
+        t, h = indicator(cols)
+        line, = ax.plot(t, h, ".", ms=2, label=name)
+        on = float(np.median(pop.samples["onset"][:, i]))
+        ax.axvline(on, color=line.get_color(), ls=":", lw=0.8)
+    ax.set(xlabel="time (s)", ylabel="RMS / healthy RMS", yscale="log",
+           title="learning bearings; dotted: inferred onset (median)")
+    ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    p = argparse.ArgumentParser(description=__doc__)
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] if __doc__ else None)
     p.add_argument("--features", type=pathlib.Path, default=DEFAULT_CSV,
-                   help="FEMTO per-snapshot feature table (femto_snapshot_features.csv)")
+                   help="FEMTO per-snapshot feature table (femto_snapshot_features.csv); "
+                        "the spectral table is read from beside it (default: %(default)s)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path(
-        "out/femto_rul/results.json"), help="results JSON (plots go next to it)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--samples", type=int, default=1000, help="NUTS draws per chain")
-    p.add_argument("--chains", type=int, default=4)
-    p.add_argument("--bearings", nargs="*", default=None, help="subset of test bearings")
-    p.add_argument("--no-plot", action="store_true")
+        "out/femto_rul/results.json"), help="results JSON; the summary and plots go next "
+                                           "to it (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: %(default)s)")
+    p.add_argument("--samples", type=int, default=500,
+                   help="NUTS draws (and warm-up steps) per chain (default: %(default)s)")
+    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default: %(default)s)")
+    p.add_argument("--bearings", nargs="*", default=None,
+                   help="subset of test bearings (default: all 11)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.add_argument("--no-previous", action="store_true",
+                   help="skip the previous method's baseline row (it simulates the bearing)")
+    p.add_argument("--no-protocol", action="store_true",
+                   help="skip the leave-one-bearing-out choice of the shape (about 45 min); "
+                        "the first candidate is used and the report says so")
+    p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
+                   help="propagation shapes the protocol chooses from (default: both)")
+    p.add_argument("--quick", action="store_true",
+                   help="smoke size: 2 test bearings, 1 truncation point, few samples "
+                        "(also SMOKE_TEST=1)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
-             bearings=a.bearings, plot=not a.no_plot)
-    print(json.dumps({"score": r["score"], "results": r["results"]}, indent=2))
+             bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
+             previous=not a.no_previous, candidates=tuple(a.candidates),
+             protocol_run=not a.no_protocol)
+    print(json.dumps({"score": r["score"], "methods": r["methods"],
+                      "chosen_propagation": r["chosen_propagation"],
+                      "results": r["results"]}, indent=2))
