@@ -135,25 +135,28 @@ class Posterior:
     chains: int
 
 
-def validate_measurements(cycles, crack, *, growing: bool = False):
+def validate_measurements(cycles, crack, *, growing: bool = False,
+                          names: tuple[str, str] = ("cycles", "crack (damage) sizes")):
     """Cycles strictly increasing and non-negative, cracks finite and positive; with
     `growing`, the sizes must rise over the record (least-squares slope of log size
-    against cycles > 0), as a crack does."""
+    against cycles > 0), as a crack does. `names`: what the two series are called in
+    the errors (the two-stage model checks times and an indicator with it)."""
+    x_name, y_name = names
     cycles = np.asarray(cycles, dtype=float)
     crack = np.asarray(crack, dtype=float)
     if cycles.ndim != 1 or cycles.shape != crack.shape:
-        raise ValueError(f"cycles and measurements must be 1-D of one length, got "
+        raise ValueError(f"{x_name} and measurements must be 1-D of one length, got "
                          f"{cycles.shape} and {crack.shape}")
     if cycles.size < 3:
         raise ValueError(f"need at least 3 measurements, got {cycles.size}")
     if not (np.all(np.isfinite(cycles)) and np.all(np.isfinite(crack))):
         raise ValueError("measurements contain NaN or inf")
     if np.any(cycles < 0):
-        raise ValueError("cycles must be >= 0 (negative cycle found)")
+        raise ValueError(f"{x_name} must be >= 0 (negative value found)")
     if np.any(np.diff(cycles) <= 0):
-        raise ValueError("cycles must be sorted, strictly increasing")
+        raise ValueError(f"{x_name} must be sorted, strictly increasing")
     if np.any(crack <= 0):
-        raise ValueError("crack (damage) sizes must be > 0 (negative or zero found)")
+        raise ValueError(f"{y_name} must be > 0 (negative or zero found)")
     if growing and np.polyfit(cycles, np.log(crack), 1)[0] <= 0:
         raise ValueError(f"the crack sizes do not grow over the record (first {crack[0]:g}, "
                          f"last {crack[-1]:g}; log-linear slope <= 0): a crack only grows; "

@@ -36,6 +36,7 @@ from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_sample
 
 from .._checks import check_key
+from ._paris_bayes import validate_measurements
 
 
 NU = 5.0  # Student-t degrees of freedom of the observation noise
@@ -206,22 +207,9 @@ class TwoStagePosterior:
 
 
 def _check_series(t, h):
-    t = np.asarray(t, dtype=float)
-    h = np.asarray(h, dtype=float)
-    if t.ndim != 1 or t.shape != h.shape:
-        raise ValueError(f"times and indicator must be 1-D of one length, got {t.shape} "
-                         f"and {h.shape}")
-    if t.size < 3:
-        raise ValueError(f"need at least 3 indicator values, got {t.size}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
-        raise ValueError("times or indicator contain NaN or inf")
-    if np.any(np.diff(t) <= 0):
-        raise ValueError("times must be strictly increasing")
-    if np.any(t < 0):
-        raise ValueError("times must be >= 0 (the unit's age)")
-    if np.any(h <= 0):
-        raise ValueError("the indicator must be > 0 (its log is observed)")
-    return t, h
+    """Times (the unit's age) strictly increasing and >= 0; the indicator finite, > 0."""
+    return validate_measurements(t, h, names=("times", "indicator values (its log is "
+                                                       "observed)"))
 
 
 def run_two_stage(t, h, *, prior: TwoStagePrior, key,
