@@ -135,6 +135,20 @@ class Posterior:
     chains: int
 
 
+def nuts_notes(stats: dict, divergences: int) -> list[str]:
+    """The sampler-health notes of a NUTS run: r-hat > 1.01, effective samples < 100 per
+    parameter (`stats`: numpyro's summary per name), any divergence."""
+    notes = []
+    for n, st in stats.items():
+        if st["r_hat"] > 1.01:
+            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
+        if st["n_eff"] < 100:
+            notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
+    if divergences:
+        notes.append(f"{divergences} divergent transitions")
+    return notes
+
+
 def validate_measurements(cycles, crack, *, growing: bool = False,
                           names: tuple[str, str] = ("cycles", "crack (damage) sizes")):
     """Cycles strictly increasing and non-negative, cracks finite and positive; with
@@ -233,14 +247,7 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
     flat = {n: np.asarray(grouped[n]).reshape(-1) for n in names}
     if "a0" not in flat:
         flat["a0"] = np.full(flat["m"].shape, float(a0))
-    notes = []
-    for n, st in stats.items():
-        if st["r_hat"] > 1.01:
-            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
-        if st["n_eff"] < 100:
-            notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
-    if divergences:
-        notes.append(f"{divergences} divergent transitions")
+    notes = nuts_notes(stats, divergences)
     for note in notes:
         warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=2)
     return Posterior(flat, stats, divergences, notes, seconds, with_compile, num_chains)

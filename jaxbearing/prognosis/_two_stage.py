@@ -36,7 +36,7 @@ from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_sample
 
 from .._checks import check_key
-from ._paris_bayes import validate_measurements
+from ._paris_bayes import nuts_notes, validate_measurements
 
 
 NU = 5.0  # Student-t degrees of freedom of the observation noise
@@ -258,14 +258,7 @@ def _posterior(mcmc, names, now):
     extra = mcmc.get_extra_fields(group_by_chain=True)
     divergences = int(np.sum(np.asarray(extra["diverging"])))
     chain_lp = (-np.asarray(extra["potential_energy"]).mean(axis=1)).tolist()
-    notes = []
-    for n, st in stats.items():
-        if st["r_hat"] > 1.01:
-            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
-        if st["n_eff"] < 100:
-            notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
-    if divergences:
-        notes.append(f"{divergences} divergent transitions")
+    notes = nuts_notes(stats, divergences)
     if len(chain_lp) > 1 and max(chain_lp) - min(chain_lp) > 2.0:
         notes.append(f"chains' mean log densities differ by {max(chain_lp) - min(chain_lp):.1f}"
                      " nats: a chain sits in another mode")
