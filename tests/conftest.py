@@ -1,3 +1,4 @@
+import gc
 import os
 import pathlib
 
@@ -7,6 +8,19 @@ import pytest
 
 # float64: deflections are microns, and the energy and gradient tests need it.
 jax.config.update("jax_enable_x64", True)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _free_compiled_code():
+    """Free each test file's compiled executables when the file is done.
+
+    A worker runs many files; XLA keeps every executable they compiled (with their
+    LLVM buffers) until the process ends, and a worker that reached several GB this
+    way crashed in CI beside another one compiling.
+    """
+    yield
+    jax.clear_caches()
+    gc.collect()
 
 
 @pytest.fixture
