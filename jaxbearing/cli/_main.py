@@ -11,7 +11,7 @@ import os
 import sys
 import warnings
 
-from . import _diagnose_cmd, _identify_cmd, _rul_cmd, _simulate_cmd
+from . import _diagnose_cmd, _identify_cmd, _reproduce_cmd, _rul_cmd, _simulate_cmd
 from ._options import Parser
 
 
@@ -20,6 +20,7 @@ SUBCOMMANDS = {
     "diagnose": _diagnose_cmd,
     "identify": _identify_cmd,
     "rul": _rul_cmd,
+    "reproduce": _reproduce_cmd,
 }
 
 

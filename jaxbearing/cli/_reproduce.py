@@ -1,0 +1,362 @@
+"""The whole study in one call: every experiment of `experiments/`, one report.
+
+`reproduce(out)` runs each experiment script as its own process (a crash, an abort in XLA
+or running out of memory ends that experiment, not the run), in the order of the data flow
+(model -> diagnosis -> identification -> degradation -> prognosis), with a progress bar per
+experiment, its output in `out/<name>/` and its console in `out/<name>/log.txt`. Then it
+writes `out/report.md` (every table and figure the experiments wrote, with the settings,
+the version and the times) and `out/results.json` (every number they wrote).
+
+An experiment whose data are not at hand is skipped and says which path it missed; one
+that fails is reported with the end of its log and the others go on. A finished
+experiment leaves `out/<name>/status.json`; a rerun skips it (same `quick`) unless
+`force`. The scripts are those of the source checkout this package is installed from
+(`pip install -e .`): a wheel carries the library, not the study.
+
+This is a thin runner over the scripts rather than a library of experiments: each script
+stays a readable, standalone record of one study (`python experiments/x.py --help`).
+"""
+
+import concurrent.futures
+import dataclasses
+import datetime
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+
+REPOSITORY = pathlib.Path(__file__).resolve().parents[2]
+EXPERIMENTS_DIR = REPOSITORY / "experiments"
+DEFAULT_DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", REPOSITORY.parent / "shared"
+                                           / "data"))
+_FEMTO = "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
+_IMS = "run_to_failure/ims_nasa_test2_features"
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """One script of `experiments/`.
+
+    - `name`: the script's stem, and the folder of its output.
+    - `title`: what it shows, one line.
+    - `needs`: paths under the data folder it reads (skipped when one is missing).
+    - `arguments(out, data, quick)`: its command-line arguments.
+    - `seconds`: (quick, full) expected times on 2 CPU cores, for the progress bars.
+    """
+
+    name: str
+    title: str
+    needs: tuple[str, ...]
+    arguments: Callable[[pathlib.Path, pathlib.Path, bool], list[str]]
+    seconds: tuple[float, float]
+
+
+def _out(out, data, quick):
+    return ["--out", str(out)] + (["--quick"] if quick else [])
+
+
+def _out_data(out, data, quick):
+    return ["--data", str(data)] + _out(out, data, quick)
+
+
+def _out_only(out, data, quick):  # scripts whose quick mode is SMOKE_TEST=1 alone
+    return ["--out", str(out)]
+
+
+def _femto(out, data, quick):
+    return (["--features", str(data / _FEMTO), "--out", str(out / "results.json")]
+            + (["--quick"] if quick else []))
+
+
+def _ims(out, data, quick):
+    return (["--ims", str(data / _IMS), "--features", str(data / _FEMTO)]
+            + _out(out, data, quick))
+
+
+EXPERIMENTS = (
+    Experiment("simulate_faults", "simulated fault signatures: the model's envelope lines "
+               "at the theoretical frequencies", (), _out_only, (40, 120)),
+    Experiment("spall_size_study", "the thesis's studies: spall depth and width against the "
+               "fault line; fault-frequency tables", (), _out, (60, 240)),
+    Experiment("sweep", "a batched sweep: speed x load x spall size in one vmapped call",
+               (), _out, (40, 300)),
+    Experiment("smoothing_sweep", "the contact and spall-edge smoothing chosen on one group, "
+               "reported on the others", (), _out, (60, 600)),
+    Experiment("cwru_diagnosis", "diagnosis of the CWRU records: held-out groups, speed "
+               "robustness, false alarms, simulated against measured", ("cwru",), _out_data,
+               (120, 1400)),
+    Experiment("identify_cwru", "identification: recovery without the inverse crime, "
+               "identifiability, CWRU out of sample", ("cwru",), _out_data, (120, 2900)),
+    Experiment("degradation_hi", "simulated degradation and health indicators ranked",
+               (), _out_only, (90, 600)),
+    Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
+               ("paris_tutorial",), _out_data, (60, 300)),
+    Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
+               "baselines", (_FEMTO,), _femto, (150, 5400)),
+    Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
+               (_IMS, _FEMTO), _ims, (90, 900)),
+    Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
+               (), _out, (60, 3600)),
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """What one experiment did: `status` is "ok", "failed", "skipped" or "cached" (done
+    by an earlier run with the same `quick`)."""
+
+    name: str
+    status: str
+    seconds: float
+    reason: str = ""
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("jaxbearing")
+    except PackageNotFoundError:
+        return "(not installed)"
+
+
+def _commit() -> str:
+    try:
+        head = subprocess.run(["git", "-C", str(REPOSITORY), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(REPOSITORY), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "(no git)"
+    if head.returncode != 0:
+        return "(not a git checkout)"
+    return head.stdout.strip() + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+
+
+def _select(only: Sequence[str] | None) -> tuple[Experiment, ...]:
+    if only is None:
+        return EXPERIMENTS
+    names = [e.name for e in EXPERIMENTS]
+    unknown = [n for n in only if n not in names]
+    if unknown:
+        raise ValueError(f"no experiment {', '.join(map(repr, unknown))}; "
+                         f"experiments: {', '.join(names)}")
+    return tuple(e for e in EXPERIMENTS if e.name in only)
+
+
+def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool,
+             timeout: float | None, progress: bool, position: int = 0) -> Outcome:
+    folder = out / exp.name
+    folder.mkdir(parents=True, exist_ok=True)
+    missing = [p for p in exp.needs if not (data / p).exists()]
+    if missing:
+        return Outcome(exp.name, "skipped", 0.0, f"data not found: {data / missing[0]}")
+    script = EXPERIMENTS_DIR / f"{exp.name}.py"
+    command = [sys.executable, str(script), *exp.arguments(folder, data, quick)]
+    env = dict(os.environ, PYTHONUNBUFFERED="1", JAXBEARING_DATA=str(data),
+               MPLBACKEND="Agg")
+    if quick:
+        env["SMOKE_TEST"] = "1"
+    else:
+        env.pop("SMOKE_TEST", None)
+    expected = exp.seconds[0 if quick else 1]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=round(expected), desc=f"{exp.name:<17}", unit="s", leave=True,
+                   position=position, bar_format="{desc} {bar} {elapsed} (expected ~{total}s)")
+    start = time.monotonic()
+    with open(folder / "log.txt", "w") as log:
+        log.write("$ " + " ".join(command) + "\n\n")
+        log.flush()
+        proc = subprocess.Popen(command, cwd=REPOSITORY, env=env, stdout=log,
+                                stderr=subprocess.STDOUT)
+        code, reason = None, ""
+        while code is None:
+            try:
+                code = proc.wait(timeout=1.0)
+            except subprocess.TimeoutExpired:
+                if timeout is not None and time.monotonic() - start > timeout:
+                    proc.kill()
+                    proc.wait()
+                    code, reason = -9, f"stopped after the time limit of {timeout:.0f} s"
+            if bar is not None:
+                bar.n = min(round(time.monotonic() - start), bar.total)
+                bar.refresh()
+    seconds = time.monotonic() - start
+    if bar is not None:
+        bar.n = bar.total
+        bar.close()
+    if code == 0:
+        return Outcome(exp.name, "ok", seconds)
+    if not reason:
+        reason = (f"exit code {code}" if code > 0 else f"killed by signal {-code} (out of "
+                  "memory, or an abort in a native library)")
+    return Outcome(exp.name, "failed", seconds, reason)
+
+
+def _load_results(folder: pathlib.Path) -> dict:
+    results = {}
+    for path in sorted(folder.glob("*.json")):
+        if path.name == "status.json":
+            continue
+        try:
+            results[path.stem] = json.loads(path.read_text())
+        except (OSError, ValueError) as err:
+            results[path.stem] = f"(unreadable: {err})"
+    return results
+
+
+def _demote(markdown: str) -> str:
+    """Headings two levels down, so that each experiment's report nests under its own."""
+    lines, fence = [], False
+    for line in markdown.splitlines():
+        if line.startswith("```"):
+            fence = not fence
+        lines.append("##" + line if (line.startswith("#") and not fence) else line)
+    return "\n".join(lines)
+
+
+def _scalars(tree, prefix="", depth=0) -> list[str]:
+    """`key: value` lines for the numbers and strings at the top of a results tree (for
+    the experiments that write JSON and no table)."""
+    rows = []
+    if isinstance(tree, dict) and depth < 2:
+        for key, value in tree.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, (int, float, str, bool)) and len(str(value)) < 80:
+                rows.append(f"- `{name}`: {value}")
+            elif isinstance(value, dict):
+                rows += _scalars(value, name + ".", depth + 1)
+    return rows
+
+
+def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data: pathlib.Path,
+                  started: str, seconds: float, jobs: int) -> None:
+    import jax
+    import numpyro
+
+    from .._outputs import write_text
+
+    settings = {
+        "version": _version(), "commit": _commit(), "quick": quick, "data": str(data),
+        "started": started, "seconds": round(seconds, 1), "jobs": jobs,
+        "python": platform.python_version(),
+        "jax": jax.__version__, "numpyro": numpyro.__version__,
+        "platform": platform.platform(), "cpu_count": os.cpu_count(),
+    }
+    md = [f"# jaxbearing: the study, {'quick (smoke sizes)' if quick else 'full'} run", "",
+          f"jaxbearing {settings['version']}, commit {settings['commit']}, started "
+          f"{started}, {seconds / 60:.1f} min in all on {os.cpu_count()} CPU cores, "
+          f"{jobs} experiment(s) at a time; each experiment's time below is its own wall "
+          f"time "
+          f"(Python {settings['python']}, JAX {settings['jax']}, NumPyro "
+          f"{settings['numpyro']}; {settings['platform']}). Data: `{data}`.", ""]
+    if quick:
+        md += ["**Quick run**: every experiment at its smoke size (`--quick`, "
+               "`SMOKE_TEST=1`). Its numbers show that the pipeline runs end to end; the "
+               "results the README quotes come from the full run.", ""]
+    md += ["| experiment | status | time | what it shows |", "|---|---|---|---|"]
+    titles = {e.name: e.title for e in EXPERIMENTS}
+    for o in outcomes:
+        status = o.status + (f": {o.reason}" if o.reason else "")
+        md.append(f"| [{o.name}](#{o.name}) | {status} | {o.seconds:.0f} s | "
+                  f"{titles[o.name]} |")
+    results = {"settings": settings, "experiments": {}}
+    for o in outcomes:
+        folder = out / o.name
+        found = _load_results(folder) if o.status in ("ok", "cached") else {}
+        results["experiments"][o.name] = {"status": o.status, "seconds": round(o.seconds, 1),
+                                          "reason": o.reason, "results": found}
+        md += ["", f"## {o.name}", "", f"*{titles[o.name]}* -- {o.status}"
+               + (f" ({o.reason})" if o.reason else "") + f", {o.seconds:.0f} s.", ""]
+        if o.status == "failed":
+            tail = (folder / "log.txt").read_text(errors="replace").splitlines()[-30:]
+            md += ["The end of its log (`" + f"{o.name}/log.txt" + "`):", "", "```",
+                   *tail, "```"]
+            continue
+        if o.status == "skipped":
+            continue
+        tables = sorted(folder.glob("*.md"))
+        for table in tables:
+            md += [_demote(table.read_text()), ""]
+        if not tables:
+            md += _scalars(found) + [""]
+        for figure in sorted(folder.glob("*.png")):
+            md += [f"![{o.name}: {figure.stem}]({o.name}/{figure.name})", ""]
+    write_text(out / "report.md", "\n".join(md) + "\n")
+    write_text(out / "results.json", json.dumps(results, indent=1, default=float))
+
+
+def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
+              only: Sequence[str] | None = None, timeout: float | None = None,
+              jobs: int = 2, progress: bool = True) -> list[Outcome]:
+    """Run the experiments (all, or those named in `only`) into `out` and write
+    `out/report.md` and `out/results.json`; return what each did.
+
+    - `quick`: smoke sizes (each script's `--quick` / `SMOKE_TEST=1`).
+    - `force`: rerun experiments that an earlier run finished.
+    - `data`: the data folder (default `$JAXBEARING_DATA`, else `../shared/data` beside
+      the checkout); experiments whose data are missing are skipped.
+    - `timeout`: seconds after which one experiment is stopped (reported as failed).
+    - `jobs`: experiments run at a time, each its own process (default 2, for 2 cores;
+      1 gives each experiment the whole machine, and its time alone).
+    """
+    out = pathlib.Path(out)
+    data = pathlib.Path(DEFAULT_DATA if data is None else data)
+    selected = _select(only)
+    if not EXPERIMENTS_DIR.is_dir():
+        raise ValueError(f"no experiments folder at {EXPERIMENTS_DIR}: reproduce runs the "
+                         "scripts of a source checkout (git clone, then pip install -e .)")
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    if timeout is not None and not timeout > 0:
+        raise ValueError(f"timeout must be positive, got {timeout}")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out {out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    started = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    start = time.monotonic()
+    outcomes: dict[str, Outcome] = {}
+    todo = []
+    for exp in selected:
+        status_file = out / exp.name / "status.json"
+        if not force and status_file.exists():
+            try:
+                done = json.loads(status_file.read_text())
+            except (OSError, ValueError):
+                done = {}
+            if done.get("status") == "ok" and done.get("quick") == quick:
+                outcomes[exp.name] = Outcome(exp.name, "cached",
+                                             float(done.get("seconds", 0.0)),
+                                             f"done {done.get('finished', '')}; --force reruns")
+                continue
+        todo.append(exp)
+
+    def run(exp, position):
+        from .._outputs import write_text
+
+        outcome = _run_one(exp, out, data, quick, timeout, progress, position)
+        write_text(out / exp.name / "status.json", json.dumps({
+            "status": outcome.status, "seconds": round(outcome.seconds, 1),
+            "reason": outcome.reason, "quick": quick, "version": _version(),
+            "finished": datetime.datetime.now().astimezone().isoformat(timespec="seconds")},
+            indent=1))
+        return outcome
+
+    # Each experiment is one process; `jobs` of them at a time (their compilations and
+    # small kernels keep one core busy each).
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(run, exp, i) for i, exp in enumerate(todo)]
+        for exp, future in zip(todo, futures):
+            outcomes[exp.name] = future.result()
+    ordered = [outcomes[e.name] for e in selected]
+    _write_report(out, ordered, quick, data, started, time.monotonic() - start, jobs)
+    return ordered
