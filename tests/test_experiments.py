@@ -84,20 +84,66 @@ def test_spall_size_study_smoke(tmp_path, monkeypatch):
     assert (tmp_path / "spall_size.png").stat().st_size > 0
 
 
-@pytest.mark.slow
-def test_notebooks_execute(monkeypatch):
+def _run_notebook(name, monkeypatch):
     import json
 
     import matplotlib
 
     matplotlib.use("Agg")
-    folder = EXPERIMENTS.parent / "notebooks"
-    for path in sorted(folder.glob("*.ipynb")):
-        cells = json.loads(path.read_text())["cells"]
-        namespace: dict = {}
-        for cell in cells:
-            if cell["cell_type"] == "code":
-                exec(compile("".join(cell["source"]), f"{path.name}", "exec"), namespace)
+    monkeypatch.setenv("SMOKE_TEST", "1")
+    path = EXPERIMENTS.parent / "notebooks" / name
+    namespace: dict = {}
+    for cell in json.loads(path.read_text())["cells"]:
+        if cell["cell_type"] == "code":
+            exec(compile("".join(cell["source"]), path.name, "exec"), namespace)
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    return namespace
+
+
+def test_every_notebook_has_a_test():
+    names = {p.name for p in (EXPERIMENTS.parent / "notebooks").glob("*.ipynb")}
+    assert names == {"01_dynamics_tour.ipynb", "02_diagnosis_cwru.ipynb",
+                     "03_identification.ipynb", "04_prognosis_rul.ipynb"}
+
+
+@pytest.mark.slow
+def test_dynamics_notebook_executes(monkeypatch):
+    ns = _run_notebook("01_dynamics_tour.ipynb", monkeypatch)
+    assert float(ns["bearing"].bpfo(1797 / 60)) == pytest.approx(107.36, abs=0.01)
+
+
+def test_diagnosis_notebook_names_the_shipped_records(monkeypatch):
+    # Real records shipped in the package: no data set needed. The ball excerpt (B021) is
+    # not asserted: ball faults are the weak family (README, diagnosis status).
+    ns = _run_notebook("02_diagnosis_cwru.ipynb", monkeypatch)
+    called = {name: row["called"] for name, row in ns["rows"].items()}
+    assert called["inner"] == "inner_race"
+    assert called["outer"] == "outer_race"
+    assert called["normal"] == "normal"
+    assert ns["sim_res"].fault == "outer_race"  # the simulated spall, same analysis
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::jaxbearing.ImplausibleInputWarning")
+@pytest.mark.filterwarnings("ignore:not at a minimum:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:.*free parameters ended at the search bounds:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:the identified noise:RuntimeWarning")
+def test_identification_notebook_executes(monkeypatch):
+    ns = _run_notebook("03_identification.ipynb", monkeypatch)
+    fit = ns["fit"]
+    assert fit.loss_refined <= fit.loss_swarm  # refinement keeps its best iterate
+    assert set(fit.parameters) == set(ns["problem"].names)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:NUTS diagnostics:RuntimeWarning")
+def test_prognosis_notebook_executes(monkeypatch):
+    ns = _run_notebook("04_prognosis_rul.ipynb", monkeypatch)
+    assert 1100 < ns["jb"].percentiles(ns["rul"])["50"] < 1700  # truth 1545
+    lo, hi = np.percentile(ns["unit"].rul, [5, 95])
+    assert lo <= 600.0 <= hi
 
 
 @pytest.mark.slow
