@@ -44,6 +44,9 @@ def add_arguments(p):
     p.add_argument("--no-noise", action="store_true",
                    help="the latent crossing (the default; kept for scripts that pass it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--progress", action="store_true",
+                   help="show the sampler's progress bar even when stderr is not a terminal "
+                        "(default: shown on a terminal)")
 
 
 def read_columns(path: pathlib.Path, x_col: str, y_col: str):
@@ -101,6 +104,7 @@ def run(args) -> int:
         post = jb.run_nuts(cycles, crack, args.dsigma, key=k_mcmc, a0=a0,
                            num_samples=args.samples, num_warmup=args.warmup or args.samples,
                            num_chains=args.chains,
+                           progress=args.progress or sys.stderr.isatty(),
                            priors=jb.ParisPriors(a0=(float(np.log(args.a0_prior)), 0.25)))
     now = float(cycles[-1])
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
