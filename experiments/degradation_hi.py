@@ -194,10 +194,16 @@ def _plot(out, units, names, ranking, ind, cycles, h, sequential, n_fail):
 
 
 if __name__ == "__main__":
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/degradation_hi"))
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--no-plot", action="store_true")
+    p = argparse.ArgumentParser(description="Simulated degradation, health-indicator "
+                                            "ranking and the physics-linked RUL.")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/degradation_hi"),
+                   help="output folder (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: %(default)s)")
+    p.add_argument("--no-plot", action="store_true", help="skip the figures")
+    p.add_argument("--quick", action="store_true",
+                   help="9 spall sizes of 0.03 s, one truncation, short chains (also "
+                        "SMOKE_TEST=1)")
     a = p.parse_args()
+    SMOKE_TEST = SMOKE_TEST or a.quick
     r = main(out=a.out, seed=a.seed, plot=not a.no_plot)
     print((a.out / "degradation_hi.md").read_text())

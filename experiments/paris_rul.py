@@ -201,9 +201,15 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/paris_rul
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description="Paris-law RUL on the tutorial data.")
     ap.add_argument("--data", type=pathlib.Path,
-                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")))
-    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/paris_rul"))
-    ap.add_argument("--seed", type=int, default=0)
+                    default=pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data")),
+                    help="data folder holding paris_tutorial/ (default: $JAXBEARING_DATA or "
+                         "../shared/data)")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/paris_rul"),
+                    help="output folder (default: %(default)s)")
+    ap.add_argument("--seed", type=int, default=0, help="PRNG seed (default: %(default)s)")
+    ap.add_argument("--quick", action="store_true",
+                    help="short chains, the last three inspections only (also SMOKE_TEST=1)")
     a = ap.parse_args()
+    SMOKE_TEST = SMOKE_TEST or a.quick
     main(data=a.data, out=a.out, seed=a.seed)
     print((a.out / "results.md").read_text())

@@ -132,10 +132,16 @@ def main(*, seed: int = 0, duration: float = 1.0, rpm: float = 1797.0, fs: float
 # %%
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description="Simulated fault signatures (CWRU 6205).")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--duration", type=float, default=1.0)
-    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/simulate_faults"))
-    ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="PRNG seed of the slip and noise draws (default: %(default)s)")
+    ap.add_argument("--duration", type=float, default=1.0,
+                    help="simulated seconds per fault (default: %(default)s)")
+    ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/simulate_faults"),
+                    help="output folder (default: %(default)s)")
+    ap.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke sizes (also SMOKE_TEST=1)")
     a = ap.parse_args()
+    SMOKE_TEST = SMOKE_TEST or a.quick
     res = main(seed=a.seed, duration=a.duration, out=a.out, plot=not a.no_plot)
     print((a.out / "results.md").read_text())

@@ -4,12 +4,15 @@
 # The way a researcher explores the model: every combination of a grid of operating points
 # and fault sizes is one member of a batch, simulated by one compiled `jax.vmap` of
 # `jb.simulate` (one compilation, whatever the grid's size). The CWRU 6205 drive-end
-# bearing, default parameters, an outer-race spall of 5 um nominal depth (the ball's
-# curvature caps the drop for narrow spalls), slip on (each member its own draw), no
-# sensor noise. For each member: the RMS (g), the kurtosis and the squared-envelope line
-# at the member's own BPFO (g^2, the largest bin within 1 % of it, in the 10-20 kHz
-# resonance band). Failed members (a result code other than successful) are reported and
-# left out of the figure, never silently.
+# bearing, default parameters, an outer-race spall of 5 um nominal depth, slip on with
+# one shared draw (common random numbers: members differ by speed, load and spall alone),
+# no sensor noise. The ball's curvature caps the drop in a narrow spall, so the narrower
+# widths are also shallower: each row states the effective depth. For each member: the
+# RMS (g), the kurtosis (3 for a Gaussian) and the squared-envelope line at the member's
+# own BPFO (g^2, the largest bin within max(1 %, 2 bins) of it, in the 10-20 kHz resonance
+# band; the quick run's 0.05 s gives 20 Hz bins, so its "line" is a band maximum). Failed
+# members (a result code other than successful) are reported and left out of the figure,
+# never silently.
 #
 #     python experiments/sweep.py --out out/sweep
 #
@@ -53,13 +56,14 @@ def simulate_grid(grid, duration, key):
         model = jb.BearingModel.default(bearing, faults=(jb.OuterRaceFault(width, DEPTH),))
         operating = jb.OperatingConditions.constant(rpm / 60.0, load)
         signal = jb.simulate(model, operating, duration=duration, fs=FS, key=k)
-        return signal.acceleration / jb.G, signal.ok
+        return signal.acceleration / jb.G, signal.ok, model.faults[0].effective_depth(bearing)
 
     mesh = np.meshgrid(*(np.asarray(v) for v in grid.values()), indexing="ij")
     shape = mesh[0].shape
-    keys = jax.random.split(key, mesh[0].size)
-    acc, ok = jax.jit(jax.vmap(member))(*(m.ravel() for m in mesh), keys)
-    return np.asarray(acc).reshape(*shape, -1), np.asarray(ok).reshape(shape), mesh
+    acc, ok, depth = jax.jit(jax.vmap(member, in_axes=(0, 0, 0, None)))(
+        *(m.ravel() for m in mesh), key)
+    return (np.asarray(acc).reshape(*shape, -1), np.asarray(ok).reshape(shape),
+            np.asarray(depth).reshape(shape), mesh)
 
 
 def line_amplitude(acc_g, f0):
@@ -72,7 +76,7 @@ def line_amplitude(acc_g, f0):
 def main(*, out=pathlib.Path("out/sweep"), seed=0, quick=SMOKE_TEST, plot=True):
     grid, duration = (QUICK_GRID, 0.05) if quick else (GRID, 0.5)
     start = time.perf_counter()
-    acc, ok, (rpm, load, width) = simulate_grid(grid, duration, jax.random.key(seed))
+    acc, ok, depth, (rpm, load, width) = simulate_grid(grid, duration, jax.random.key(seed))
     seconds = time.perf_counter() - start
     bearing = jb.get_bearing("cwru-6205-de")
     rows = []
@@ -80,7 +84,8 @@ def main(*, out=pathlib.Path("out/sweep"), seed=0, quick=SMOKE_TEST, plot=True):
         x = acc[idx]
         f0 = float(bearing.bpfo(rpm[idx] / 60.0))
         row = {"rpm": float(rpm[idx]), "load_n": float(load[idx]),
-               "width_rad": float(width[idx]), "ok": bool(ok[idx]), "bpfo_hz": f0}
+               "width_rad": float(width[idx]), "effective_depth_m": float(depth[idx]),
+               "ok": bool(ok[idx]), "bpfo_hz": f0}
         if ok[idx]:
             centred = x - x.mean()
             row |= {"rms_g": float(np.sqrt(np.mean(x**2))),
@@ -99,15 +104,15 @@ def main(*, out=pathlib.Path("out/sweep"), seed=0, quick=SMOKE_TEST, plot=True):
           f"{seconds:.1f} s with the compilation ({members * duration / seconds:.3g} s of "
           "signal per second; BENCHMARKS.md times the step alone). "
           f"Failed members: {result['failed']}.", "",
-          "| rpm | load N | width rad | RMS g | kurtosis | BPFO line g^2 |",
-          "|---|---|---|---|---|---|"]
+          "| rpm | load N | width rad | effective depth um | RMS g | kurtosis | "
+          "BPFO line g^2 |", "|---|---|---|---|---|---|---|"]
     for r in rows:
+        head = (f"| {r['rpm']:.0f} | {r['load_n']:.0f} | {r['width_rad']:.3f} | "
+                f"{r['effective_depth_m'] * 1e6:.2f} | ")
         if r["ok"]:
-            md.append(f"| {r['rpm']:.0f} | {r['load_n']:.0f} | {r['width_rad']:.3f} | "
-                      f"{r['rms_g']:.3f} | {r['kurtosis']:.2f} | {r['line_g2']:.3g} |")
+            md.append(head + f"{r['rms_g']:.3f} | {r['kurtosis']:.2f} | {r['line_g2']:.3g} |")
         else:
-            md.append(f"| {r['rpm']:.0f} | {r['load_n']:.0f} | {r['width_rad']:.3f} | "
-                      "failed | | |")
+            md.append(head + "failed | | |")
     write_text(out / "results.md", "\n".join(md) + "\n")
     if plot:
         _figure(out / "sweep.png", rows, grid)
@@ -125,7 +130,8 @@ def _figure(path, rows, grid):
                         marker="o", color=plt.cm.viridis(i / max(len(grid["rpm"]) - 1, 1)),
                         linestyle=("-", "--", ":", "-.")[j % 4],
                         label=f"{rpm:.0f} rpm, {load:.0f} N")
-    axes[0].set(xlabel="spall width (rad)", ylabel="SES line at BPFO (g$^2$)", yscale="log",
+    axes[0].set(xlabel="spall width (rad; narrow spalls are also shallower)",
+                ylabel="SES line at BPFO (g$^2$)", yscale="log",
                 title="fault line, 10-20 kHz squared envelope")
     axes[1].set(xlabel="spall width (rad)", ylabel="RMS (g)", title="RMS")
     axes[1].legend(fontsize=6, ncol=2)

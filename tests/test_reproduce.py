@@ -99,6 +99,34 @@ def test_timeout_stops_an_experiment(stand_ins, monkeypatch):
     assert outcomes[0].seconds < 30
 
 
+def test_relative_paths_and_stale_files(stand_ins, monkeypatch):
+    # A relative --out from another folder: the children run from the repository root,
+    # yet write where the parent reads. A file left by an earlier run is gone.
+    monkeypatch.chdir(stand_ins)
+    (stand_ins / "study" / "good").mkdir(parents=True)
+    (stand_ins / "study" / "good" / "stale.md").write_text("# from an older run\n")
+    outcomes = _reproduce.reproduce("study", only=["good"], data=".", progress=False)
+    assert outcomes[0].status == "ok"
+    report = (stand_ins / "study" / "report.md").read_text()
+    assert "### Good table" in report and "older run" not in report
+
+
+def test_argument_builders_match_the_scripts_options():
+    # Every option the runner passes is one the script's argparse declares.
+    import ast
+
+    for exp in _reproduce.EXPERIMENTS:
+        tree = ast.parse((_reproduce.EXPERIMENTS_DIR / f"{exp.name}.py").read_text())
+        declared = {arg.value for node in ast.walk(tree) if isinstance(node, ast.Call)
+                    and getattr(node.func, "attr", "") == "add_argument"
+                    for arg in node.args if isinstance(arg, ast.Constant)}
+        for quick in (True, False):
+            passed = {a for a in exp.arguments(pathlib.Path("o"), pathlib.Path("d"), quick)
+                      if a.startswith("--")}
+            assert passed <= declared, (exp.name, passed - declared)
+        assert "--quick" in declared, exp.name  # every experiment has a quick mode
+
+
 def test_every_experiment_script_is_run_by_reproduce():
     scripts = {p.stem for p in _reproduce.EXPERIMENTS_DIR.glob("*.py")}
     assert scripts == {e.name for e in _reproduce.EXPERIMENTS}

@@ -9,9 +9,10 @@ the version and the times) and `out/results.json` (every number they wrote).
 
 An experiment whose data are not at hand is skipped and says which path it missed; one
 that fails is reported with the end of its log and the others go on. A finished
-experiment leaves `out/<name>/status.json`; a rerun skips it (same `quick`) unless
-`force`. The scripts are those of the source checkout this package is installed from
-(`pip install -e .`): a wheel carries the library, not the study.
+experiment leaves `out/<name>/status.json`; a rerun skips it (same `quick`, same data
+folder) unless `force`; an experiment that runs starts from an empty `out/<name>/`. The
+scripts are those of the source checkout this package is installed from (`pip install
+-e .`): a wheel carries the library, not the study.
 
 This is a thin runner over the scripts rather than a library of experiments: each script
 stays a readable, standalone record of one study (`python experiments/x.py --help`).
@@ -21,11 +22,14 @@ import concurrent.futures
 import dataclasses
 import datetime
 import json
+import math
 import os
 import pathlib
 import platform
+import shutil
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 
@@ -64,10 +68,6 @@ def _out_data(out, data, quick):
     return ["--data", str(data)] + _out(out, data, quick)
 
 
-def _out_only(out, data, quick):  # scripts whose quick mode is SMOKE_TEST=1 alone
-    return ["--out", str(out)]
-
-
 def _femto(out, data, quick):
     return (["--features", str(data / _FEMTO), "--out", str(out / "results.json")]
             + (["--quick"] if quick else []))
@@ -78,24 +78,24 @@ def _ims(out, data, quick):
             + _out(out, data, quick))
 
 
-EXPERIMENTS = (
+EXPERIMENTS = (  # seconds: (quick, full) measured on 2 cores, one experiment at a time
     Experiment("simulate_faults", "simulated fault signatures: the model's envelope lines "
-               "at the theoretical frequencies", (), _out_only, (40, 120)),
+               "at the theoretical frequencies", (), _out, (110, 300)),
     Experiment("spall_size_study", "the thesis's studies: spall depth and width against the "
-               "fault line; fault-frequency tables", (), _out, (60, 240)),
+               "fault line; fault-frequency tables", (), _out, (100, 240)),
     Experiment("sweep", "a batched sweep: speed x load x spall size in one vmapped call",
-               (), _out, (40, 300)),
+               (), _out, (35, 300)),
     Experiment("smoothing_sweep", "the contact and spall-edge smoothing chosen on one group, "
-               "reported on the others", (), _out, (60, 600)),
+               "reported on the others", (), _out, (120, 600)),
     Experiment("cwru_diagnosis", "diagnosis of the CWRU records: held-out groups, speed "
                "robustness, false alarms, simulated against measured", ("cwru",), _out_data,
-               (120, 1400)),
+               (420, 1400)),
     Experiment("identify_cwru", "identification: recovery without the inverse crime, "
-               "identifiability, CWRU out of sample", ("cwru",), _out_data, (120, 2900)),
+               "identifiability, CWRU out of sample", ("cwru",), _out_data, (310, 2900)),
     Experiment("degradation_hi", "simulated degradation and health indicators ranked",
-               (), _out_only, (90, 600)),
+               (), _out, (95, 600)),
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
-               ("paris_tutorial",), _out_data, (60, 300)),
+               ("paris_tutorial/crack_measurements.csv",), _out_data, (60, 300)),
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
                "baselines", (_FEMTO,), _femto, (150, 5400)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
@@ -151,12 +151,19 @@ def _select(only: Sequence[str] | None) -> tuple[Experiment, ...]:
 
 
 def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool,
-             timeout: float | None, progress: bool, position: int = 0) -> Outcome:
+             timeout: float | None, progress: bool, position: int,
+             cancel: threading.Event) -> Outcome:
     folder = out / exp.name
-    folder.mkdir(parents=True, exist_ok=True)
+    # A fresh folder: nothing of an earlier run (its tables, figures, an experiment's own
+    # case cache sized for another mode) can leak into this one's report.
+    if folder.is_dir():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
     missing = [p for p in exp.needs if not (data / p).exists()]
     if missing:
         return Outcome(exp.name, "skipped", 0.0, f"data not found: {data / missing[0]}")
+    if cancel.is_set():
+        return Outcome(exp.name, "skipped", 0.0, "interrupted before it started")
     script = EXPERIMENTS_DIR / f"{exp.name}.py"
     command = [sys.executable, str(script), *exp.arguments(folder, data, quick)]
     env = dict(os.environ, PYTHONUNBUFFERED="1", JAXBEARING_DATA=str(data),
@@ -187,12 +194,18 @@ def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool
                     proc.kill()
                     proc.wait()
                     code, reason = -9, f"stopped after the time limit of {timeout:.0f} s"
+                elif cancel.is_set():
+                    proc.kill()
+                    proc.wait()
+                    code, reason = -9, "interrupted"
             if bar is not None:
                 bar.n = min(round(time.monotonic() - start), bar.total)
                 bar.refresh()
     seconds = time.monotonic() - start
     if bar is not None:
-        bar.n = bar.total
+        bar.set_description_str(f"{exp.name:<17} {'ok' if code == 0 else 'FAILED'}")
+        if code == 0:
+            bar.n = bar.total
         bar.close()
     if code == 0:
         return Outcome(exp.name, "ok", seconds)
@@ -212,6 +225,17 @@ def _load_results(folder: pathlib.Path) -> dict:
         except (OSError, ValueError) as err:
             results[path.stem] = f"(unreadable: {err})"
     return results
+
+
+def _json_safe(tree):
+    """NaN and infinities as strings ("NaN", "Infinity"): results.json stays standard JSON."""
+    if isinstance(tree, float) and not math.isfinite(tree):
+        return str(tree).replace("nan", "NaN").replace("inf", "Infinity")
+    if isinstance(tree, dict):
+        return {k: _json_safe(v) for k, v in tree.items()}
+    if isinstance(tree, list):
+        return [_json_safe(v) for v in tree]
+    return tree
 
 
 def _demote(markdown: str) -> str:
@@ -261,8 +285,9 @@ def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data:
           f"{settings['numpyro']}; {settings['platform']}). Data: `{data}`.", ""]
     if quick:
         md += ["**Quick run**: every experiment at its smoke size (`--quick`, "
-               "`SMOKE_TEST=1`). Its numbers show that the pipeline runs end to end; the "
-               "results the README quotes come from the full run.", ""]
+               "`SMOKE_TEST=1`). Its numbers show that the pipeline runs end to end; they "
+               "are not the study's results, which the README quotes from each "
+               "experiment's own run at the options it states.", ""]
     md += ["| experiment | status | time | what it shows |", "|---|---|---|---|"]
     titles = {e.name: e.title for e in EXPERIMENTS}
     for o in outcomes:
@@ -292,7 +317,8 @@ def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data:
         for figure in sorted(folder.glob("*.png")):
             md += [f"![{o.name}: {figure.stem}]({o.name}/{figure.name})", ""]
     write_text(out / "report.md", "\n".join(md) + "\n")
-    write_text(out / "results.json", json.dumps(results, indent=1, default=float))
+    write_text(out / "results.json", json.dumps(_json_safe(results), indent=1, default=float,
+                                                allow_nan=False))
 
 
 def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
@@ -309,8 +335,9 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
     - `jobs`: experiments run at a time, each its own process (default 2, for 2 cores;
       1 gives each experiment the whole machine, and its time alone).
     """
-    out = pathlib.Path(out)
-    data = pathlib.Path(DEFAULT_DATA if data is None else data)
+    # Absolute: the experiments run from the repository root, not from here.
+    out = pathlib.Path(out).resolve()
+    data = pathlib.Path(DEFAULT_DATA if data is None else data).resolve()
     selected = _select(only)
     if not EXPERIMENTS_DIR.is_dir():
         raise ValueError(f"no experiments folder at {EXPERIMENTS_DIR}: reproduce runs the "
@@ -333,30 +360,47 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
                 done = json.loads(status_file.read_text())
             except (OSError, ValueError):
                 done = {}
-            if done.get("status") == "ok" and done.get("quick") == quick:
-                outcomes[exp.name] = Outcome(exp.name, "cached",
-                                             float(done.get("seconds", 0.0)),
-                                             f"done {done.get('finished', '')}; --force reruns")
+            if (done.get("status") == "ok" and done.get("quick") == quick
+                    and done.get("data") == str(data)):
+                outcomes[exp.name] = Outcome(
+                    exp.name, "cached", float(done.get("seconds", 0.0)),
+                    f"done {done.get('finished', '')} at commit {done.get('commit', '?')}; "
+                    "--force reruns")
                 continue
         todo.append(exp)
+
+    commit = _commit()
+    cancel = threading.Event()
 
     def run(exp, position):
         from .._outputs import write_text
 
-        outcome = _run_one(exp, out, data, quick, timeout, progress, position)
-        write_text(out / exp.name / "status.json", json.dumps({
-            "status": outcome.status, "seconds": round(outcome.seconds, 1),
-            "reason": outcome.reason, "quick": quick, "version": _version(),
-            "finished": datetime.datetime.now().astimezone().isoformat(timespec="seconds")},
-            indent=1))
+        try:
+            outcome = _run_one(exp, out, data, quick, timeout, progress, position, cancel)
+        except Exception as err:  # this experiment's failure, not the run's
+            outcome = Outcome(exp.name, "failed", 0.0, f"{type(err).__name__}: {err}")
+        try:
+            write_text(out / exp.name / "status.json", json.dumps({
+                "status": outcome.status, "seconds": round(outcome.seconds, 1),
+                "reason": outcome.reason, "quick": quick, "data": str(data),
+                "version": _version(), "commit": commit, "finished":
+                datetime.datetime.now().astimezone().isoformat(timespec="seconds")}, indent=1))
+        except (OSError, ValueError):
+            pass  # the outcome still reaches the report
         return outcome
 
     # Each experiment is one process; `jobs` of them at a time (their compilations and
-    # small kernels keep one core busy each).
-    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+    # small kernels keep about one core busy each).
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
+    try:
         futures = [pool.submit(run, exp, i) for i, exp in enumerate(todo)]
         for exp, future in zip(todo, futures):
             outcomes[exp.name] = future.result()
+    except KeyboardInterrupt:  # stop the running experiments, start no other
+        cancel.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown()
     ordered = [outcomes[e.name] for e in selected]
     _write_report(out, ordered, quick, data, started, time.monotonic() - start, jobs)
     return ordered

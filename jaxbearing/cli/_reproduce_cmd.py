@@ -3,8 +3,8 @@
 import pathlib
 import sys
 
-from ._reproduce import EXPERIMENTS
 from ._options import count, positive
+from ._reproduce import EXPERIMENTS
 
 
 HELP = ("Reproduce the study: run every experiment (or --only some) into OUT, write "
@@ -13,7 +13,7 @@ EPILOG = """\
 Each experiment runs as its own process, its output in OUT/<name>/ and its console in
 OUT/<name>/log.txt; one that fails is reported and the others go on; one whose data are
 missing is skipped. A rerun skips what an earlier run finished unless --force.
-Exit code 0 when none failed, 1 otherwise.
+Exit code 0 when none failed and one ran at least, 1 otherwise.
 
 experiments, in order:
 """ + "\n".join(f"  {e.name:<17} {e.title}" for e in EXPERIMENTS)
@@ -48,4 +48,8 @@ def run(args) -> int:
     for o in outcomes:
         print(f"{o.name:<17} {o.status:<8} {o.seconds:7.0f} s  {o.reason}")
     print(f"report: {args.out / 'report.md'}")
+    if not any(o.status in ("ok", "cached") for o in outcomes):
+        print("jaxbearing reproduce: error: no experiment ran (is --data right?)",
+              file=sys.stderr)
+        return 1
     return 1 if any(o.status == "failed" for o in outcomes) else 0

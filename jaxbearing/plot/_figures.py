@@ -33,9 +33,6 @@ def plot_waveform_and_envelope(
     """Two panels: the acceleration (g) and its envelope spectrum, with every harmonic of
     the fault family of `fault` up to `fmax` marked, and the first `harmonics` of the
     other families faintly. Saves to `path`."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     accel_g = np.asarray(accel_g)
@@ -143,9 +140,6 @@ def draw_ses_panel(ax, signal, fs, geometry, diagnosis, *, fmax=None, harmonics=
 def plot_diagnosis(signal, fs, geometry, diagnosis, *, title="", path=None):
     """Squared envelope spectrum with the harmonic families marked: why `diagnose` named
     what it named."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
@@ -170,9 +164,6 @@ def plot_order_diagnosis(signal, fs, angle, geometry, diagnosis, *, title="", pa
     fitted speed factor with its p-value."""
     import math
 
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from ..signal._cepstrum import prewhiten as _prewhiten
