@@ -50,8 +50,11 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/paris_rul
          seed: int = 0, plot: bool = True) -> dict:
     jax.config.update("jax_enable_x64", True)
     out.mkdir(parents=True, exist_ok=True)
-    table = np.loadtxt(pathlib.Path(data) / "paris_tutorial" / "crack_measurements.csv",
-                       delimiter=",", skiprows=1)
+    path = pathlib.Path(data) / "paris_tutorial" / "crack_measurements.csv"
+    if not path.is_file():  # the same 16 measurements ship inside the package
+        print(f"{path} not found: using the shipped copy, {jb.example_path('paris')}")
+        path = jb.example_path("paris")
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
     cycles, crack = table[:, 0], table[:, 1]
     draws, chains = (200, 2) if SMOKE_TEST else (1000, 4)
     keys = iter(jax.random.split(jax.random.key(seed), 64))

@@ -69,8 +69,15 @@ def _out_data(out, data, quick):
 
 
 def _femto(out, data, quick):
+    # The full run as the README's table: the shape fixed beforehand (the protocol run
+    # needs more memory than 2 cores' machines hold beside another job), no simulation
+    # of the previous method.
     return (["--features", str(data / _FEMTO), "--out", str(out / "results.json")]
-            + (["--quick"] if quick else []))
+            + (["--quick"] if quick else ["--no-protocol", "--no-previous"]))
+
+
+def _coverage(out, data, quick):
+    return _out(out, data, quick) + ([] if quick else ["--histories", "40"])  # as the README
 
 
 def _ims(out, data, quick):
@@ -78,7 +85,9 @@ def _ims(out, data, quick):
             + _out(out, data, quick))
 
 
-EXPERIMENTS = (  # seconds: (quick, full) measured on 2 cores, one experiment at a time
+# seconds: (quick, full) on 2 cores, one experiment at a time; quick as measured on
+# 2026-12-18, full as the README's runs took.
+EXPERIMENTS = (
     Experiment("simulate_faults", "simulated fault signatures: the model's envelope lines "
                "at the theoretical frequencies", (), _out, (110, 300)),
     Experiment("spall_size_study", "the thesis's studies: spall depth and width against the "
@@ -95,13 +104,13 @@ EXPERIMENTS = (  # seconds: (quick, full) measured on 2 cores, one experiment at
     Experiment("degradation_hi", "simulated degradation and health indicators ranked",
                (), _out, (95, 600)),
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
-               ("paris_tutorial/crack_measurements.csv",), _out_data, (60, 300)),
+               (), _out_data, (60, 300)),  # falls back to the shipped copy
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
-               "baselines", (_FEMTO,), _femto, (150, 5400)),
+               "baselines", (_FEMTO,), _femto, (150, 2400)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
                (_IMS, _FEMTO), _ims, (90, 900)),
     Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
-               (), _out, (60, 3600)),
+               (), _coverage, (60, 1300)),
 )
 
 
@@ -323,7 +332,7 @@ def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data:
 
 def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
               only: Sequence[str] | None = None, timeout: float | None = None,
-              jobs: int = 2, progress: bool = True) -> list[Outcome]:
+              jobs: int = 1, progress: bool = True) -> list[Outcome]:
     """Run the experiments (all, or those named in `only`) into `out` and write
     `out/report.md` and `out/results.json`; return what each did.
 
@@ -332,8 +341,8 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
     - `data`: the data folder (default `$JAXBEARING_DATA`, else `../shared/data` beside
       the checkout); experiments whose data are missing are skipped.
     - `timeout`: seconds after which one experiment is stopped (reported as failed).
-    - `jobs`: experiments run at a time, each its own process (default 2, for 2 cores;
-      1 gives each experiment the whole machine, and its time alone).
+    - `jobs`: experiments run at a time, each its own process (default 1: an experiment
+      keeps 2 cores busy; two at a time on 2 cores took twice as long each).
     """
     # Absolute: the experiments run from the repository root, not from here.
     out = pathlib.Path(out).resolve()
@@ -389,8 +398,7 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
             pass  # the outcome still reaches the report
         return outcome
 
-    # Each experiment is one process; `jobs` of them at a time (their compilations and
-    # small kernels keep about one core busy each).
+    # Each experiment is one process; `jobs` of them at a time.
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
     try:
         futures = [pool.submit(run, exp, i) for i, exp in enumerate(todo)]

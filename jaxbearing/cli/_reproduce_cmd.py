@@ -23,8 +23,8 @@ def add_arguments(p):
     p.add_argument("--out", type=pathlib.Path, required=True,
                    help="output folder (created; report.md and results.json go there)")
     p.add_argument("--quick", action="store_true",
-                   help="every experiment at smoke size (about 10 minutes on 2 cores; "
-                        "default: the full study, about 5 hours)")
+                   help="every experiment at smoke size (about 27 minutes on 2 cores; "
+                        "default: the full study, about 3 hours)")
     p.add_argument("--force", action="store_true",
                    help="rerun experiments an earlier run finished (default: skip them)")
     p.add_argument("--data", type=pathlib.Path, default=None,
@@ -32,9 +32,10 @@ def add_arguments(p):
                         "the checkout); experiments whose data are missing are skipped")
     p.add_argument("--only", nargs="+", default=None, metavar="NAME",
                    help="run only these experiments (default: all)")
-    p.add_argument("--jobs", type=count(1), default=2,
-                   help="experiments run at a time, each its own process (default 2, for "
-                        "2 cores; 1 times each experiment alone)")
+    p.add_argument("--jobs", type=count(1), default=1,
+                   help="experiments run at a time, each its own process (default 1: each "
+                        "experiment already keeps 2 cores busy, and two at a time on 2 cores "
+                        "took twice as long each)")
     p.add_argument("--timeout", type=positive, default=None,
                    help="stop an experiment after this many seconds (default: no limit)")
 
