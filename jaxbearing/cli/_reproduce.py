@@ -85,8 +85,9 @@ def _ims(out, data, quick):
             + _out(out, data, quick))
 
 
-# seconds: (quick, full) on 2 cores, one experiment at a time; quick as measured on
-# 2026-12-18, full as the README's runs took.
+# seconds: (quick, full) on 2 cores, one experiment at a time; quick measured on
+# 2026-12-18 (the four RUL experiments estimated from a run beside the test suite), full
+# as the README's runs took.
 EXPERIMENTS = (
     Experiment("simulate_faults", "simulated fault signatures: the model's envelope lines "
                "at the theoretical frequencies", (), _out, (110, 300)),
@@ -104,13 +105,13 @@ EXPERIMENTS = (
     Experiment("degradation_hi", "simulated degradation and health indicators ranked",
                (), _out, (95, 600)),
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
-               (), _out_data, (60, 300)),  # falls back to the shipped copy
+               (), _out_data, (135, 300)),  # falls back to the shipped copy
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
-               "baselines", (_FEMTO,), _femto, (150, 2400)),
+               "baselines", (_FEMTO,), _femto, (385, 2400)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
-               (_IMS, _FEMTO), _ims, (90, 900)),
+               (_IMS, _FEMTO), _ims, (125, 900)),
     Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
-               (), _coverage, (60, 1300)),
+               (), _coverage, (145, 1300)),
 )
 
 

@@ -23,7 +23,7 @@ def add_arguments(p):
     p.add_argument("--out", type=pathlib.Path, required=True,
                    help="output folder (created; report.md and results.json go there)")
     p.add_argument("--quick", action="store_true",
-                   help="every experiment at smoke size (about 27 minutes on 2 cores; "
+                   help="every experiment at smoke size (about 33 minutes on 2 cores; "
                         "default: the full study, about 3 hours)")
     p.add_argument("--force", action="store_true",
                    help="rerun experiments an earlier run finished (default: skip them)")
