@@ -402,7 +402,7 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
     # Each experiment is one process; `jobs` of them at a time.
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=jobs)
     try:
-        futures = [pool.submit(run, exp, i) for i, exp in enumerate(todo)]
+        futures = [pool.submit(run, exp, i % jobs) for i, exp in enumerate(todo)]
         for exp, future in zip(todo, futures):
             outcomes[exp.name] = future.result()
     except KeyboardInterrupt:  # stop the running experiments, start no other
