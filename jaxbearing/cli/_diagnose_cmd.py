@@ -93,9 +93,6 @@ def run(args) -> int:
         if estimate is None:  # a stated speed, checked once it diagnosed (not refused)
             estimate = _check_stated_speed(args, rec, fs, rpm, rpm_source)
     if args.plot is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")  # a file, no window: the command runs headless
         from ..plot._figures import plot_diagnosis, plot_order_diagnosis
 
         title = f"{args.file.name} ({rec.channel}), {rpm:g} rpm"

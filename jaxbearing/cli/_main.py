@@ -66,6 +66,7 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    os.environ["MPLBACKEND"] = "Agg"  # figures go to files: no window, headless machines too
 
     def show_warning(message, category, filename, lineno, file=None, line=None):
         print(f"jaxbearing {args.command}: warning: {message}", file=sys.stderr)

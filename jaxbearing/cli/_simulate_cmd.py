@@ -163,9 +163,6 @@ def run(args) -> int:
     with atomic_path(args.out) as tmp, tmp.open("wb") as fh:
         _save(fh, args, accel, signal, kind, depth, width, model, params, noise)
     if args.plot is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")  # a file, no window: the command runs headless
         from ..plot._figures import default_band, plot_waveform_and_envelope
 
         band = default_band(args.fs, model.linear_modes_hz()["pedestal_resonator_y"][1])
