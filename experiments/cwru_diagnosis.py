@@ -22,7 +22,8 @@
 #     python experiments/cwru_diagnosis.py --data ../shared/data --out out/cwru_diagnosis
 #
 # `--quick` (or `SMOKE_TEST=1`) uses three records, one candidate and small calibration
-# sets (used by the tests). Simulations are cached in `OUT/cases/`.
+# sets, and one run-up (outer race) instead of three (used by the tests). Simulations are
+# cached in `OUT/cases/`.
 
 # %%
 import argparse
@@ -255,9 +256,9 @@ def _healthy_simulations(out, key, count, fs):
     return xs
 
 
-def run_ups(out, key, duration):
-    """A run-up 20 -> 40 Hz for each fault kind, resonance 3.5 kHz, noise at 1/4 RMS:
-    order-domain and time-domain (at the mean speed) diagnoses."""
+def run_ups(out, key, duration, kinds=("outer_race", "inner_race", "ball")):
+    """A run-up 20 -> 40 Hz for each fault kind of `kinds`, resonance 3.5 kHz, noise at
+    1/4 RMS: order-domain and time-domain (at the mean speed) diagnoses."""
     fs = 12_000.0
     geometry = jb.get_bearing("cwru-6205-de")
     params = jb.ModelParameters.for_bearing(geometry).with_resonance(3500.0)
@@ -267,7 +268,8 @@ def run_ups(out, key, duration):
     ramp = jb.OperatingConditions.ramp(20.0, 40.0, 0.0, duration)
     rows, signals = [], {}
     rng = np.random.default_rng(2)
-    for (label, fault), k in zip(faults.items(), jax.random.split(key, len(faults))):
+    faults = {k: faults[k] for k in kinds}
+    for (label, fault), k in zip(faults.items(), jax.random.split(key, 3)):
         path = out / "cases" / f"runup_{label}_{duration:g}s.npz"
         if path.exists():
             d = np.load(path)
@@ -349,7 +351,9 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     key_alarm, key_ramp, key_sim = jax.random.split(jax.random.key(seed), 3)
     alarms = false_alarms(recs, candidates[default], out, key_alarm, sizes)
     print("run-ups", flush=True)
-    ramp_rows, ramp_signals, ramp_fs = run_ups(out, key_ramp, 1.0 if SMOKE_TEST else 2.0)
+    # quick: one fault kind (each kind is its own compiled simulation, ~20 s)
+    ramp_rows, ramp_signals, ramp_fs = (run_ups(out, key_ramp, 1.0, ("outer_race",))
+                                        if SMOKE_TEST else run_ups(out, key_ramp, 2.0))
 
     def fmt(v, spec):
         return "-" if v is None else format(v, spec)

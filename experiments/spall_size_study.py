@@ -122,13 +122,15 @@ def main(*, out=pathlib.Path("out/spall_size_study"), seed=0, quick=None, plot=T
     duration = 0.05 if quick else 0.5
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    keys = jax.random.split(jax.random.key(seed), 4)
+    keys = jax.random.split(jax.random.key(seed), 2)
     studies = {}
     for i, kind in enumerate(("outer", "inner")):
-        studies[f"{kind}_depth"] = sweep(kind, [WIDTH_FOR_DEPTHS] * len(DEPTHS), DEPTHS,
-                                         duration, keys[2 * i])
-        studies[f"{kind}_width"] = sweep(kind, WIDTHS, [DEPTH_FOR_WIDTHS] * len(WIDTHS),
-                                         duration, keys[2 * i + 1])
+        # the depth and the width studies in one batch: one compilation per kind (with
+        # no slip and no noise, the key changes nothing)
+        rows = sweep(kind, [WIDTH_FOR_DEPTHS] * len(DEPTHS) + list(WIDTHS),
+                     list(DEPTHS) + [DEPTH_FOR_WIDTHS] * len(WIDTHS), duration, keys[i])
+        studies[f"{kind}_depth"], studies[f"{kind}_width"] = rows[:len(DEPTHS)], \
+            rows[len(DEPTHS):]
         print(f"{kind}: {time.perf_counter() - t0:.0f} s", flush=True)
     tables = fault_frequency_tables()
     md = [f"# Spall size studies (CWRU 6205 at {RPM:g} rpm, {duration:g} s at "

@@ -34,6 +34,18 @@ def test_simulate_writes_the_contracted_npz(tmp_path):
     assert np.std(data["acceleration"]) > 0
 
 
+def test_simulate_progress_bar_leaves_the_signal_unchanged(tmp_path, capsys):
+    args = ["simulate", "--fault", "inner", "--rpm", "1797", "--duration", "0.005",
+            "--seed", "1"]
+    assert main(args + ["--out", str(tmp_path / "plain.npz")]) == 0
+    capsys.readouterr()
+    assert main(args + ["--progress", "--out", str(tmp_path / "bar.npz")]) == 0
+    err = capsys.readouterr().err
+    assert "compiling the simulation" in err and "100.00%" in err  # tqdm's bar, finished
+    plain, bar = np.load(tmp_path / "plain.npz"), np.load(tmp_path / "bar.npz")
+    np.testing.assert_array_equal(plain["acceleration"], bar["acceleration"])
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [

@@ -36,6 +36,7 @@ from collections.abc import Callable, Sequence
 
 REPOSITORY = pathlib.Path(__file__).resolve().parents[2]
 EXPERIMENTS_DIR = REPOSITORY / "experiments"
+COMPILATION_CACHE = ".jax_cache"  # under OUT: JAX's persistent compilation cache
 DEFAULT_DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", REPOSITORY.parent / "shared"
                                            / "data"))
 _FEMTO = "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
@@ -178,6 +179,10 @@ def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool
     command = [sys.executable, str(script), *exp.arguments(folder, data, quick)]
     env = dict(os.environ, PYTHONUNBUFFERED="1", JAXBEARING_DATA=str(data),
                MPLBACKEND="Agg")
+    # JAX's persistent compilation cache, shared by the experiments of this run and the
+    # next: a program compiled once (the same simulation in two experiments, or a rerun)
+    # is read back instead of compiled again (10-25 s each for a simulation).
+    env.setdefault("JAX_COMPILATION_CACHE_DIR", str(out / COMPILATION_CACHE))
     if quick:
         env["SMOKE_TEST"] = "1"
     else:

@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import sys
 
 import numpy as np
 
@@ -56,6 +57,9 @@ def add_arguments(p):
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
     p.add_argument("--plot", type=pathlib.Path, default=None,
                    help="also draw waveform and envelope spectrum to this .png")
+    p.add_argument("--progress", action="store_true",
+                   help="show the integration's progress bar even when stderr is not a "
+                        "terminal (default: shown on a terminal)")
 
 
 def _read_params(path) -> tuple[dict, dict, dict, float | None]:
@@ -149,10 +153,21 @@ def run(args) -> int:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     model, kind, width, depth, noise = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
+    config = jb.SimulationConfig(dt_max=args.dt_max)
+    if args.progress or sys.stderr.isatty():
+        import diffrax
+
+        from ..dynamics._simulate import substeps
+
+        steps = round(args.duration * args.fs) * substeps(args.fs, args.dt_max)
+        # about 200 updates whatever the length (each one is a host callback)
+        config = jb.SimulationConfig(dt_max=args.dt_max, progress_meter=diffrax.TqdmProgressMeter(
+            refresh_steps=max(20, steps // 200)))
+        print("compiling the simulation (tens of seconds the first time), then integrating",
+              file=sys.stderr, flush=True)
     try:
         signal = jb.simulate(model, operating, duration=args.duration, fs=args.fs,
-                             key=jax.random.key(args.seed), noise_std=noise,
-                             config=jb.SimulationConfig(dt_max=args.dt_max))
+                             key=jax.random.key(args.seed), noise_std=noise, config=config)
     except ValueError as err:  # the library names its fields; say the options
         raise ValueError(str(err).replace("SimulationConfig.dt_max", "--dt-max")
                          .replace("noise_std", "--noise")) from None

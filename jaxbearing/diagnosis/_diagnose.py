@@ -48,7 +48,7 @@ from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
 from ..signal._envelope import envelope_spectrum
-from ..signal._kurtogram import kurtogram, tukey_window
+from ..signal._kurtogram import kurtogram, kurtogram_layout, tukey_window
 from ..signal._med import med_filter
 from ._comb import (
     LN2,
@@ -294,7 +294,17 @@ def _window_bins(fs, n, speeds, geometry, settings):
                                                     settings)
     n_lines = max(int(o.shape[0]) for o in orders.values())
     windows = jnp.asarray(null_windows(settings.null_draws, n_lines, hw, settings.null_seed))
-    return orders, windows, min_band, n_shaft
+    return orders, windows, snap_min_band(min_band, fs, settings.max_level), n_shaft
+
+
+def snap_min_band(min_band, fs, max_level):
+    """`min_band` raised to the narrowest kurtogram band width at or above it: the same
+    bands stay eligible, and since the compiled diagnosis depends on `min_band` (it is
+    static), records whose speeds differ a little share one compilation (without this, each
+    CWRU record's rpm compiled its own: 13 compilations of 10-25 s in a quick run)."""
+    widths = sorted(width for _, width, _ in kurtogram_layout(fs, max_level))
+    above = [w for w in widths if w >= min_band - 1e-9]
+    return float(above[0]) if above else float(min_band)
 
 
 def line_support(top_order, fr_max, settings):

@@ -37,6 +37,9 @@ class SimulationConfig(eqx.Module):
       and unloaded: the shaft at its support point, the pedestal and resonator one
       clearance above it; the shaft then falls onto the balls).
     - `save_states`: also return the 10 states at the sample times.
+    - `progress_meter`: a diffrax progress meter over the integration steps (default
+      none; `diffrax.TqdmProgressMeter(refresh_steps=...)` draws a bar, as `jaxbearing
+      simulate` does on a terminal). Compilation, before the first step, is not shown.
     - `adjoint`: how diffrax differentiates the solve. The default,
       `RecursiveCheckpointAdjoint`, serves reverse mode (`jax.grad`) in bounded memory;
       `diffrax.ForwardMode()` serves forward mode (`jax.jvp`, `jax.jacfwd`), which is the
@@ -51,6 +54,8 @@ class SimulationConfig(eqx.Module):
     save_states: bool = eqx.field(static=True, default=False)
     adjoint: diffrax.AbstractAdjoint = eqx.field(
         static=True, default=diffrax.RecursiveCheckpointAdjoint())
+    progress_meter: diffrax.AbstractProgressMeter = eqx.field(
+        static=True, default=diffrax.NoProgressMeter())
 
     def __check_init__(self):
         if not self.dt_max > 0:
@@ -258,6 +263,7 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
         max_steps=n_steps,
         adjoint=config.adjoint,
+        progress_meter=config.progress_meter,
         throw=False,
     )
     fine, displacement = sol.ys[0]

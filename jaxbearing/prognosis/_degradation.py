@@ -24,7 +24,7 @@ from ..dynamics._faults import BallFault, InnerRaceFault, OuterRaceFault
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._model import BearingModel
 from ..dynamics._operating import OperatingConditions
-from ..dynamics._simulate import SimulationConfig, simulate
+from ..dynamics._simulate import SimulationConfig, as_float_arrays, simulate
 from ..signal._features import time_features
 
 
@@ -107,6 +107,9 @@ def simulate_degradation(model: BearingModel, operating: OperatingConditions, le
     # Validate one concrete instance (the batch is traced, so its checks are skipped).
     _KINDS[kind](width=float(angle[-1]), depth=float(depth[-1]))
     keys = jax.random.split(key, length.size)
+    # Python numbers in the model (a sharpness, a load) traced, not static: one
+    # compilation for all their values
+    model, operating = as_float_arrays((model, operating))
     acc, feats, eff, ok = _sweep(model, operating, jnp.asarray(angle), jnp.asarray(depth),
                                  keys, jnp.asarray(noise_std, dtype=float), kind,
                                  float(duration), float(fs), config)

@@ -42,7 +42,8 @@ class Kurtogram(eqx.Module):
     best_sk: Float[Array, "..."]
 
 
-def _layout(n, fs, max_level):
+def kurtogram_layout(fs, max_level):
+    """`(level, width in Hz, band starts in Hz)` of every level of the tree."""
     groups = []  # (level, width, starts in Hz)
     for k in range(max_level + 1):
         widths = [(float(k), fs / 2 ** (k + 1))]
@@ -123,7 +124,7 @@ def kurtogram(
     x = x * tukey_window(n, taper)
     spectrum = jnp.fft.fft(x, axis=-1)
     levels, los, his, sks = [], [], [], []
-    for level, width, starts in _layout(n, fs, max_level):
+    for level, width, starts in kurtogram_layout(fs, max_level):
         bins = max(int(np.floor(width / fs * n)), 2)
         first = np.floor(starts / fs * n).astype(int)
         idx = first[:, None] + np.arange(bins)[None, :]

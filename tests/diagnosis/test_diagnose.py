@@ -78,3 +78,17 @@ def test_pure_noise_is_normal():
 def test_bad_input(x, fs, shaft, message):
     with pytest.raises(ValueError, match=message):
         jb.diagnose(x, fs, shaft, CWRU)
+
+
+@pytest.mark.parametrize("fs", [12_000.0, 48_000.0])
+def test_snapped_min_band_keeps_the_same_kurtogram_bands_eligible(fs):
+    # `diagnose` raises its static minimum band width to the next band width of the tree
+    # (one compilation for records of slightly different speeds); no band may change sides.
+    from jaxbearing.diagnosis._diagnose import snap_min_band
+    from jaxbearing.signal._kurtogram import kurtogram_layout
+
+    widths = np.array([w for _, w, _ in kurtogram_layout(fs, 6)])
+    for min_band in np.concatenate([np.linspace(1.0, fs / 2, 997), widths, widths + 1e-6]):
+        snapped = snap_min_band(float(min_band), fs, 6)
+        assert snapped >= min_band - 1e-9
+        np.testing.assert_array_equal(widths >= min_band - 1e-9, widths >= snapped - 1e-9)
