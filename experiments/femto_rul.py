@@ -67,8 +67,8 @@ SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entr
 SPECTRAL_CSV = "femto_snapshot_spectral_features.csv"
 FRACTIONS = (0.5, 0.7, 0.9)  # truncation points of the leave-one-bearing-out protocol
 CANDIDATES = ("exponential", "paris")
-DEFAULT_CSV = pathlib.Path(
-    "../shared/data/run_to_failure/femto_pronostia/features/femto_snapshot_features.csv")
+DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data"))
+DEFAULT_CSV = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 
 
 def indicator(cols, column="h_rms_g"):

@@ -42,9 +42,9 @@ from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 
 
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
-IMS = pathlib.Path("../shared/data/run_to_failure/ims_nasa_test2_features")
-FEMTO = pathlib.Path(
-    "../shared/data/run_to_failure/femto_pronostia/features/femto_snapshot_features.csv")
+DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data"))
+IMS = DATA / "run_to_failure/ims_nasa_test2_features"
+FEMTO = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 BLOCK = 6  # snapshots per indicator value (1 h)
 FRACTIONS = (0.6, 0.7, 0.8, 0.9, 0.95)
 

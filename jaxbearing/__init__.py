@@ -25,6 +25,7 @@ from .data import (
     example_recording as example_recording,
     femto_split as femto_split,
     fetch_cwru as fetch_cwru,
+    fetch_cwru_set as fetch_cwru_set,
     load_cwru as load_cwru,
     load_femto_features as load_femto_features,
     load_femto_snapshot as load_femto_snapshot,

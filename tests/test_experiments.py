@@ -135,6 +135,17 @@ def test_identification_notebook_executes(monkeypatch):
     fit = ns["fit"]
     assert fit.loss_refined <= fit.loss_swarm  # refinement keeps its best iterate
     assert set(fit.parameters) == set(ns["problem"].names)
+    # Not by construction: the identified model, simulated, carries the outer-race
+    # signature the record has: its strongest squared-envelope line below 500 Hz sits on
+    # BPFO, within one 10 Hz bin (0.1 s of signal), in the band diagnosis chose (the
+    # nearest other candidates: 2 x BPFO 214 Hz, BPFI 162 Hz, the shaft's 30 Hz).
+    sim, rec, found = ns["sim"], ns["rec"], ns["found"]
+    assert bool(sim.ok)
+    bpfo = float(ns["bearing"].bpfo(rec.shaft_hz))
+    f, a = ns["jb"].squared_envelope_spectrum(np.asarray(sim.acceleration_g), rec.fs,
+                                              found.band_hz)
+    peak_hz, _ = ns["jb"].peak_in_band(f, a, 50.0, 500.0)
+    assert abs(float(peak_hz) - bpfo) <= 10.0
 
 
 @pytest.mark.slow

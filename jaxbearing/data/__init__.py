@@ -5,7 +5,7 @@ Imports nothing from the other stages: a `Recording` is plain NumPy."""
 
 from ._auto import load_recording as load_recording
 from ._cwru import load_cwru as load_cwru, parse_cwru_name as parse_cwru_name
-from ._download import fetch_cwru as fetch_cwru
+from ._download import fetch_cwru as fetch_cwru, fetch_cwru_set as fetch_cwru_set
 from ._examples import (
     EXAMPLES as EXAMPLES,
     example_path as example_path,

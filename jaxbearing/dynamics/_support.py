@@ -71,8 +71,12 @@ class SupportReference(eqx.Module):
             d, result = bearing_deflection(model, operating, load, 0.0, slip)
             return jnp.stack([d[0], d[1] - load / model.params.kp]), result
 
-        positions, results = jax.vmap(one)(loads)
-        ok = jnp.all(results == optx.RESULTS.successful)
+        if constant:  # one solve: no batched loop (a smaller program, compiled faster)
+            position, result = one(loads[0])
+            positions, ok = position[None], result == optx.RESULTS.successful
+        else:
+            positions, results = jax.vmap(one)(loads)
+            ok = jnp.all(results == optx.RESULTS.successful)
         return cls(lo, hi - lo, positions), ok
 
     def at(self, operating: OperatingConditions, t) -> Float[Array, "2"]:

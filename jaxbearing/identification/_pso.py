@@ -60,21 +60,28 @@ class ParticleSwarm(eqx.Module):
         if not 0 < self.vmax_fraction <= 1:
             raise ValueError(f"vmax_fraction must lie in (0, 1], got {self.vmax_fraction}")
 
-    def _evaluate(self, fn, u, to_x):
+    def evaluate(self, fn, u, to_x):
+        """The objective of every particle at positions `u` (search space), one vmapped
+        call; non-finite values become `PENALTY`."""
         f = jax.vmap(lambda ui: fn(to_x(ui)))(u)
         return jnp.where(jnp.isfinite(f), f, PENALTY)
 
-    def init(self, fn, lo_u, hi_u, to_x, key: Key) -> _SwarmState:
+    def draw(self, lo_u, hi_u, key: Key):
+        """The initial positions and velocities, uniform in the box and in +-vmax."""
         k_x, k_v, key = jax.random.split(key, 3)
         span = hi_u - lo_u
         shape = (self.n_particles, lo_u.shape[0])
         u = lo_u + span * jax.random.uniform(k_x, shape)
         vmax = self.vmax_fraction * span
         v = vmax * jax.random.uniform(k_v, shape, minval=-1.0, maxval=1.0)
-        f = self._evaluate(fn, u, to_x)
+        return u, v, key
+
+    def start(self, u, v, f, key) -> _SwarmState:
+        """The state of the initial population: its own personal bests."""
         return _SwarmState(u, v, f, u, f, key, jnp.array(0), jnp.array(self.n_particles))
 
-    def step(self, fn, state: _SwarmState, lo_u, hi_u, to_x, n_iterations) -> _SwarmState:
+    def move(self, state: _SwarmState, lo_u, hi_u, n_iterations):
+        """The next positions and velocities (the update rule of the module docstring)."""
         frac = jnp.minimum(state.iteration / jnp.maximum(n_iterations - 1, 1), 1.0)
         w = self.inertia_start + (self.inertia_end - self.inertia_start) * frac
         k1, k2, key = jax.random.split(state.key, 3)
@@ -86,12 +93,26 @@ class ParticleSwarm(eqx.Module):
             + self.social * r2 * (g[None, :] - state.u)
         v = jnp.clip(v, -vmax, vmax)
         u = jnp.clip(state.u + v, lo_u, hi_u)
-        f = self._evaluate(fn, u, to_x)
+        return u, v, key
+
+    def accept(self, state: _SwarmState, u, v, f, key) -> _SwarmState:
+        """The state after the particles moved to `u` and scored `f`: better personal
+        bests replace the old."""
         better = f < state.best_f
         best_u = jnp.where(better[:, None], u, state.best_u)
         best_f = jnp.where(better, f, state.best_f)
         return _SwarmState(u, v, f, best_u, best_f, key, state.iteration + 1,
                            state.evaluations + self.n_particles)
+
+    def init(self, fn, lo_u, hi_u, to_x, key: Key) -> _SwarmState:
+        """`draw`, `evaluate` and `start` in one."""
+        u, v, key = self.draw(lo_u, hi_u, key)
+        return self.start(u, v, self.evaluate(fn, u, to_x), key)
+
+    def step(self, fn, state: _SwarmState, lo_u, hi_u, to_x, n_iterations) -> _SwarmState:
+        """`move`, `evaluate` and `accept` in one: an iteration."""
+        u, v, key = self.move(state, lo_u, hi_u, n_iterations)
+        return self.accept(state, u, v, self.evaluate(fn, u, to_x), key)
 
 
 class SwarmSolution(eqx.Module):
@@ -142,21 +163,20 @@ def _transforms(log):
     return to_u, to_x
 
 
+# The objective is compiled once (`_evaluate`) and serves the initial population and every
+# iteration: the swarm's own arithmetic around it is compiled apart (`_draw`, `_move`,
+# `_accept`), so that a simulation-based objective, whose compilation takes 10-25 s, is
+# not compiled twice (once inside an initialisation, once inside an iteration).
 @eqx.filter_jit
-def _init(swarm, fn, lo_u, hi_u, log, key):
+def _evaluate(swarm, fn, u, log):
     _, to_x = _transforms(log)
-    return swarm.init(fn, lo_u, hi_u, to_x, key)
+    return swarm.evaluate(fn, u, to_x)
 
 
-@eqx.filter_jit
-def _chunk(swarm, fn, state, lo_u, hi_u, log, n_iterations, length):
-    _, to_x = _transforms(log)
-
-    def body(s, _):
-        s = swarm.step(fn, s, lo_u, hi_u, to_x, n_iterations)
-        return s, (jnp.min(s.best_f), jnp.mean(s.f))
-
-    return jax.lax.scan(body, state, None, length=length)
+_draw = eqx.filter_jit(lambda swarm, lo_u, hi_u, key: swarm.draw(lo_u, hi_u, key))
+_start = eqx.filter_jit(lambda swarm, u, v, f, key: swarm.start(u, v, f, key))
+_move = eqx.filter_jit(lambda swarm, state, lo_u, hi_u, n: swarm.move(state, lo_u, hi_u, n))
+_accept = eqx.filter_jit(lambda swarm, state, u, v, f, key: swarm.accept(state, u, v, f, key))
 
 
 def run_pso(
@@ -186,7 +206,7 @@ def run_pso(
     - `log_scale`: per dimension, search in log10 space.
     - `tolerance`: stop early once the best value is below it.
     - `state`: a previous `SwarmSolution.state`, to resume.
-    - `chunk`: iterations per compiled `lax.scan` call (between progress updates).
+    - `chunk`: iterations between progress updates and `tolerance` checks.
     - `progress`: show a tqdm progress bar.
     """
     check_key("key", key)
@@ -199,7 +219,8 @@ def run_pso(
     lo_u, hi_u = to_u(jnp.asarray(lower)), to_u(jnp.asarray(upper))
     log_j = jnp.asarray(log)
     if state is None:
-        state = _init(swarm, fn, lo_u, hi_u, log_j, key)
+        u, v, key = _draw(swarm, lo_u, hi_u, key)
+        state = _start(swarm, u, v, _evaluate(swarm, fn, u, log_j), key)
         hist_best, hist_mean = [float(jnp.min(state.best_f))], [float(jnp.mean(state.f))]
     else:
         hist_best, hist_mean = [], []
@@ -213,10 +234,11 @@ def run_pso(
         if tolerance is not None and float(jnp.min(state.best_f)) < tolerance:
             break
         length = min(chunk, n_iterations - done)
-        state, (best, mean) = _chunk(swarm, fn, state, lo_u, hi_u, log_j,
-                                     jnp.asarray(n_iterations), length)
-        hist_best.extend(np.asarray(best).tolist())
-        hist_mean.extend(np.asarray(mean).tolist())
+        for _ in range(length):
+            u, v, k = _move(swarm, state, lo_u, hi_u, jnp.asarray(n_iterations))
+            state = _accept(swarm, state, u, v, _evaluate(swarm, fn, u, log_j), k)
+            hist_best.append(float(jnp.min(state.best_f)))
+            hist_mean.append(float(jnp.mean(state.f)))
         done += length
         if bar is not None:
             bar.update(length)

@@ -1,6 +1,8 @@
 """Loaders: real files where we have them, files written in the published layout where
 we do not (Paderborn, Ottawa), and clear errors for everything else."""
 
+import pathlib
+
 import numpy as np
 import pytest
 import scipy.io
@@ -197,3 +199,49 @@ def test_cwru_channel_is_paired_with_its_own_rpm(tmp_path):
     scipy.io.savemat(lone, {"X106_DE_time": x, "X999RPM": np.array([[1750.0]])})
     with pytest.warns(UserWarning, match="X999RPM belongs to another record"):
         assert jb.load_cwru(lone).rpm == 1750.0
+
+
+def test_fetch_registry_is_every_cwru_record_the_experiments_read(data_dir):
+    # The registry's names, folders and sha256 against the shared copies (MANIFEST.md),
+    # and the set against what experiments/cwru_diagnosis.py globs.
+    import hashlib
+
+    from jaxbearing.data._download import CWRU_REGISTRY
+
+    on_disk = {p.relative_to(data_dir / "cwru") for p in (data_dir / "cwru").glob("*/*.mat")}
+    listed = {pathlib.Path(sub) / name for sub, name, _ in CWRU_REGISTRY.values()}
+    assert listed == on_disk and len(listed) == 41
+    for number, (sub, name, sha) in CWRU_REGISTRY.items():
+        assert name.endswith(f"_{number}.mat")
+        path = data_dir / "cwru" / sub / name
+        assert hashlib.sha256(path.read_bytes()).hexdigest() == sha, name
+
+
+def test_fetch_cwru_set_lays_out_the_shared_data_folder(tmp_path, data_dir, monkeypatch):
+    # No network in the tests: pooch.retrieve is replaced by a copy from the shared data;
+    # what is checked is the layout fetch_cwru_set builds (the one --data expects) and
+    # that the checksum passed to pooch is the file's.
+    import hashlib
+    import shutil
+
+    import pooch
+
+    from jaxbearing.data._download import CWRU_REGISTRY
+
+    by_name = {name: data_dir / "cwru" / sub / name for sub, name, _ in CWRU_REGISTRY.values()}
+
+    def retrieve(url, known_hash, fname, path, progressbar):
+        source = by_name[fname]
+        assert url.endswith(f"/{fname.rsplit('_', 1)[1]}")
+        assert known_hash == "sha256:" + hashlib.sha256(source.read_bytes()).hexdigest()
+        path.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, path / fname)
+        return str(path / fname)
+
+    monkeypatch.setattr(pooch, "retrieve", retrieve)
+    root = jb.fetch_cwru_set(tmp_path)
+    assert root == tmp_path
+    fetched = sorted(p.relative_to(root) for p in root.glob("cwru/*/*.mat"))
+    assert fetched == sorted(p.relative_to(data_dir) for p in data_dir.glob("cwru/*/*.mat"))
+    assert jb.load_cwru(root / "cwru" / "12k_drive_end" / "12k_Drive_End_IR007_0_105.mat"
+                        ).label == "inner_race"
