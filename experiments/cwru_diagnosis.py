@@ -268,8 +268,9 @@ def run_ups(out, key, duration, kinds=("outer_race", "inner_race", "ball")):
     ramp = jb.OperatingConditions.ramp(20.0, 40.0, 0.0, duration)
     rows, signals = [], {}
     rng = np.random.default_rng(2)
-    faults = {k: faults[k] for k in kinds}
-    for (label, fault), k in zip(faults.items(), jax.random.split(key, 3)):
+    keys = dict(zip(faults, jax.random.split(key, len(faults))))  # a kind keeps its key
+    for label, fault in ((k, faults[k]) for k in kinds):
+        k = keys[label]
         path = out / "cases" / f"runup_{label}_{duration:g}s.npz"
         if path.exists():
             d = np.load(path)

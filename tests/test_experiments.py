@@ -135,8 +135,9 @@ def test_identification_notebook_executes(monkeypatch):
     fit = ns["fit"]
     assert fit.loss_refined <= fit.loss_swarm  # refinement keeps its best iterate
     assert set(fit.parameters) == set(ns["problem"].names)
-    # Not by construction: the identified model, simulated, carries the outer-race
-    # signature the record has: its strongest squared-envelope line below 500 Hz sits on
+    # A smoke check (the template's outer-race fault puts the line there; a fit at smoke
+    # size shows little more): the identified model simulates without failure and keeps
+    # the record's signature, its strongest squared-envelope line below 500 Hz on
     # BPFO, within one 10 Hz bin (0.1 s of signal), in the band diagnosis chose (the
     # nearest other candidates: 2 x BPFO 214 Hz, BPFI 162 Hz, the shaft's 30 Hz).
     sim, rec, found = ns["sim"], ns["rec"], ns["found"]

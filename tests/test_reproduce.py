@@ -17,7 +17,9 @@ import argparse, json, pathlib
 p = argparse.ArgumentParser(); p.add_argument("--out", type=pathlib.Path)
 p.add_argument("--quick", action="store_true"); a = p.parse_args()
 a.out.mkdir(parents=True, exist_ok=True)
-(a.out / "results.json").write_text(json.dumps({"answer": 42.5, "quick": a.quick}))
+import os
+(a.out / "results.json").write_text(json.dumps({"answer": 42.5, "quick": a.quick,
+    "cache": os.environ.get("JAX_COMPILATION_CACHE_DIR")}))
 (a.out / "table.md").write_text("# Good table\\n\\n| x |\\n|---|\\n| 1 |\\n")
 (a.out / "fig.png").write_bytes(b"png")
 """,
@@ -42,7 +44,8 @@ def stand_ins(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_a_failure_is_reported_and_the_others_go_on(stand_ins):
+def test_a_failure_is_reported_and_the_others_go_on(stand_ins, monkeypatch):
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
     out = stand_ins / "study"
     outcomes = _reproduce.reproduce(out, quick=True, data=stand_ins / "data", progress=False)
     status = {o.name: o.status for o in outcomes}
@@ -54,10 +57,27 @@ def test_a_failure_is_reported_and_the_others_go_on(stand_ins):
     assert "### Good table" in report                        # its table, nested
     assert "![good: fig](good/fig.png)" in report
     results = json.loads((out / "results.json").read_text())
-    assert results["experiments"]["good"]["results"]["results"] == {"answer": 42.5,
-                                                                   "quick": True}
+    assert results["experiments"]["good"]["results"]["results"] == {
+        "answer": 42.5, "quick": True, "cache": str(out / ".jax_cache")}
     assert results["settings"]["quick"] is True
     assert results["experiments"]["broken"]["status"] == "failed"
+
+
+def test_the_compilation_cache_is_shared_and_its_state_reported(stand_ins, monkeypatch):
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
+    out = stand_ins / "study"
+    _reproduce.reproduce(out, quick=True, data=stand_ins / "data", only=["good"],
+                         progress=False)
+    assert "held 0 compiled programs at the start: every program" in (
+        out / "report.md").read_text()
+    (out / ".jax_cache").mkdir(exist_ok=True)
+    (out / ".jax_cache" / "jit_f-0123-cache").write_bytes(b"x")  # one stored program
+    _reproduce.reproduce(out, quick=True, data=stand_ins / "data", only=["good"],
+                         force=True, progress=False)
+    report = (out / "report.md").read_text()
+    assert "held 1 compiled programs at the start (a warm cache" in report
+    results = json.loads((out / "results.json").read_text())
+    assert results["settings"]["compilation_cache_entries_at_start"] == 1
 
 
 def test_a_rerun_skips_what_is_done_unless_forced(stand_ins):

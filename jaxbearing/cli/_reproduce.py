@@ -11,6 +11,9 @@ An experiment whose data are not at hand is skipped and says which path it misse
 that fails is reported with the end of its log and the others go on. A finished
 experiment leaves `out/<name>/status.json`; a rerun skips it (same `quick`, same data
 folder) unless `force`; an experiment that runs starts from an empty `out/<name>/`. The
+experiments share JAX's persistent compilation cache (`out/.jax_cache`, `_cache_dir`): a
+program compiled once, in this run or an earlier one, is read back rather than compiled
+again, and the report says how many programs the cache held at the start. The
 scripts are those of the source checkout this package is installed from (`pip install
 -e .`): a wheel carries the library, not the study.
 
@@ -182,7 +185,7 @@ def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool
     # JAX's persistent compilation cache, shared by the experiments of this run and the
     # next: a program compiled once (the same simulation in two experiments, or a rerun)
     # is read back instead of compiled again (10-25 s each for a simulation).
-    env.setdefault("JAX_COMPILATION_CACHE_DIR", str(out / COMPILATION_CACHE))
+    env["JAX_COMPILATION_CACHE_DIR"] = str(_cache_dir(out))
     if quick:
         env["SMOKE_TEST"] = "1"
     else:
@@ -228,6 +231,14 @@ def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool
         reason = (f"exit code {code}" if code > 0 else f"killed by signal {-code} (out of "
                   "memory, or an abort in a native library)")
     return Outcome(exp.name, "failed", seconds, reason)
+
+
+def _cache_dir(out: pathlib.Path) -> pathlib.Path:
+    """JAX's persistent compilation cache of the run: `$JAX_COMPILATION_CACHE_DIR` where
+    set, else `out/.jax_cache`. JAX keys each entry on the program, the jax and jaxlib
+    versions, the backend and the compiler flags, so an entry is only ever reused for the
+    same program; programs with host callbacks (progress bars) are not stored."""
+    return pathlib.Path(os.environ.get("JAX_COMPILATION_CACHE_DIR") or out / COMPILATION_CACHE)
 
 
 def _load_results(folder: pathlib.Path) -> dict:
@@ -278,7 +289,7 @@ def _scalars(tree, prefix="", depth=0) -> list[str]:
 
 
 def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data: pathlib.Path,
-                  started: str, seconds: float, jobs: int) -> None:
+                  started: str, seconds: float, jobs: int, cached_programs: int) -> None:
     import jax
     import numpyro
 
@@ -290,6 +301,8 @@ def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data:
         "python": platform.python_version(),
         "jax": jax.__version__, "numpyro": numpyro.__version__,
         "platform": platform.platform(), "cpu_count": os.cpu_count(),
+        "compilation_cache": str(_cache_dir(out)),
+        "compilation_cache_entries_at_start": cached_programs,
     }
     md = [f"# jaxbearing: the study, {'quick (smoke sizes)' if quick else 'full'} run", "",
           f"jaxbearing {settings['version']}, commit {settings['commit']}, started "
@@ -297,7 +310,12 @@ def _write_report(out: pathlib.Path, outcomes: list[Outcome], quick: bool, data:
           f"{jobs} experiment(s) at a time; each experiment's time below is its own wall "
           f"time "
           f"(Python {settings['python']}, JAX {settings['jax']}, NumPyro "
-          f"{settings['numpyro']}; {settings['platform']}). Data: `{data}`.", ""]
+          f"{settings['numpyro']}; {settings['platform']}). Data: `{data}`.", "",
+          f"JAX's compilation cache `{settings['compilation_cache']}` held "
+          f"{cached_programs} compiled programs at the start"
+          + (": every program was compiled in this run." if cached_programs == 0 else
+             " (a warm cache: the times leave out the compilations read back; delete the "
+             "folder for a cold run)."), ""]
     if quick:
         md += ["**Quick run**: every experiment at its smoke size (`--quick`, "
                "`SMOKE_TEST=1`). Its numbers show that the pipeline runs end to end; they "
@@ -365,6 +383,8 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
         raise ValueError(f"out {out} is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
     started = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+    cache = _cache_dir(out)
+    cached_programs = sum(1 for _ in cache.glob("*-cache")) if cache.is_dir() else 0
     start = time.monotonic()
     outcomes: dict[str, Outcome] = {}
     todo = []
@@ -416,5 +436,6 @@ def reproduce(out, *, quick: bool = False, force: bool = False, data=None,
         raise
     pool.shutdown()
     ordered = [outcomes[e.name] for e in selected]
-    _write_report(out, ordered, quick, data, started, time.monotonic() - start, jobs)
+    _write_report(out, ordered, quick, data, started, time.monotonic() - start, jobs,
+                  cached_programs)
     return ordered

@@ -1,5 +1,6 @@
 """`jaxbearing simulate`: one simulated record to an `.npz` (and a figure)."""
 
+import argparse
 import json
 import pathlib
 import sys
@@ -57,9 +58,9 @@ def add_arguments(p):
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
     p.add_argument("--plot", type=pathlib.Path, default=None,
                    help="also draw waveform and envelope spectrum to this .png")
-    p.add_argument("--progress", action="store_true",
-                   help="show the integration's progress bar even when stderr is not a "
-                        "terminal (default: shown on a terminal)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="the integration's progress bar on stderr (default: shown when "
+                        "stderr is a terminal)")
 
 
 def _read_params(path) -> tuple[dict, dict, dict, float | None]:
@@ -154,7 +155,7 @@ def run(args) -> int:
     model, kind, width, depth, noise = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
     config = jb.SimulationConfig(dt_max=args.dt_max)
-    if args.progress or sys.stderr.isatty():
+    if args.progress if args.progress is not None else sys.stderr.isatty():
         import diffrax
 
         from ..dynamics._simulate import substeps

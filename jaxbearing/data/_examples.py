@@ -1,6 +1,7 @@
 """Real measured excerpts shipped inside the package, so that the main jobs and the
 notebooks run on a fresh install with no data set around (`examples/README.md` gives
-their provenance and checksums). The full records come with `fetch_cwru`."""
+their provenance and checksums). The full records come with `fetch_cwru` (one) and
+`fetch_cwru_set` (the 41 the experiments read)."""
 
 import pathlib
 

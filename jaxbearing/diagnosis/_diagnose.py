@@ -298,13 +298,19 @@ def _window_bins(fs, n, speeds, geometry, settings):
 
 
 def snap_min_band(min_band, fs, max_level):
-    """`min_band` raised to the narrowest kurtogram band width at or above it: the same
-    bands stay eligible, and since the compiled diagnosis depends on `min_band` (it is
-    static), records whose speeds differ a little share one compilation (without this, each
-    CWRU record's rpm compiled its own: 13 compilations of 10-25 s in a quick run)."""
-    widths = sorted(width for _, width, _ in kurtogram_layout(fs, max_level))
+    """`min_band` moved to the middle of the gap between kurtogram band widths it falls in:
+    the bands at least `min_band` wide (by their nominal widths) stay the eligible ones,
+    and since the compiled diagnosis depends on `min_band` (it is static), records whose
+    speeds differ a little share one compilation (without this, each CWRU record's rpm
+    compiled its own: 13 compilations of 10-25 s in a quick run). The middle of the gap
+    keeps the kurtogram's own test (`hi - lo >= min_band - 1e-9`, on widths computed to
+    rounding) far from every width."""
+    widths = sorted({width for _, width, _ in kurtogram_layout(fs, max_level)})
+    below = [w for w in widths if w < min_band - 1e-9]
     above = [w for w in widths if w >= min_band - 1e-9]
-    return float(above[0]) if above else float(min_band)
+    if not above:  # no band is wide enough: kept as it is (and refused downstream)
+        return float(min_band)
+    return 0.5 * (below[-1] + above[0]) if below else 0.5 * above[0]
 
 
 def line_support(top_order, fr_max, settings):

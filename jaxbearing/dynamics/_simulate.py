@@ -97,7 +97,8 @@ def substeps(fs: float, dt_max: float) -> int:
     return max(1, math.ceil(1.0 / (fs * dt_max) - 1e-9))
 
 
-def _validate(model, operating, duration, fs, config, band) -> None:
+def check_inputs(model, operating, duration, fs, config, band=None) -> None:
+    """`simulate`'s checks of concrete inputs (a `ValueError` naming the problem)."""
     if not isinstance(model, BearingModel):
         raise ValueError(f"model must be a BearingModel, got {type(model).__name__}")
     if not isinstance(operating, OperatingConditions):
@@ -184,7 +185,7 @@ def simulate(
             "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
             "call jax.config.update('jax_enable_x64', True) at start-up"
         )
-    _validate(model, operating, duration, fs, config, band)
+    check_inputs(model, operating, duration, fs, config, band)
     check_key("key", key)
     check_nonnegative("noise_std", noise_std)
     warn_implausible(model, operating, fs, noise_std, states_only=config.save_states)

@@ -24,7 +24,8 @@ from ..dynamics._faults import BallFault, InnerRaceFault, OuterRaceFault
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._model import BearingModel
 from ..dynamics._operating import OperatingConditions
-from ..dynamics._simulate import SimulationConfig, as_float_arrays, simulate
+from ..dynamics._plausible import warn_implausible
+from ..dynamics._simulate import SimulationConfig, as_float_arrays, check_inputs, simulate
 from ..signal._features import time_features
 
 
@@ -104,8 +105,15 @@ def simulate_degradation(model: BearingModel, operating: OperatingConditions, le
     if np.any(angle >= 2 * np.pi):
         raise ValueError(f"spall length {length.max():g} m is longer than the "
                          f"{'ball' if kind == 'ball' else 'race'} circumference")
-    # Validate one concrete instance (the batch is traced, so its checks are skipped).
-    _KINDS[kind](width=float(angle[-1]), depth=float(depth[-1]))
+    # Validate one concrete instance (the batch is traced, so its checks are skipped):
+    # the fault's sizes, and simulate's own checks and warnings on the concrete model (the
+    # step against its stiffest mode, the sampling rate against its resonance), which
+    # inside the batch would only come back as ok = False, or not at all.
+    last = _KINDS[kind](width=float(angle[-1]), depth=float(depth[-1]))
+    concrete = dataclasses.replace(model, faults=(last,))
+    check_inputs(concrete, operating, float(duration), float(fs), config)
+    warn_implausible(concrete, operating, float(fs), noise_std,
+                     states_only=config.save_states)
     keys = jax.random.split(key, length.size)
     # Python numbers in the model (a sharpness, a load) traced, not static: one
     # compilation for all their values

@@ -80,15 +80,32 @@ def test_bad_input(x, fs, shaft, message):
         jb.diagnose(x, fs, shaft, CWRU)
 
 
-@pytest.mark.parametrize("fs", [12_000.0, 48_000.0])
+@pytest.mark.parametrize("fs", [12_000.0, 48_000.0, 1e6])
 def test_snapped_min_band_keeps_the_same_kurtogram_bands_eligible(fs):
-    # `diagnose` raises its static minimum band width to the next band width of the tree
-    # (one compilation for records of slightly different speeds); no band may change sides.
+    # `diagnose` moves its static minimum band width into the middle of the gap between
+    # the tree's band widths (one compilation for records of slightly different speeds);
+    # no band may change sides of the kurtogram's own test on its computed hi - lo.
     from jaxbearing.diagnosis._diagnose import snap_min_band
     from jaxbearing.signal._kurtogram import kurtogram_layout
 
-    widths = np.array([w for _, w, _ in kurtogram_layout(fs, 6)])
-    for min_band in np.concatenate([np.linspace(1.0, fs / 2, 997), widths, widths + 1e-6]):
+    layout = kurtogram_layout(fs, 6)
+    nominal = np.array([w for _, w, _ in layout])
+    computed = np.concatenate([(starts + w) - starts for _, w, starts in layout])
+    rel = np.abs(np.subtract.outer(np.linspace(1.0, fs / 2, 997), nominal)) / nominal
+    grid = np.linspace(1.0, fs / 2, 997)[np.all(rel > 1e-6, axis=1)]  # off the widths
+    for min_band in np.concatenate([grid, nominal, 1.5 * nominal[:1]]):
         snapped = snap_min_band(float(min_band), fs, 6)
-        assert snapped >= min_band - 1e-9
-        np.testing.assert_array_equal(widths >= min_band - 1e-9, widths >= snapped - 1e-9)
+        np.testing.assert_array_equal(computed >= min_band - 1e-9,
+                                      computed >= snapped - 1e-9)
+        gaps = np.abs(computed - snapped) / computed
+        assert snapped > 0.5 * fs or np.min(gaps) > 0.1  # far from every band's width
+
+
+def test_nearby_speeds_share_one_compiled_diagnosis():
+    from jaxbearing.diagnosis._diagnose import _core_jit
+
+    x = np.random.default_rng(3).normal(size=24_007)  # a length no other test uses
+    before = _core_jit._cached._cache_size()
+    for rpm in (1797.0, 1772.0, 1750.0):
+        jb.diagnose(x, 12_000.0, rpm / 60, CWRU)
+    assert _core_jit._cached._cache_size() - before == 1

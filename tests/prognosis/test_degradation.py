@@ -73,3 +73,12 @@ def test_degradation_input_errors(getkey):
         jb.simulate_degradation(model, OPERATING, [0.0, 1e-3], 1e-5, kind="cage", **kw)
     with pytest.raises(ValueError, match="1-D sequence"):
         jb.simulate_degradation(model, OPERATING, [1e-3], 1e-5, **kw)
+    # simulate's own checks on the concrete model, which inside the traced batch would
+    # only come back as ok = False: a step too coarse for the model's stiffest mode ...
+    with pytest.raises(ValueError, match="too coarse"):
+        jb.simulate_degradation(model, OPERATING, [0.0, 1e-3], 1e-5,
+                                config=jb.SimulationConfig(dt_max=1e-4), **kw)
+    # ... and its warnings: a sampling rate below twice the resonance (~15 kHz here)
+    with pytest.warns(jb.ImplausibleInputWarning, match="resonance"):
+        jb.simulate_degradation(model, OPERATING, [0.0, 1e-3], 1e-5, duration=0.002,
+                                fs=12_000.0, key=getkey())
