@@ -64,8 +64,8 @@ def add_arguments(p):
     p.add_argument("--seed", type=integer, default=0, help="PRNG seed (default 0)")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", action="store_true",
-                     help="show progress bars even when stdout is not a terminal "
-                          "(default: shown on a terminal)")
+                     help="show progress bars even when stderr (where they are drawn) is "
+                          "not a terminal (default: shown on a terminal)")
     bar.add_argument("--quiet", action="store_true",
                      help="no progress bars and no summary, only errors and warnings")
     p.add_argument("--no-uncertainty", action="store_true",
@@ -125,7 +125,7 @@ def run(args) -> int:
     problem = jb.make_problem(template, operating, measured, fs, band=diagnosis.band_hz,
                               target_hz=ff[TARGET[fault]], names=names, duration=args.duration,
                               key=jax.random.key(args.seed + 1))
-    progress = args.progress or (not args.quiet and sys.stdout.isatty())
+    progress = args.progress or (not args.quiet and sys.stderr.isatty())
     result = jb.identify(problem, key=jax.random.key(args.seed), n_particles=args.particles,
                          n_iterations=args.iterations, refine_steps=args.refine_steps,
                          progress=progress, with_uncertainty=not args.no_uncertainty)

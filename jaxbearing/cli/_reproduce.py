@@ -13,7 +13,8 @@ experiment leaves `out/<name>/status.json`; a rerun skips it (same `quick`, same
 folder) unless `force`; an experiment that runs starts from an empty `out/<name>/`. The
 experiments share JAX's persistent compilation cache (`out/.jax_cache`, `_cache_dir`): a
 program compiled once, in this run or an earlier one, is read back rather than compiled
-again, and the report says how many programs the cache held at the start. The
+again (diagnoses, NUTS samplers; not simulations, whose host callbacks JAX does not
+store), and the report says how many programs the cache held at the start. The
 scripts are those of the source checkout this package is installed from (`pip install
 -e .`): a wheel carries the library, not the study.
 
@@ -183,8 +184,9 @@ def _run_one(exp: Experiment, out: pathlib.Path, data: pathlib.Path, quick: bool
     env = dict(os.environ, PYTHONUNBUFFERED="1", JAXBEARING_DATA=str(data),
                MPLBACKEND="Agg")
     # JAX's persistent compilation cache, shared by the experiments of this run and the
-    # next: a program compiled once (the same simulation in two experiments, or a rerun)
-    # is read back instead of compiled again (10-25 s each for a simulation).
+    # next: a program compiled once (a diagnosis, a NUTS sampler) is read back instead of
+    # compiled again. Simulations are not stored: equinox's runtime checks inside diffrax
+    # are host callbacks, and JAX keeps no program that has one.
     env["JAX_COMPILATION_CACHE_DIR"] = str(_cache_dir(out))
     if quick:
         env["SMOKE_TEST"] = "1"
@@ -237,7 +239,8 @@ def _cache_dir(out: pathlib.Path) -> pathlib.Path:
     """JAX's persistent compilation cache of the run: `$JAX_COMPILATION_CACHE_DIR` where
     set, else `out/.jax_cache`. JAX keys each entry on the program, the jax and jaxlib
     versions, the backend and the compiler flags, so an entry is only ever reused for the
-    same program; programs with host callbacks (progress bars) are not stored."""
+    same program; programs with host callbacks (equinox's runtime checks, which every
+    simulation carries; progress bars) are not stored."""
     return pathlib.Path(os.environ.get("JAX_COMPILATION_CACHE_DIR") or out / COMPILATION_CACHE)
 
 

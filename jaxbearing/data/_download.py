@@ -99,8 +99,11 @@ CWRU_REGISTRY = {
 
 
 def fetch_cwru(number: int, folder="~/.cache/jaxbearing/cwru") -> pathlib.Path:
-    """Download CWRU record `number` (one of `CWRU_REGISTRY`) into `folder`, verify its
-    sha256, and return the local path (named so that `load_cwru` knows its rate)."""
+    """Download CWRU record `number` into `folder`, verify its sha256, and return the local
+    path (named so that `load_cwru` knows its rate). `number` is the Bearing Data Center's
+    file number (105 is IR007 at 0 hp, 130 OR007@6 at 0 hp, 97 the 0 hp normal baseline);
+    the 41 known, with their checksums, are `jaxbearing.data._download.CWRU_REGISTRY`, and
+    each record's project name ends in its number."""
     import pooch
 
     if number not in CWRU_REGISTRY:
@@ -114,7 +117,7 @@ def fetch_cwru(number: int, folder="~/.cache/jaxbearing/cwru") -> pathlib.Path:
 
 
 def fetch_cwru_set(root="~/.cache/jaxbearing/data") -> pathlib.Path:
-    """Download every record of `CWRU_REGISTRY` (41 files, about 120 MB) into
+    """Download every record of `CWRU_REGISTRY` (41 files, 116 MB) into
     `root/cwru/<sub-folder>/`, the layout of `shared/data`, and return `root`: the folder
     the experiments take as `--data` (or `$JAXBEARING_DATA`). Files already there with the
     right checksum are not downloaded again."""
