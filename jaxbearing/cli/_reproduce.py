@@ -95,28 +95,28 @@ def _ims(out, data, quick):
 # as the README's runs took.
 EXPERIMENTS = (
     Experiment("simulate_faults", "simulated fault signatures: the model's envelope lines "
-               "at the theoretical frequencies", (), _out, (110, 300)),
+               "at the theoretical frequencies", (), _out, (115, 300)),
     Experiment("spall_size_study", "the thesis's studies: spall depth and width against the "
                "fault line; fault-frequency tables", (), _out, (100, 240)),
     Experiment("sweep", "a batched sweep: speed x load x spall size in one vmapped call",
-               (), _out, (35, 300)),
+               (), _out, (45, 300)),
     Experiment("smoothing_sweep", "the contact and spall-edge smoothing chosen on one group, "
-               "reported on the others", (), _out, (120, 600)),
+               "reported on the others", (), _out, (110, 600)),
     Experiment("cwru_diagnosis", "diagnosis of the CWRU records: held-out groups, speed "
                "robustness, false alarms, simulated against measured", ("cwru",), _out_data,
-               (420, 1400)),
+               (205, 1400)),
     Experiment("identify_cwru", "identification: recovery without the inverse crime, "
-               "identifiability, CWRU out of sample", ("cwru",), _out_data, (310, 2900)),
+               "identifiability, CWRU out of sample", ("cwru",), _out_data, (260, 2900)),
     Experiment("degradation_hi", "simulated degradation and health indicators ranked",
-               (), _out, (95, 600)),
+               (), _out, (80, 600)),
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
-               (), _out_data, (135, 300)),  # falls back to the shipped copy
+               (), _out_data, (80, 300)),  # falls back to the shipped copy
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
-               "baselines", (_FEMTO,), _femto, (385, 2400)),
+               "baselines", (_FEMTO,), _femto, (340, 2400)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
-               (_IMS, _FEMTO), _ims, (125, 900)),
+               (_IMS, _FEMTO), _ims, (75, 900)),
     Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
-               (), _coverage, (145, 1300)),
+               (), _coverage, (100, 1300)),
 )
 
 

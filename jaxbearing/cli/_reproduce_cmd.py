@@ -23,7 +23,7 @@ def add_arguments(p):
     p.add_argument("--out", type=pathlib.Path, required=True,
                    help="output folder (created; report.md and results.json go there)")
     p.add_argument("--quick", action="store_true",
-                   help="every experiment at smoke size (about 33 minutes on 2 cores; "
+                   help="every experiment at smoke size (about 25 minutes on 2 cores; "
                         "default: the full study, about 3 hours)")
     p.add_argument("--force", action="store_true",
                    help="rerun experiments an earlier run finished (default: skip them)")
@@ -35,7 +35,7 @@ def add_arguments(p):
     p.add_argument("--jobs", type=count(1), default=1,
                    help="experiments run at a time, each its own process (default 1: each "
                         "experiment already keeps 2 cores busy, and two at a time on 2 cores "
-                        "took twice as long each)")
+                        "took 1.7-2x as long each)")
     p.add_argument("--timeout", type=positive, default=None,
                    help="stop an experiment after this many seconds (default: no limit)")
 
