@@ -1,6 +1,7 @@
 """`jaxbearing simulate`: one simulated record to an `.npz` (and a figure)."""
 
 import argparse
+import dataclasses
 import json
 import pathlib
 import sys
@@ -162,7 +163,7 @@ def run(args) -> int:
 
         steps = round(args.duration * args.fs) * substeps(args.fs, args.dt_max)
         # about 200 updates whatever the length (each one is a host callback)
-        config = jb.SimulationConfig(dt_max=args.dt_max, progress_meter=diffrax.TqdmProgressMeter(
+        config = dataclasses.replace(config, progress_meter=diffrax.TqdmProgressMeter(
             refresh_steps=max(20, steps // 200)))
         print("compiling the simulation (tens of seconds the first time), then integrating",
               file=sys.stderr, flush=True)
