@@ -77,6 +77,7 @@ from .dynamics import (
     get_bearing as get_bearing,
     implausible as implausible,
     simulate as simulate,
+    simulate_batch as simulate_batch,
     static_equilibrium as static_equilibrium,
 )
 from .identification import (

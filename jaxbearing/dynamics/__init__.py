@@ -30,7 +30,11 @@ from ._plausible import (
 )
 from ._presets import BEARINGS as BEARINGS, get_bearing as get_bearing
 from ._signal import RESULTS as RESULTS, G as G, Signal as Signal
-from ._simulate import SimulationConfig as SimulationConfig, simulate as simulate
+from ._simulate import (
+    SimulationConfig as SimulationConfig,
+    simulate as simulate,
+    simulate_batch as simulate_batch,
+)
 from ._slip import SlipTable as SlipTable
 from ._solver import UnrolledTsit5 as UnrolledTsit5
 from ._statics import (

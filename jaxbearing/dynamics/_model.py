@@ -45,7 +45,7 @@ from ._operating import OperatingConditions
 from ._parameters import ModelParameters
 from ._slip import SlipTable
 from ._switches import Smoothing
-from ._vector_field import VectorField
+from ._vector_field import VectorField, resonator_acceleration
 
 
 def _deeper_than(depth, diameter) -> bool:
@@ -136,8 +136,7 @@ class BearingModel(eqx.Module):
 
     def resonator_acceleration(self, y: State) -> Float[Array, ""]:
         """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone."""
-        p = self.params
-        return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
+        return resonator_acceleration(self.params, y)
 
     def mechanical_energy(self, t, y: State, operating, slip, support) -> Float[Array, ""]:
         """Kinetic + elastic + contact + load potential energy (J).

@@ -5,6 +5,11 @@ form covers a constant value (one knot), a ramp (two), steps (steep segments) an
 tacho or load records (many). The shaft angle is its exact integral, piecewise quadratic,
 so a speed change introduces no integration error in the ball and cage angles: every
 angle in the model is a fixed multiple of the shaft angle.
+
+Evaluation (`__call__`, `integral`, `average`) reads axis 0 of `times` and `values` as the
+knots. Trailing axes are a batch of profiles stored batch-last, the layout
+`simulate_batch` integrates in (each column its own profile, one time for all); a
+per-member profile under `jax.vmap` has the knots alone.
 """
 
 import equinox as eqx
@@ -17,6 +22,25 @@ from .._checks import check_finite, check_nonnegative, check_positive, is_concre
 
 SPEED = "shaft speed (Hz)"
 LOAD = "radial load (N)"
+
+
+def take_columns(a, k):
+    """`a[k]` along axis 0, column by column: `k` has `a`'s trailing shape (batch-last
+    layout); for one-dimensional `a`, plain indexing."""
+    if a.ndim == 1:
+        return a[k]
+    k = jnp.broadcast_to(k, a.shape[1:])
+    return jnp.take_along_axis(a, k[None], axis=0)[0]
+
+
+def _interp_columns(t, tk, vk):
+    """`jnp.interp(t, tk[:, j], vk[:, j])` for every column `j` at once (constant outside
+    the knots)."""
+    k = jnp.clip(jnp.sum(tk <= t, axis=0) - 1, 0, tk.shape[0] - 2)
+    t0, t1 = take_columns(tk, k), take_columns(tk, k + 1)
+    v0, v1 = take_columns(vk, k), take_columns(vk, k + 1)
+    w = jnp.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+    return v0 + w * (v1 - v0)
 
 
 class PiecewiseLinear(eqx.Module):
@@ -53,26 +77,34 @@ class PiecewiseLinear(eqx.Module):
 
     def __call__(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """The value at time `t`."""
-        if self.times.shape[-1] == 1:  # constant: no interpolation in the vector field
+        if self.times.shape[0] == 1:  # constant: no interpolation in the vector field
             return self.values[0] + jnp.zeros_like(t, dtype=self.values.dtype)
+        if self.times.ndim > 1:  # a batch-last batch of profiles
+            return _interp_columns(t, self.times, self.values)
         return jnp.interp(t, self.times, self.values)
 
     def integral(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """Exact integral of the profile from 0 to `t` (constant extension outside knots)."""
         tk, vk = self.times, self.values
-        if tk.shape[-1] == 1:  # constant
+        if tk.shape[0] == 1:  # constant
             return vk[0] * t
         # Integral from tk[0] to each knot (trapezoids are exact for linear segments).
         cumulative = jnp.concatenate(
-            [jnp.zeros(1), jnp.cumsum(0.5 * (vk[1:] + vk[:-1]) * jnp.diff(tk))]
+            [jnp.zeros_like(vk[:1]),
+             jnp.cumsum(0.5 * (vk[1:] + vk[:-1]) * jnp.diff(tk, axis=0), axis=0)]
         )
 
         def from_first_knot(s):
             s_in = jnp.clip(s, tk[0], tk[-1])
-            k = jnp.clip(jnp.searchsorted(tk, s_in, side="right") - 1, 0, tk.shape[0] - 1)
-            tau = s_in - tk[k]
-            v_s = jnp.interp(s_in, tk, vk)
-            inside = cumulative[k] + 0.5 * (vk[k] + v_s) * tau
+            if tk.ndim > 1:  # a batch-last batch of profiles
+                k = jnp.clip(jnp.sum(tk <= s_in, axis=0) - 1, 0, tk.shape[0] - 1)
+                v_s = _interp_columns(s_in, tk, vk)
+            else:
+                k = jnp.clip(jnp.searchsorted(tk, s_in, side="right") - 1, 0,
+                             tk.shape[0] - 1)
+                v_s = jnp.interp(s_in, tk, vk)
+            tau = s_in - take_columns(tk, k)
+            inside = take_columns(cumulative, k) + 0.5 * (take_columns(vk, k) + v_s) * tau
             below = jnp.minimum(s - tk[0], 0.0) * vk[0]
             above = jnp.maximum(s - tk[-1], 0.0) * vk[-1]
             return inside + below + above
@@ -83,7 +115,7 @@ class PiecewiseLinear(eqx.Module):
         """Mean of the profile over the centred window `[t - window/2, t + window/2]` (s),
         exact (from `integral`); equal to the value itself on a constant or linear
         stretch."""
-        if self.times.shape[-1] == 1:
+        if self.times.shape[0] == 1:
             return self.values[0]
         half = 0.5 * window
         return (self.integral(t + half) - self.integral(t - half)) / window

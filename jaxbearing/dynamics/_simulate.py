@@ -20,6 +20,7 @@ from ._signal import RESULTS, Signal
 from ._slip import SlipTable
 from ._solver import UnrolledTsit5
 from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
+from ._vector_field import resonator_acceleration
 
 
 class SimulationConfig(eqx.Module):
@@ -201,6 +202,107 @@ def simulate(
     return _simulate(model, operating, key, noise_std, y0, n_out, q, float(fs), config)
 
 
+def simulate_batch(
+    model: BearingModel,
+    operating: OperatingConditions,
+    *,
+    duration: float,
+    fs: float,
+    key: Key,
+    config: SimulationConfig = SimulationConfig(),
+    noise_std=0.0,
+    band: tuple[float, float] | None = None,
+    y0=None,
+    mesh: jax.sharding.Mesh | None = None,
+) -> Signal:
+    """`simulate` for a batch of members at once, the fast way to a sweep or a swarm.
+
+    The same records as `jax.vmap(simulate)` (to rounding: `tests/dynamics/
+    test_simulate_batch.py`), several times faster on a CPU: the batch is integrated as
+    one ODE whose states are `(10, batch)`, each member a column, so every per-ball
+    quantity is an `(n_balls, batch)` array and XLA's loops run along the batch, where
+    under `vmap` they run along the few balls of each member (`BENCHMARKS.md`). Each
+    member keeps its own slip, statics, noise and result code.
+
+    **Arguments:** as `simulate`, with a leading batch axis:
+
+    - `model`, `operating`: every array in them has a leading axis of the batch size;
+      plain Python numbers (defaults such as `phase=0.0`) are shared by all members.
+      Build them with `jax.vmap` of a function that returns them, e.g.
+      `jax.vmap(lambda w: (BearingModel.default(g, (OuterRaceFault(w, 5e-6),)),
+      OperatingConditions.constant(30.0, 1000.0)))(widths)`.
+    - `key`: a batch of PRNG keys, shape `(batch,)` (`jax.random.split(key, batch)`).
+    - `noise_std`: one value for all, or one per member.
+    - `y0`: `None`, one state `(10,)` for all, or `(batch, 10)`.
+    - `mesh`: spread the members over the devices of this `jax.sharding.Mesh` (every
+      axis of it splits the batch), e.g. `jax.make_mesh((jax.device_count(),),
+      ("batch",))`, by `jax.shard_map`: each device integrates its share, with no
+      communication; the batch is padded to a multiple of the devices. The records are
+      those of one device to rounding (`tests/dynamics/test_sharding.py`, CPU devices
+      forced by `XLA_FLAGS=--xla_force_host_platform_device_count=4`, and two
+      processes joined by `jax.distributed.initialize`). Default: no sharding.
+
+    **Returns:** a `Signal` whose fields carry the leading batch axis (`acceleration`
+    `(batch, N)`, `result` `(batch,)`). Differentiable, and vmappable over a further
+    axis, as `simulate`.
+    """
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
+            "call jax.config.update('jax_enable_x64', True) at start-up"
+        )
+    keys = key
+    if not (isinstance(keys, jax.Array) and jnp.issubdtype(keys.dtype, jax.dtypes.prng_key)
+            and keys.ndim == 1):
+        raise ValueError(
+            "simulate_batch: key must be a batch of typed PRNG keys of shape (batch,), "
+            "e.g. jax.random.split(jax.random.key(0), batch)"
+        )
+    batch = keys.shape[0]
+    check_inputs(model, operating, duration, fs, config, band)
+    model, operating = _with_batch_axis(as_float_arrays((model, operating)), batch)
+    noise_std = jnp.asarray(noise_std, dtype=float)
+    check_nonnegative("noise_std", noise_std)
+    if noise_std.ndim == 0:
+        noise_std = jnp.broadcast_to(noise_std, (batch,))
+    if noise_std.shape != (batch,):
+        raise ValueError(f"noise_std must be one value or one per member ({batch}), got "
+                         f"shape {noise_std.shape}")
+    warn_implausible(model, operating, fs, noise_std, states_only=config.save_states)
+    if y0 is not None:
+        y0 = jnp.asarray(y0, dtype=float)
+        if y0.shape == (10,):
+            y0 = jnp.broadcast_to(y0, (batch, 10))
+        if y0.shape != (batch, 10):
+            raise ValueError(f"y0 must have shape (10,) or ({batch}, 10), got {y0.shape}")
+        check_finite("y0", y0)
+    q = substeps(fs, config.dt_max)
+    n_out = int(round(duration * fs))
+    if mesh is not None and not isinstance(mesh, jax.sharding.Mesh):
+        raise ValueError(f"mesh must be a jax.sharding.Mesh or None, got {type(mesh).__name__}")
+    return _simulate_batch(model, operating, keys, noise_std, y0, n_out, q, float(fs),
+                           config, mesh)
+
+
+def _with_batch_axis(tree, batch: int):
+    """`tree` with its 0-d arrays broadcast to `(batch,)`; every other array must already
+    lead with the batch axis (a `ValueError` naming the first that does not)."""
+    def leading(path, x):
+        if not eqx.is_array(x):
+            return x
+        if x.ndim == 0:
+            return jnp.broadcast_to(x, (batch,))
+        if x.shape[0] != batch:
+            raise ValueError(
+                f"simulate_batch: {jtu.keystr(path)} has shape {x.shape}, but the batch "
+                f"has {batch} members (the keys): every array of model and operating "
+                "needs the leading batch axis (build them with jax.vmap of a function "
+                "that returns them)")
+        return x
+
+    return jtu.tree_map_with_path(leading, tree)
+
+
 def as_float_arrays(tree):
     """Every Python number in `tree` as a float64 array, so that `filter_jit` traces it
     instead of treating it as static (one compilation for all values)."""
@@ -220,14 +322,12 @@ def _all_finite(tree):
     return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
 
 
-@eqx.filter_jit
-def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Signal:
+def _setup(model, operating, key, noise_std, y0, config):
+    """One member's time-independent part: its vector field (slip drawn, statics solved),
+    initial state, noise key and the checks of its inputs."""
     params_ok = _all_finite((model, operating)) & jnp.isfinite(noise_std) & (noise_std >= 0)
     slip_key, noise_key = jax.random.split(key)
     slip = SlipTable.draw(model.geometry.n_balls, key=slip_key)
-    dt = 1.0 / (fs * q)
-    n_steps = n_out * q
-    t1 = n_steps * dt
     support, eq_ok = SupportReference.tabulate(model, operating, slip)
     if y0 is None and config.initial == "static":
         # The static equilibrium at t = 0 is where the support is unloaded: the balls
@@ -245,16 +345,25 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         xs0, ys0 = support.at(operating, 0.0)
         lift = ys0 + model.params.c
         y0 = jnp.concatenate([jnp.stack([xs0, ys0, xs0, lift, lift]), jnp.zeros(5)])
-    t_out = jnp.arange(n_out) * (1.0 / fs)
+    field = model.vector_field(operating, slip, support)
+    return field, y0, noise_key, params_ok, eq_ok
+
+
+def _integrate(field, y0, n_out, q, fs, config):
+    """Integrate on the fixed grid; record the resonator acceleration and the largest
+    displacement at every step (per column in the batch-last layout, axis 0 the states)."""
+    dt = 1.0 / (fs * q)
+    n_steps = n_out * q
+    t1 = n_steps * dt
 
     def accelerometer(t, y, args):
-        return model.resonator_acceleration(y), jnp.max(jnp.abs(y[:5]))
+        return resonator_acceleration(field.params, y), jnp.max(jnp.abs(y[:5]), axis=0)
 
     subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
     if config.save_states:
-        subs.append(diffrax.SubSaveAt(ts=t_out))
+        subs.append(diffrax.SubSaveAt(ts=jnp.arange(n_out) * (1.0 / fs)))
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(model.vector_field(operating, slip, support)),
+        diffrax.ODETerm(field),
         config.solver,
         t0=0.0,
         t1=t1,
@@ -268,11 +377,18 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
         throw=False,
     )
     fine, displacement = sol.ys[0]
-    accel = decimate(fine[:n_steps], q)[:n_out]
-    accel = accel + noise_std * jax.random.normal(noise_key, accel.shape)
     states = sol.ys[1] if config.save_states else None
+    return fine[:n_steps], displacement, states, sol.result
+
+
+def _finish(model, fine, displacement, states, solver_result, noise_key, noise_std,
+            params_ok, eq_ok, n_out, q, fs) -> Signal:
+    """One member's record: decimated, noisy, and its result code."""
+    dt = 1.0 / (fs * q)
+    accel = decimate(fine, q)[:n_out]
+    accel = accel + noise_std * jax.random.normal(noise_key, accel.shape)
     # Lowest priority first: a later, more specific cause overrides an earlier one.
-    result = RESULTS.promote(sol.result)
+    result = RESULTS.promote(solver_result)
     result = RESULTS.where(jnp.max(displacement) > RUNAWAY_M, RESULTS.runaway, result)
     finite = jnp.all(jnp.isfinite(fine)) & jnp.all(jnp.isfinite(displacement))
     result = RESULTS.where(finite, result, RESULTS.nonfinite_state)
@@ -280,4 +396,83 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
     step_ok = _highest_mode_rad_s(model) * dt <= STABLE_STEP
     result = RESULTS.where(step_ok, result, RESULTS.step_too_coarse)
     result = RESULTS.where(params_ok, result, RESULTS.invalid_parameters)
+    t_out = jnp.arange(n_out) * (1.0 / fs)
     return Signal(t_out, accel, fs, dt, states, result, eq_ok)
+
+
+@eqx.filter_jit
+def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Signal:
+    field, y0, noise_key, params_ok, eq_ok = _setup(model, operating, key, noise_std, y0,
+                                                    config)
+    fine, displacement, states, solver_result = _integrate(field, y0, n_out, q, fs, config)
+    return _finish(model, fine, displacement, states, solver_result, noise_key, noise_std,
+                   params_ok, eq_ok, n_out, q, fs)
+
+
+def _batch_last(tree):
+    """Every array of `tree` with its leading batch axis moved last."""
+    return jtu.tree_map(lambda x: jnp.moveaxis(x, 0, -1), tree)
+
+
+@eqx.filter_jit
+def _simulate_batch(model, operating, key, noise_std, y0, n_out, q, fs, config,
+                    mesh=None) -> Signal:
+    batch = key.shape[0]
+    extra = 0 if mesh is None else -batch % mesh.devices.size
+    if extra:  # a multiple of the devices: copies of the last member, dropped at the end
+        def pad(x):
+            return jnp.concatenate([x, jnp.repeat(x[-1:], extra, axis=0)])
+
+        model, operating, key, noise_std, y0 = jtu.tree_map(
+            pad, (model, operating, key, noise_std, y0))
+    y0_axis = None if y0 is None else 0
+    field, y0, noise_key, params_ok, eq_ok = jax.vmap(
+        _setup, in_axes=(0, 0, 0, 0, y0_axis, None))(model, operating, key, noise_std, y0,
+                                                      config)
+    # One ODE for the whole batch, each member a column: the per-ball arrays are
+    # (n_balls, batch), so XLA's loops run along the batch (module docstring).
+    arrays, static = eqx.partition(field, eqx.is_array)
+    arrays, y0 = _batch_last((arrays, y0))
+
+    def run(arrays, y0, model, noise_key, noise_std, params_ok, eq_ok):
+        fine, displacement, states, solver_result = _integrate(
+            eqx.combine(arrays, static), y0, n_out, q, fs, config)
+        if states is not None:
+            states = jnp.moveaxis(states, -1, 0)
+        return jax.vmap(_finish, in_axes=(0, 1, 1, 0 if states is not None else None, None,
+                                          0, 0, 0, 0, None, None, None))(
+            model, fine, displacement, states, solver_result, noise_key, noise_std,
+            params_ok, eq_ok, n_out, q, fs)
+
+    inputs = (arrays, y0, model, noise_key, noise_std, params_ok, eq_ok)
+    if mesh is not None:
+        # Each device integrates and finishes its own members, with no communication
+        # (the statics before are solved for the whole batch: lineax's solves do not
+        # run inside shard_map).
+        axes = mesh.axis_names
+        first = jax.sharding.PartitionSpec(axes)
+
+        def last(x):
+            return jax.sharding.PartitionSpec(*(None,) * (x.ndim - 1), axes)
+
+        specs = (*jtu.tree_map(last, (arrays, y0)),
+                 *jtu.tree_map(lambda _: first, inputs[2:]))
+        inputs = jtu.tree_map(lambda x, spec: _place(x, mesh, spec), inputs, specs)
+        run = jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=first,
+                            check_vma=False)
+    out = run(*inputs)
+    if not extra:
+        return out
+    if mesh is not None:  # the padded batch does not split evenly: gathered, then cut
+        out = jtu.tree_map(lambda x: _place(x, mesh, jax.sharding.PartitionSpec()), out)
+    return jtu.tree_map(lambda x: x[:batch], out)
+
+
+def _place(x, mesh, spec):
+    """`x` laid out over `mesh` as `spec`: `jax.reshard` on a mesh of explicit axes (the
+    default of `jax.make_mesh`), a sharding constraint on one of automatic axes."""
+    sharding = jax.sharding.NamedSharding(mesh, spec)
+    explicit = jax.sharding.AxisType.Explicit
+    if all(t == explicit for t in mesh.axis_types):
+        return jax.reshard(x, sharding)
+    return jax.lax.with_sharding_constraint(x, sharding)

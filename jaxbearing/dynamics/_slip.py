@@ -23,7 +23,8 @@ KNOTS = 4096
 
 
 class SlipTable(eqx.Module):
-    """Unit random knot values `xi` of shape `(n_balls, KNOTS)`."""
+    """Unit random knot values `xi` of shape `(n_balls, KNOTS)` (`(n_balls, KNOTS,
+    batch)` in the batch-last layout of `simulate_batch`)."""
 
     xi: Float[Array, "n knots"]
 
@@ -43,5 +44,11 @@ class SlipTable(eqx.Module):
         frac = u - k0
         k0 = jnp.mod(k0.astype(jnp.int32), KNOTS)
         k1 = jnp.mod(k0 + 1, KNOTS)
-        unit = self.xi[:, k0] * (1.0 - frac) + self.xi[:, k1] * frac
+        if self.xi.ndim > 2:  # a batch-last batch (`simulate_batch`): each column its knot
+            def at(k):
+                return jnp.take_along_axis(self.xi, k[None, None], axis=1)[:, 0]
+        else:
+            def at(k):
+                return self.xi[:, k]
+        unit = at(k0) * (1.0 - frac) + at(k1) * frac
         return slip * (2.0 * jnp.pi / n) * unit

@@ -34,7 +34,7 @@ import optimistix as optx
 from jaxtyping import Array, Float
 
 from ._model import BearingModel
-from ._operating import OperatingConditions
+from ._operating import OperatingConditions, take_columns
 from ._slip import SlipTable
 from ._statics import bearing_deflection
 
@@ -46,7 +46,8 @@ WINDOW = 0.01  # s: the support point follows the load averaged over this centre
 class SupportReference(eqx.Module):
     """The shaft's loaded static position $(x_s^0, y_s^0)$ in m as a function of load.
 
-    Built by `SupportReference.tabulate`; `position(load_n)` interpolates it.
+    Built by `SupportReference.tabulate`; `position(load_n)` interpolates it. In the
+    batch-last layout of `simulate_batch`, `positions` is `(nodes, 2, batch)`.
     """
 
     load_lo: Float[Array, ""]
@@ -93,6 +94,13 @@ class SupportReference(eqx.Module):
         u = jnp.clip((load_n - self.load_lo) / span, 0.0, 1.0)
         safe = jnp.where(u > 0, u, 1.0)  # double-where: u^(2/3) has no gradient at 0
         s = jnp.where(u > 0, safe ** (2.0 / 3.0), 0.0)
+        if self.positions.ndim > 2:  # a batch-last batch (`simulate_batch`): by columns
+            x = s * (nodes - 1)
+            k = jnp.clip(jnp.floor(x), 0, nodes - 2).astype(jnp.int32)
+            w = x - k
+            return jnp.stack([(1.0 - w) * take_columns(self.positions[:, i], k)
+                              + w * take_columns(self.positions[:, i], k + 1)
+                              for i in range(2)])
         grid = jnp.linspace(0.0, 1.0, nodes)
         return jnp.stack(
             [jnp.interp(s, grid, self.positions[:, 0]), jnp.interp(s, grid, self.positions[:, 1])]

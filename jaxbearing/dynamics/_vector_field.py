@@ -80,11 +80,22 @@ def computed_once(tree, t):
     return jax.lax.cond(jnp.isfinite(t), keep, nan, tree)
 
 
+def resonator_acceleration(p: ModelParameters, y: State) -> Float[Array, ""]:
+    """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone (axis
+    0 the states; per column in the batch-last layout)."""
+    return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
+
+
 class VectorField(eqx.Module):
     """The 5-DOF model's right-hand side at fixed operating conditions, slip and support.
 
     Built by `BearingModel.vector_field`; `field(t, y, args)` (args ignored) is
     $\\dot y$ of the 10 states `(xs, ys, xp, yp, yb, vxs, vys, vxp, vyp, vyb)`.
+
+    The same code evaluates a batch stored batch-last (`simulate_batch`): every leaf with
+    a trailing batch axis, `y` of shape `(10, batch)`, the balls on axis 0 of the per-ball
+    arrays `(n_balls, batch)`, one time for all. Written with NumPy broadcasting on the
+    trailing axis, it serves one member (no batch axis) and the batch alike.
     """
 
     params: ModelParameters
@@ -97,18 +108,19 @@ class VectorField(eqx.Module):
     support: object  # SupportReference, or None where only the contacts are asked for
     n_balls: int = eqx.field(static=True)
 
-    def _base(self):
+    def _base(self, batch_shape):
         base = 2.0 * np.pi * np.arange(self.n_balls) / self.n_balls
+        base = base.reshape(base.shape + (1,) * len(batch_shape))  # balls on axis 0
         return base, np.cos(base), np.sin(base)
 
     def ball_angles(self, t):
         """Shaft angle (rad), ball angles (rad) and their cosines and sines at time `t`."""
-        base, cos_base, sin_base = self._base()
         shaft = self.operating.shaft_angle(t)
         cage = self.cage_order * shaft
         a = cage + self.phase
+        base, cos_base, sin_base = self._base(a.shape)
         if self.slip is None:
-            offsets = jnp.zeros(self.n_balls, dtype=a.dtype)
+            offsets = jnp.zeros((self.n_balls, *a.shape), dtype=a.dtype)
         else:
             offsets = self.slip.offsets(cage, self.params.slip)
         sin_d, cos_d = sincos_small(offsets)
@@ -141,7 +153,7 @@ class VectorField(eqx.Module):
         root = jnp.sqrt(jnp.where(touching, d, 1.0))
         force = self.params.kb * jnp.where(touching, d * root, 0.0)
         force, cos_phi, sin_phi = computed_once((force, cos_phi, sin_phi), t)
-        return jnp.sum(force * cos_phi), jnp.sum(force * sin_phi)
+        return jnp.sum(force * cos_phi, axis=0), jnp.sum(force * sin_phi, axis=0)
 
     def __call__(self, t, y: State, args=None) -> State:
         p = self.params
