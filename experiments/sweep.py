@@ -1,9 +1,10 @@
 # %% [markdown]
-# # A batched sweep: shaft speed x radial load x spall width, in one vmapped call
+# # A batched sweep: shaft speed x radial load x spall width, in one batched call
 #
 # The way a researcher explores the model: every combination of a grid of operating points
-# and fault sizes is one member of a batch, simulated by one compiled `jax.vmap` of
-# `jb.simulate` (one compilation, whatever the grid's size). The CWRU 6205 drive-end
+# and fault sizes is one member of a batch, simulated by one compiled
+# `jb.simulate_batch` (one compilation, whatever the grid's size; each member a column of
+# one ODE). The CWRU 6205 drive-end
 # bearing, default parameters, an outer-race spall of 5 um nominal depth, slip on with
 # one shared draw (common random numbers: members differ by speed, load and spall alone),
 # no sensor noise. The ball's curvature caps the drop in a narrow spall, so the narrower
@@ -26,6 +27,7 @@ import pathlib
 import time
 
 import jax
+import jax.numpy as jnp
 import matplotlib
 import numpy as np
 
@@ -48,20 +50,27 @@ QUICK_GRID = {"rpm": (1500.0, 1797.0), "load_n": (500.0, 1500.0), "width_rad": (
 
 
 def simulate_grid(grid, duration, key):
-    """One vmapped simulation over the full grid; arrays of shape (n_rpm, n_load, n_width,
+    """One batched simulation over the full grid; arrays of shape (n_rpm, n_load, n_width,
     ...)."""
     bearing = jb.get_bearing("cwru-6205-de")
 
-    def member(rpm, load, width, k):
+    def member(rpm, load, width):
         model = jb.BearingModel.default(bearing, faults=(jb.OuterRaceFault(width, DEPTH),))
         operating = jb.OperatingConditions.constant(rpm / 60.0, load)
-        signal = jb.simulate(model, operating, duration=duration, fs=FS, key=k)
-        return signal.acceleration / jb.G, signal.ok, model.faults[0].effective_depth(bearing)
+        return model, operating, model.faults[0].effective_depth(bearing)
+
+    @jax.jit
+    def run(rpm, load, width):
+        # the members as the columns of one ODE (simulate_batch); every member the same
+        # slip draw, as before
+        model, operating, depth = jax.vmap(member)(rpm, load, width)
+        keys = jax.vmap(lambda _: key)(rpm)
+        signal = jb.simulate_batch(model, operating, duration=duration, fs=FS, key=keys)
+        return signal.acceleration / jb.G, signal.ok, depth
 
     mesh = np.meshgrid(*(np.asarray(v) for v in grid.values()), indexing="ij")
     shape = mesh[0].shape
-    acc, ok, depth = jax.jit(jax.vmap(member, in_axes=(0, 0, 0, None)))(
-        *(m.ravel() for m in mesh), key)
+    acc, ok, depth = run(*(jnp.asarray(m.ravel()) for m in mesh))
     return (np.asarray(acc).reshape(*shape, -1), np.asarray(ok).reshape(shape),
             np.asarray(depth).reshape(shape), mesh)
 
@@ -98,7 +107,7 @@ def main(*, out=pathlib.Path("out/sweep"), seed=0, quick=SMOKE_TEST, plot=True):
               "failed": int((~ok).sum()), "seconds_with_compilation": round(seconds, 2),
               "rows": rows}
     write_text(out / "results.json", json.dumps(result, indent=1))
-    md = ["# Sweep: speed x load x spall width, one vmapped call", "",
+    md = ["# Sweep: speed x load x spall width, one batched call", "",
           f"{members} members ({' x '.join(str(len(v)) for v in grid.values())}), "
           f"{duration} s at {FS / 1e3:.0f} kHz each, one compilation: "
           f"{seconds:.1f} s with the compilation ({members * duration / seconds:.3g} s of "
@@ -143,7 +152,7 @@ def _figure(path, rows, grid):
 
 # %%
 if __name__ == "__main__":
-    ap = argparse.ArgumentParser(description="Speed x load x spall width in one vmapped "
+    ap = argparse.ArgumentParser(description="Speed x load x spall width in one batched "
                                              "simulation.")
     ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/sweep"),
                     help="output folder (default: %(default)s)")

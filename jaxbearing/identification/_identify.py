@@ -19,7 +19,7 @@ from ..dynamics._model import BearingModel
 from ..dynamics._operating import OperatingConditions
 from ..dynamics._parameters import PARAMETER_NAMES
 from ..dynamics._signal import G
-from ..dynamics._simulate import SimulationConfig, as_float_arrays, simulate
+from ..dynamics._simulate import SimulationConfig, as_float_arrays, simulate, simulate_batch
 from ._loss import FeatureTarget, feature_loss, loss_residuals
 from ._pso import PENALTY, ParticleSwarm, run_pso
 from ._uncertainty import Uncertainty, gauss_newton_uncertainty
@@ -71,6 +71,8 @@ class IdentificationProblem(eqx.Module):
     - `target`: `FeatureTarget` of the measured signal.
     - `duration`, `config`: each simulation (static); `key`: fixed, so that every particle
       sees the same slip (common random numbers: a deterministic objective).
+    - `mesh`: a `jax.sharding.Mesh` over which `batch_loss` (the swarm) spreads its
+      particles (`simulate_batch`); None: one device.
     """
 
     model: BearingModel
@@ -83,6 +85,7 @@ class IdentificationProblem(eqx.Module):
     duration: float = eqx.field(static=True)
     config: SimulationConfig = eqx.field(static=True)
     key: Key
+    mesh: object = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         for name in self.names:
@@ -135,6 +138,19 @@ class IdentificationProblem(eqx.Module):
         value = jnp.sum(self.residuals(x) ** 2)
         return jnp.where(jnp.isfinite(value), value, PENALTY)
 
+    def batch_loss(self, xs):
+        """`loss` at every row of `xs` `(n, dims)`, the rows simulated as one
+        `simulate_batch` (the swarm's objective: several times faster than a vmapped
+        `loss` on a CPU, the same values to rounding)."""
+        models = jax.vmap(self.model_at)(xs)
+        operating, keys = jax.vmap(lambda _: (self.operating, self.key))(xs)
+        sig = simulate_batch(models, operating, duration=self.duration, fs=self.target.fs,
+                             key=keys, noise_std=jax.vmap(self.noise_at)(xs),
+                             config=self.config, mesh=self.mesh)
+        r = jax.vmap(lambda a: loss_residuals(a / G, self.target))(sig.acceleration)
+        value = jnp.sum(jnp.where(sig.ok[:, None], r, jnp.nan) ** 2, axis=1)
+        return jnp.where(jnp.isfinite(value), value, PENALTY)
+
     def feature_loss(self, x):
         """The thesis's feature-matching loss at `x` (penalty when the simulation fails),
         reported beside the objective."""
@@ -179,7 +195,7 @@ def _visible_kr_range(model, kr_range, fs):
 
 def make_problem(model: BearingModel, operating: OperatingConditions, measured, fs: float,
                  *, band, target_hz: float, names=None, bounds=None, duration=0.2,
-                 dt_max=4e-6, key: Key, nperseg=None) -> IdentificationProblem:
+                 dt_max=4e-6, key: Key, nperseg=None, mesh=None) -> IdentificationProblem:
     """An `IdentificationProblem` with the default free parameters (`DEFAULT_FREE`) unless
     `names`/`bounds` ({name: (lo, hi)}) say otherwise. `measured` is in g. The default
     `kr` range stops where the resonance passes 0.45 fs (`_visible_kr_range`).
@@ -187,7 +203,8 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
     `nperseg`, the Welch segment of both spectra, defaults to the largest power of two
     that gives the simulated record at least 16 half-overlapping segments (256 for 0.2 s
     at 12 kHz, 512 for 0.1 s at 48 kHz), at least 64: fewer segments make the simulated
-    spectrum too noisy to compare."""
+    spectrum too noisy to compare. `mesh`: spread the swarm's particles over the devices
+    of this `jax.sharding.Mesh` (`IdentificationProblem.mesh`)."""
     check_key("key", key)
     check_positive("fs", fs)
     check_positive("duration", duration)
@@ -221,7 +238,7 @@ def make_problem(model: BearingModel, operating: OperatingConditions, measured, 
         as_float_arrays(model), as_float_arrays(operating), names,
         [bounds[n][0] for n in names], [bounds[n][1] for n in names],
         [n in LOG_SCALE for n in names], target, float(duration),
-        SimulationConfig(dt_max=dt_max), key)
+        SimulationConfig(dt_max=dt_max), key, mesh)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -478,9 +495,10 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
     if isinstance(n_starts, bool) or not isinstance(n_starts, int) or n_starts < 1:
         raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}")
     swarm = swarm or ParticleSwarm(n_particles=n_particles)
-    sol = run_pso(problem.loss, np.asarray(problem.lower), np.asarray(problem.upper),
+    sol = run_pso(problem.batch_loss, np.asarray(problem.lower), np.asarray(problem.upper),
                   key=key, n_iterations=n_iterations, swarm=swarm,
-                  log_scale=np.asarray(problem.log_scale), progress=progress)
+                  log_scale=np.asarray(problem.log_scale), progress=progress,
+                  vectorized=True)
     x_swarm = sol.x
     loss_swarm = float(sol.value)
     x, loss_ref, taken, hist_ref = x_swarm, loss_swarm, 0, np.zeros(0)

@@ -60,10 +60,14 @@ class ParticleSwarm(eqx.Module):
         if not 0 < self.vmax_fraction <= 1:
             raise ValueError(f"vmax_fraction must lie in (0, 1], got {self.vmax_fraction}")
 
-    def evaluate(self, fn, u, to_x):
+    def evaluate(self, fn, u, to_x, vectorized: bool = False):
         """The objective of every particle at positions `u` (search space), one vmapped
-        call; non-finite values become `PENALTY`."""
-        f = jax.vmap(lambda ui: fn(to_x(ui)))(u)
+        call (`vectorized`: `fn` takes every particle's point at once, shape
+        `(n_particles, dims)`); non-finite values become `PENALTY`."""
+        if vectorized:
+            f = fn(jax.vmap(to_x)(u))
+        else:
+            f = jax.vmap(lambda ui: fn(to_x(ui)))(u)
         return jnp.where(jnp.isfinite(f), f, PENALTY)
 
     def draw(self, lo_u, hi_u, key: Key):
@@ -168,9 +172,9 @@ def _transforms(log):
 # `_accept`), so that a simulation-based objective, whose compilation takes 10-25 s, is
 # not compiled twice (once inside an initialisation, once inside an iteration).
 @eqx.filter_jit
-def _evaluate(swarm, fn, u, log):
+def _evaluate(swarm, fn, u, log, vectorized):
     _, to_x = _transforms(log)
-    return swarm.evaluate(fn, u, to_x)
+    return swarm.evaluate(fn, u, to_x, vectorized)
 
 
 _draw = eqx.filter_jit(lambda swarm, lo_u, hi_u, key: swarm.draw(lo_u, hi_u, key))
@@ -192,6 +196,7 @@ def run_pso(
     state: _SwarmState | None = None,
     chunk: int = 1,
     progress: bool = False,
+    vectorized: bool = False,
 ) -> SwarmSolution:
     """Minimise `fn(x) -> scalar` over the box `[lower, upper]` with a particle swarm.
 
@@ -208,6 +213,10 @@ def run_pso(
     - `state`: a previous `SwarmSolution.state`, to resume.
     - `chunk`: iterations between progress updates and `tolerance` checks.
     - `progress`: show a tqdm progress bar.
+    - `vectorized`: `fn` takes every particle's point at once, shape
+      `(n_particles, dims)`, and returns `(n_particles,)`: how an objective built on
+      `simulate_batch` (as `IdentificationProblem.batch_loss`) runs the whole swarm as
+      one batch; otherwise `fn` scores one point and is vmapped.
     """
     check_key("key", key)
     lower, upper, log = _check_bounds(lower, upper, log_scale)
@@ -220,7 +229,7 @@ def run_pso(
     log_j = jnp.asarray(log)
     if state is None:
         u, v, key = _draw(swarm, lo_u, hi_u, key)
-        state = _start(swarm, u, v, _evaluate(swarm, fn, u, log_j), key)
+        state = _start(swarm, u, v, _evaluate(swarm, fn, u, log_j, vectorized), key)
         hist_best, hist_mean = [float(jnp.min(state.best_f))], [float(jnp.mean(state.f))]
     else:
         hist_best, hist_mean = [], []
@@ -236,7 +245,8 @@ def run_pso(
         length = min(chunk, n_iterations - done)
         for _ in range(length):
             u, v, k = _move(swarm, state, lo_u, hi_u, jnp.asarray(n_iterations))
-            state = _accept(swarm, state, u, v, _evaluate(swarm, fn, u, log_j), k)
+            f = _evaluate(swarm, fn, u, log_j, vectorized)
+            state = _accept(swarm, state, u, v, f, k)
             hist_best.append(float(jnp.min(state.best_f)))
             hist_mean.append(float(jnp.mean(state.f)))
         done += length

@@ -2,8 +2,9 @@ r"""Simulated degradation: one vmapped batch of simulations of growing spall siz
 
 The thesis's degradation run (`method.md` section 5): the same bearing simulated about 50
 times with the spall growing from 0 to 3 mm, and time-domain features extracted from each
-signal. Here the whole sweep is one `jax.vmap` over the spall (one compilation, one
-batched integration), and each severity gets its own slip and noise draw.
+signal. Here the whole sweep is one `simulate_batch` over the spall (one compilation, one
+integration with a column per severity), and each severity gets its own slip and noise
+draw.
 
 Spall sizes are lengths along the race (m), converted to the angle each fault type uses:
 at the ball-centre radius $(D_p \pm D_b)/2$ for an outer/inner-race spall, and at the ball
@@ -25,7 +26,12 @@ from ..dynamics._geometry import BearingGeometry
 from ..dynamics._model import BearingModel
 from ..dynamics._operating import OperatingConditions
 from ..dynamics._plausible import warn_implausible
-from ..dynamics._simulate import SimulationConfig, as_float_arrays, check_inputs, simulate
+from ..dynamics._simulate import (
+    SimulationConfig,
+    as_float_arrays,
+    check_inputs,
+    simulate_batch,
+)
 from ..signal._features import time_features
 
 
@@ -91,12 +97,15 @@ def _check_sizes(length, depth):
 def simulate_degradation(model: BearingModel, operating: OperatingConditions, length,
                          depth, *, kind: str = "outer", duration: float, fs: float,
                          key: Key, noise_std=0.0, config: SimulationConfig =
-                         SimulationConfig(), keep_signals: bool = False) -> Degradation:
+                         SimulationConfig(), keep_signals: bool = False,
+                         mesh=None) -> Degradation:
     """Simulate `model` (its own faults replaced) with one spall of `kind` per entry of
-    `length` (m) and `depth` (m, a scalar or one per length), all in one vmapped batch.
+    `length` (m) and `depth` (m, a scalar or one per length), all in one batch
+    (`simulate_batch`).
 
     Each severity gets its own key (slip and sensor noise). Raises if a length exceeds the
-    race (or ball) circumference; integration failures are reported in `ok`."""
+    race (or ball) circumference; integration failures are reported in `ok`. `mesh`: a
+    `jax.sharding.Mesh` to spread the severities over its devices (`simulate_batch`)."""
     if kind not in _KINDS:
         raise ValueError(f"fault kind must be one of {sorted(_KINDS)}, got {kind!r}")
     length, depth = _check_sizes(length, depth)
@@ -120,23 +129,27 @@ def simulate_degradation(model: BearingModel, operating: OperatingConditions, le
     model, operating = as_float_arrays((model, operating))
     acc, feats, eff, ok = _sweep(model, operating, jnp.asarray(angle), jnp.asarray(depth),
                                  keys, jnp.asarray(noise_std, dtype=float), kind,
-                                 float(duration), float(fs), config)
+                                 float(duration), float(fs), config, mesh)
     return Degradation(kind, length, depth, np.asarray(eff),
                        {k: np.asarray(v) for k, v in feats.items()},
                        np.asarray(acc) if keep_signals else None, np.asarray(ok))
 
 
 @eqx.filter_jit
-def _sweep(model, operating, angle, depth, keys, noise_std, kind, duration, fs, config):
-    """The vmapped sweep; compiled once per model structure, kind and signal length, so
+def _sweep(model, operating, angle, depth, keys, noise_std, kind, duration, fs, config,
+           mesh):
+    """The batched sweep; compiled once per model structure, kind and signal length, so
     units differing in load, speed or parameters share one compilation."""
 
-    def one(width, d, k):
+    def member(width, d):
         fault = _KINDS[kind](width=width, depth=d)
-        m = dataclasses.replace(model, faults=(fault,))
-        sig = simulate(m, operating, duration=duration, fs=fs, key=k, config=config,
-                       noise_std=noise_std)
-        return sig.acceleration, time_features(sig.acceleration_g), \
-            fault.effective_depth(model.geometry), sig.ok
+        return (dataclasses.replace(model, faults=(fault,)), operating,
+                fault.effective_depth(model.geometry))
 
-    return jax.vmap(one)(angle, depth, keys)
+    # One simulate_batch: the severities are the columns of one ODE (faster than a
+    # vmapped simulate on a CPU, the same records to rounding).
+    models, operatings, effective = jax.vmap(member)(angle, depth)
+    sig = simulate_batch(models, operatings, duration=duration, fs=fs, key=keys,
+                         config=config, noise_std=noise_std, mesh=mesh)
+    return (sig.acceleration, jax.vmap(time_features)(sig.acceleration_g), effective,
+            sig.ok)

@@ -58,6 +58,13 @@ def test_losses_are_smallest_near_the_truth(problem):
         jb.identification._pso.PENALTY
     with pytest.raises(ValueError, match="too coarse"):
         problem.loss(absurd)
+    # The swarm's objective (one simulate_batch for all particles) is the same loss, the
+    # blown-up particle included.
+    xs = jnp.stack([truth, off, absurd])
+    batch = np.asarray(eqx.filter_jit(problem.batch_loss)(xs))
+    assert batch[:2] == pytest.approx([float(problem.loss(truth)), float(problem.loss(off))],
+                                      rel=1e-9)
+    assert batch[2] == jb.identification._pso.PENALTY
 
 
 def test_derivatives_match_finite_differences(problem):
