@@ -6,10 +6,10 @@ tacho or load records (many). The shaft angle is its exact integral, piecewise q
 so a speed change introduces no integration error in the ball and cage angles: every
 angle in the model is a fixed multiple of the shaft angle.
 
-Evaluation (`__call__`, `integral`, `average`) reads axis 0 of `times` and `values` as the
-knots. Trailing axes are a batch of profiles stored batch-last, the layout
-`simulate_batch` integrates in (each column its own profile, one time for all); a
-per-member profile under `jax.vmap` has the knots alone.
+A profile's knots are one-dimensional. A batch of profiles is evaluated inside
+`jax.vmap` (each member sees its own knots), or laid out batch-last by `simulate_batch`
+(`PiecewiseLinear.columns`: knots on axis 0, one column per member, one time for all);
+a profile with a leading batch axis evaluated outside `vmap` is refused.
 """
 
 import equinox as eqx
@@ -35,11 +35,14 @@ def take_columns(a, k):
 
 def _interp_columns(t, tk, vk):
     """`jnp.interp(t, tk[:, j], vk[:, j])` for every column `j` at once (constant outside
-    the knots)."""
+    the knots; strictly increasing knots, as `PiecewiseLinear` checks; a repeated knot
+    time gives the later value, not NaN)."""
     k = jnp.clip(jnp.sum(tk <= t, axis=0) - 1, 0, tk.shape[0] - 2)
     t0, t1 = take_columns(tk, k), take_columns(tk, k + 1)
     v0, v1 = take_columns(vk, k), take_columns(vk, k + 1)
-    w = jnp.clip((t - t0) / (t1 - t0), 0.0, 1.0)
+    span = t1 - t0
+    safe = jnp.where(span > 0, span, 1.0)  # double where: no NaN value or gradient
+    w = jnp.where(span > 0, jnp.clip((t - t0) / safe, 0.0, 1.0), (t >= t1) * 1.0)
     return v0 + w * (v1 - v0)
 
 
@@ -55,6 +58,7 @@ class PiecewiseLinear(eqx.Module):
     times: Float[Array, " knots"]
     values: Float[Array, " knots"]
     name: str = eqx.field(static=True)
+    batch_last: bool = eqx.field(static=True, default=False)
 
     def __init__(
         self,
@@ -65,6 +69,11 @@ class PiecewiseLinear(eqx.Module):
         self.times = jnp.atleast_1d(jnp.asarray(times, dtype=float))
         self.values = jnp.atleast_1d(jnp.asarray(values, dtype=float))
         self.name = name
+        if self.times.ndim != 1 or self.values.ndim != 1:
+            raise ValueError(
+                f"{name}: times and values must be one-dimensional (knots,), got shapes "
+                f"{self.times.shape} and {self.values.shape} (build a batch of profiles "
+                "with jax.vmap)")
         if self.times.shape[-1:] != self.values.shape[-1:]:
             raise ValueError(
                 f"{name}: times and values differ in length: {self.times.shape} vs "
@@ -75,16 +84,35 @@ class PiecewiseLinear(eqx.Module):
         if is_concrete(self.times) and np.any(np.diff(np.asarray(self.times)) <= 0):
             raise ValueError(f"{name} times must be strictly increasing")
 
+    @classmethod
+    def columns(cls, times, values, name: str = "profile") -> "PiecewiseLinear":
+        """A batch of profiles laid out batch-last, knots on axis 0 and one column per
+        member, `(knots, batch)` (how `simulate_batch` integrates them; the knots were
+        checked when each member's profile was built)."""
+        profile = object.__new__(cls)
+        for field, value in (("times", times), ("values", values), ("name", name),
+                             ("batch_last", True)):
+            object.__setattr__(profile, field, value)
+        return profile
+
+    def _check_layout(self):
+        if self.times.ndim > 1 and not self.batch_last:
+            raise ValueError(
+                f"{self.name}: a profile with a batch axis (times {self.times.shape}) is "
+                "evaluated inside jax.vmap, member by member (or by simulate_batch)")
+
     def __call__(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """The value at time `t`."""
+        self._check_layout()
         if self.times.shape[0] == 1:  # constant: no interpolation in the vector field
             return self.values[0] + jnp.zeros_like(t, dtype=self.values.dtype)
-        if self.times.ndim > 1:  # a batch-last batch of profiles
+        if self.batch_last:
             return _interp_columns(t, self.times, self.values)
         return jnp.interp(t, self.times, self.values)
 
     def integral(self, t: Float[ArrayLike, ""]) -> Float[Array, ""]:
         """Exact integral of the profile from 0 to `t` (constant extension outside knots)."""
+        self._check_layout()
         tk, vk = self.times, self.values
         if tk.shape[0] == 1:  # constant
             return vk[0] * t
@@ -96,7 +124,7 @@ class PiecewiseLinear(eqx.Module):
 
         def from_first_knot(s):
             s_in = jnp.clip(s, tk[0], tk[-1])
-            if tk.ndim > 1:  # a batch-last batch of profiles
+            if self.batch_last:
                 k = jnp.clip(jnp.sum(tk <= s_in, axis=0) - 1, 0, tk.shape[0] - 1)
                 v_s = _interp_columns(s_in, tk, vk)
             else:
@@ -115,6 +143,7 @@ class PiecewiseLinear(eqx.Module):
         """Mean of the profile over the centred window `[t - window/2, t + window/2]` (s),
         exact (from `integral`); equal to the value itself on a constant or linear
         stretch."""
+        self._check_layout()
         if self.times.shape[0] == 1:
             return self.values[0]
         half = 0.5 * window

@@ -1,4 +1,6 @@
-"""`simulate`: integrate the 5-DOF model with diffrax and sample the accelerometer."""
+"""`simulate`: integrate the 5-DOF model with diffrax and sample the accelerometer;
+`simulate_batch`: the same for a batch, integrated as one ODE with a column per member
+(optionally spread over the devices of a mesh)."""
 
 import dataclasses
 import math
@@ -14,7 +16,7 @@ from .._checks import check_band, check_finite, check_key, check_nonnegative, is
 from .._custom_types import Key
 from ._antialias import decimate
 from ._model import BearingModel
-from ._operating import OperatingConditions
+from ._operating import OperatingConditions, PiecewiseLinear
 from ._plausible import warn_implausible
 from ._signal import RESULTS, Signal
 from ._slip import SlipTable
@@ -218,33 +220,39 @@ def simulate_batch(
     """`simulate` for a batch of members at once, the fast way to a sweep or a swarm.
 
     The same records as `jax.vmap(simulate)` (to rounding: `tests/dynamics/
-    test_simulate_batch.py`), several times faster on a CPU: the batch is integrated as
-    one ODE whose states are `(10, batch)`, each member a column, so every per-ball
-    quantity is an `(n_balls, batch)` array and XLA's loops run along the batch, where
-    under `vmap` they run along the few balls of each member (`BENCHMARKS.md`). Each
-    member keeps its own slip, statics, noise and result code.
+    test_simulate_batch.py`), 1.6-3 times faster on a CPU core (batch 64-256,
+    `BENCHMARKS.md`): the batch is integrated as one ODE whose states are `(10, batch)`,
+    each member a column, so every per-ball quantity is an `(n_balls, batch)` array and
+    XLA's loops run along the batch, where under `vmap` they run along the few balls of
+    each member. Each member keeps its own slip, statics, noise and result code.
 
     **Arguments:** as `simulate`, with a leading batch axis:
 
-    - `model`, `operating`: every array in them has a leading axis of the batch size;
-      plain Python numbers (defaults such as `phase=0.0`) are shared by all members.
+    - `model`, `operating`: what differs between members has a leading axis of the batch
+      size; what does not is shared by all members: plain numbers and 0-d arrays
+      (defaults such as `phase=0.0`, or a whole unbatched model), and one-dimensional
+      profiles (`OperatingConditions.from_rpm(...)` or `.ramp(...)` built outside `vmap`).
       Build them with `jax.vmap` of a function that returns them, e.g.
       `jax.vmap(lambda w: (BearingModel.default(g, (OuterRaceFault(w, 5e-6),)),
       OperatingConditions.constant(30.0, 1000.0)))(widths)`.
-    - `key`: a batch of PRNG keys, shape `(batch,)` (`jax.random.split(key, batch)`).
+    - `key`: a batch of PRNG keys, shape `(batch,)` (`jax.random.split(key, batch)`), or
+      of legacy `PRNGKey`s, `(batch, 2)`; it sets the batch size.
     - `noise_std`: one value for all, or one per member.
     - `y0`: `None`, one state `(10,)` for all, or `(batch, 10)`.
     - `mesh`: spread the members over the devices of this `jax.sharding.Mesh` (every
       axis of it splits the batch), e.g. `jax.make_mesh((jax.device_count(),),
       ("batch",))`, by `jax.shard_map`: each device integrates its share, with no
-      communication; the batch is padded to a multiple of the devices. The records are
+      communication; the batch is padded to a multiple of the devices, and the records
+      come back whole on every device and process (one gather). The records are
       those of one device to rounding (`tests/dynamics/test_sharding.py`, CPU devices
       forced by `XLA_FLAGS=--xla_force_host_platform_device_count=4`, and two
       processes joined by `jax.distributed.initialize`). Default: no sharding.
 
     **Returns:** a `Signal` whose fields carry the leading batch axis (`acceleration`
-    `(batch, N)`, `result` `(batch,)`). Differentiable, and vmappable over a further
-    axis, as `simulate`.
+    `(batch, N)`, `t` `(batch, N)`, `result` `(batch,)`; `ok`, `(batch,)`, says which
+    members succeeded). Differentiable, as `simulate`, and jittable
+    (traced parameters are flagged per member in `result`, never raised; concrete ones
+    are checked before, as by `simulate`).
     """
     if not jax.config.jax_enable_x64:
         raise ValueError(
@@ -252,11 +260,14 @@ def simulate_batch(
             "call jax.config.update('jax_enable_x64', True) at start-up"
         )
     keys = key
+    if (isinstance(keys, jax.Array | np.ndarray) and keys.dtype == np.uint32
+            and keys.ndim == 2 and keys.shape[1] == 2):
+        keys = jax.random.wrap_key_data(keys)  # a batch of legacy PRNGKey arrays
     if not (isinstance(keys, jax.Array) and jnp.issubdtype(keys.dtype, jax.dtypes.prng_key)
             and keys.ndim == 1):
         raise ValueError(
-            "simulate_batch: key must be a batch of typed PRNG keys of shape (batch,), "
-            "e.g. jax.random.split(jax.random.key(0), batch)"
+            "simulate_batch: key must be a batch of PRNG keys of shape (batch,), e.g. "
+            "jax.random.split(jax.random.key(0), batch) (or legacy keys, (batch, 2))"
         )
     batch = keys.shape[0]
     check_inputs(model, operating, duration, fs, config, band)
@@ -266,8 +277,8 @@ def simulate_batch(
     if noise_std.ndim == 0:
         noise_std = jnp.broadcast_to(noise_std, (batch,))
     if noise_std.shape != (batch,):
-        raise ValueError(f"noise_std must be one value or one per member ({batch}), got "
-                         f"shape {noise_std.shape}")
+        raise ValueError(f"simulate_batch: noise_std must be one value or one per member "
+                         f"({batch}), got shape {noise_std.shape}")
     warn_implausible(model, operating, fs, noise_std, states_only=config.save_states)
     if y0 is not None:
         y0 = jnp.asarray(y0, dtype=float)
@@ -285,22 +296,29 @@ def simulate_batch(
 
 
 def _with_batch_axis(tree, batch: int):
-    """`tree` with its 0-d arrays broadcast to `(batch,)`; every other array must already
-    lead with the batch axis (a `ValueError` naming the first that does not)."""
+    """`tree` with its 0-d arrays and one-dimensional profiles (shared by every member)
+    broadcast to the batch; every other array must already lead with the batch axis (a
+    `ValueError` naming the first that does not)."""
+    def shared_profile(x):
+        return isinstance(x, PiecewiseLinear) and x.times.ndim == 1
+
     def leading(path, x):
+        name = ("model", "operating")[path[0].idx] + jtu.keystr(path[1:])
+        if shared_profile(x):
+            return jtu.tree_map(lambda a: jnp.broadcast_to(a, (batch, *a.shape)), x)
         if not eqx.is_array(x):
             return x
         if x.ndim == 0:
             return jnp.broadcast_to(x, (batch,))
         if x.shape[0] != batch:
             raise ValueError(
-                f"simulate_batch: {jtu.keystr(path)} has shape {x.shape}, but the batch "
-                f"has {batch} members (the keys): every array of model and operating "
-                "needs the leading batch axis (build them with jax.vmap of a function "
-                "that returns them)")
+                f"simulate_batch: {name} has shape {x.shape}, but the batch has {batch} "
+                "members (the keys): an array that differs between members needs the "
+                "leading batch axis (build model and operating with jax.vmap of a "
+                "function that returns them; 0-d values are shared)")
         return x
 
-    return jtu.tree_map_with_path(leading, tree)
+    return jtu.tree_map_with_path(leading, tree, is_leaf=shared_profile)
 
 
 def as_float_arrays(tree):
@@ -434,9 +452,16 @@ def _simulate_batch(model, operating, key, noise_std, y0, n_out, q, fs, config,
     arrays, static = eqx.partition(field, eqx.is_array)
     arrays, y0 = _batch_last((arrays, y0))
 
+    def batch_last_field(arrays):
+        field = eqx.combine(arrays, static)
+        profiles = (field.operating.speed_hz, field.operating.load_n)
+        return eqx.tree_at(  # the profiles say they are batch-last (knots on axis 0)
+            lambda f: (f.operating.speed_hz, f.operating.load_n), field,
+            tuple(PiecewiseLinear.columns(p.times, p.values, p.name) for p in profiles))
+
     def run(arrays, y0, model, noise_key, noise_std, params_ok, eq_ok):
         fine, displacement, states, solver_result = _integrate(
-            eqx.combine(arrays, static), y0, n_out, q, fs, config)
+            batch_last_field(arrays), y0, n_out, q, fs, config)
         if states is not None:
             states = jnp.moveaxis(states, -1, 0)
         return jax.vmap(_finish, in_axes=(0, 1, 1, 0 if states is not None else None, None,
@@ -461,11 +486,9 @@ def _simulate_batch(model, operating, key, noise_std, y0, n_out, q, fs, config,
         run = jax.shard_map(run, mesh=mesh, in_specs=specs, out_specs=first,
                             check_vma=False)
     out = run(*inputs)
-    if not extra:
-        return out
-    if mesh is not None:  # the padded batch does not split evenly: gathered, then cut
+    if mesh is not None:  # the records gathered, whole on every device and process
         out = jtu.tree_map(lambda x: _place(x, mesh, jax.sharding.PartitionSpec()), out)
-    return jtu.tree_map(lambda x: x[:batch], out)
+    return jtu.tree_map(lambda x: x[:batch], out) if extra else out
 
 
 def _place(x, mesh, spec):

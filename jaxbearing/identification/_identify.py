@@ -140,7 +140,7 @@ class IdentificationProblem(eqx.Module):
 
     def batch_loss(self, xs):
         """`loss` at every row of `xs` `(n, dims)`, the rows simulated as one
-        `simulate_batch` (the swarm's objective: several times faster than a vmapped
+        `simulate_batch` (the swarm's objective: faster than a vmapped
         `loss` on a CPU, the same values to rounding)."""
         models = jax.vmap(self.model_at)(xs)
         operating, keys = jax.vmap(lambda _: (self.operating, self.key))(xs)

@@ -108,15 +108,16 @@ class ParticleSwarm(eqx.Module):
         return _SwarmState(u, v, f, best_u, best_f, key, state.iteration + 1,
                            state.evaluations + self.n_particles)
 
-    def init(self, fn, lo_u, hi_u, to_x, key: Key) -> _SwarmState:
+    def init(self, fn, lo_u, hi_u, to_x, key: Key, vectorized: bool = False) -> _SwarmState:
         """`draw`, `evaluate` and `start` in one."""
         u, v, key = self.draw(lo_u, hi_u, key)
-        return self.start(u, v, self.evaluate(fn, u, to_x), key)
+        return self.start(u, v, self.evaluate(fn, u, to_x, vectorized), key)
 
-    def step(self, fn, state: _SwarmState, lo_u, hi_u, to_x, n_iterations) -> _SwarmState:
+    def step(self, fn, state: _SwarmState, lo_u, hi_u, to_x, n_iterations,
+             vectorized: bool = False) -> _SwarmState:
         """`move`, `evaluate` and `accept` in one: an iteration."""
         u, v, key = self.move(state, lo_u, hi_u, n_iterations)
-        return self.accept(state, u, v, self.evaluate(fn, u, to_x), key)
+        return self.accept(state, u, v, self.evaluate(fn, u, to_x, vectorized), key)
 
 
 class SwarmSolution(eqx.Module):

@@ -59,7 +59,7 @@ def test_batch_equals_vmapped_simulate_member_by_member(getkey):
                                  noise_std=noise, config=CONFIG)
 
     reference = jax.jit(jax.vmap(one))(params, keys, noise)
-    batch = run(params, keys, noise)
+    batch = run(params, jax.random.key_data(keys), noise)  # legacy uint32 keys, the same
     n = round(DURATION * FS)
     assert batch.acceleration.shape == (B, n) and batch.states.shape == (B, n, 10)
     ref, got = np.asarray(reference.acceleration), np.asarray(batch.acceleration)
@@ -90,8 +90,9 @@ def test_batch_derivative_equals_vmapped_derivative(getkey):
 
     # Members are independent, so the gradient of the sum is each member's derivative.
     def power_batch(kr):
-        m, op = jax.vmap(member)(kr)
-        x = jb.simulate_batch(m, op, duration=0.001, fs=FS, key=keys).acceleration
+        m, _ = jax.vmap(member)(kr)
+        shared = jb.OperatingConditions.constant(29.95, 1000.0)  # one profile for all
+        x = jb.simulate_batch(m, shared, duration=0.001, fs=FS, key=keys).acceleration
         return jnp.sum(jnp.mean(x**2, axis=1))
 
     def power_vmap(kr):
@@ -108,12 +109,15 @@ def test_batch_derivative_equals_vmapped_derivative(getkey):
 def test_batch_input_errors(getkey):
     model, operating = jax.vmap(_member)(PARAMS)
     key = getkey()
-    with pytest.raises(ValueError, match="batch of typed PRNG keys"):
+    with pytest.raises(ValueError, match="batch of PRNG keys"):
         jb.simulate_batch(model, operating, duration=DURATION, fs=FS, key=key)
-    shared = jb.OperatingConditions.ramp(20.0, 30.0, 0.0, DURATION)
-    with pytest.raises(ValueError, match=r"speed_hz.*has shape \(2,\).*leading batch axis"):
-        jb.simulate_batch(model, shared, duration=DURATION, fs=FS,
+    short, _ = jax.vmap(_member)({k: v[:2] for k, v in PARAMS.items()})
+    with pytest.raises(ValueError, match=r"has shape \(2,\).*leading batch axis"):
+        jb.simulate_batch(short, operating, duration=DURATION, fs=FS,
                           key=jax.random.split(key, B))
+    # a profile with a batch axis is refused outside vmap (it is not batch-last)
+    with pytest.raises(ValueError, match="evaluated inside jax.vmap"):
+        operating.speed_hz(0.001)
     # a concrete NaN member is refused up front, by name (traced ones are flagged)
     bad, _ = jax.vmap(_member)(dict(PARAMS, kr=PARAMS["kr"].at[1].set(jnp.nan)))
     with pytest.raises(ValueError, match="kr must be finite"):
