@@ -1,10 +1,12 @@
 """Benchmark: simulated particle-steps per second of the 5-DOF model.
 
-jaxbearing (`simulate` under `jax.vmap`, Tsit5 on a fixed grid) against peers measured in
-the same run on the same model, step and tableau. Two jax rows: `jax` batches only `kr`
-(the ball angles, spall windows and slip are then the same for every particle and are
-computed once for the batch), `jax-all` batches every parameter (speed, load, kr, kb,
-clearance, slip, spall width and depth, PRNG key), as a swarm or a sweep does:
+jaxbearing (`simulate` under `jax.vmap`, and `simulate_batch`; Tsit5 on a fixed grid)
+against peers measured in the same run on the same model, step and tableau. Three jax
+rows: `jax` batches only `kr` (the ball angles, spall windows and slip are then the same
+for every particle and are computed once for the batch), `jax-all` batches every
+parameter (speed, load, kr, kb, clearance, slip, spall width and depth, PRNG key), as a
+swarm or a sweep does, and `jax-batch` is the same batch through `simulate_batch` (one
+ODE of shape (10, batch)):
 
 - `scipy`: `scipy.integrate.solve_ivp(method="RK45", max_step=dt)` on a NumPy vector field
   (`reference_model.rhs_numpy`), one particle after another: what a Python user writes.
@@ -123,6 +125,22 @@ def main(argv=None):
         best, compile_s = timed(jax.jit(jax.vmap(each)), sweep, keys)
         record("jax-all", batch, n_steps, best, compile_s)
 
+        # The same batch through simulate_batch: one ODE whose states are (10, batch).
+        def members(p):
+            params = dataclasses.replace(model.params, kr=p["kr"], kb=p["kb"], c=p["c"],
+                                         slip=p["slip"])
+            return (jb.BearingModel(geometry, params,
+                                    (jb.OuterRaceFault(p["width"], p["depth"]),)),
+                    jb.OperatingConditions.constant(p["fr"], p["load"]))
+
+        def batched(p, k):
+            m, op = jax.vmap(members)(p)
+            return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
+                                     config=config).acceleration
+
+        best, compile_s = timed(jax.jit(batched), sweep, keys)
+        record("jax-batch", batch, n_steps, best, compile_s)
+
     slip = jb.SlipTable.draw(geometry.n_balls, key=jax.random.split(key)[0])
     k = ref.pack(model, fr, 1000.0, np.asarray(slip.xi))
     a, b, c = ref.tsit5_tableau()
@@ -182,9 +200,12 @@ def main(argv=None):
     by = {(r["impl"], r["batch"]): r["particle_steps_per_s"] for r in results}
     summary["ratios"] = {
         f"{impl}/{peer} at batch {bb}": by[(impl, bb)] / by[(peer, bb)]
-        for impl in ("jax", "jax-all") for peer in ("scipy", "numba") for bb in args.batches
-        if (peer, bb) in by and (impl, bb) in by
+        for impl in ("jax", "jax-all", "jax-batch") for peer in ("scipy", "numba")
+        for bb in args.batches if (peer, bb) in by and (impl, bb) in by
     }
+    summary["ratios"].update({
+        f"jax-batch/jax-all at batch {bb}": by[("jax-batch", bb)] / by[("jax-all", bb)]
+        for bb in args.batches if ("jax-batch", bb) in by and ("jax-all", bb) in by})
     for name, ratio in summary["ratios"].items():
         print(f"{name}: {ratio:.2f}x")
     write_json(args.json, summary)
