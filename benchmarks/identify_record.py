@@ -6,8 +6,10 @@ the refinement against SciPy's Levenberg-Marquardt.
   steps (forward-mode Jacobians through diffrax) from each of 3 starts, then the
   Gauss-Newton identifiability; 0.2 s simulated per evaluation. Wall time per phase.
 - the share spent simulating: the same batch of 25 simulations alone (`vmap(simulate)`,
-  no loss) against one swarm iteration, and one forward-mode linearisation of the
-  simulation alone against one of the residuals.
+  no loss) against one vmapped swarm batch of losses, and one forward-mode linearisation
+  of the simulation alone against one of the residuals; and the swarm's batch of losses
+  through `IdentificationProblem.batch_loss` (one `simulate_batch`, what the swarm runs
+  over a mesh) against the vmapped one (what it runs on one device).
 - peer: `scipy.optimize.least_squares(method="lm")` (MINPACK, finite-difference Jacobian:
   one simulation per parameter and step) on the same residuals from the same start, with
   the same number of Jacobians (`max_nfev = (p + 1) * steps`): wall time and final loss,
@@ -117,6 +119,7 @@ def main(argv=None):
         return min(times)
 
     t_batch_loss = best_of(batch_loss, xs)
+    t_swarm_batch = best_of(eqx.filter_jit(problem.batch_loss), xs)  # the swarm over a mesh
     t_batch_sim = best_of(batch_simulate, xs)
     t_lin_res = best_of(lin_residuals, z0)
     t_lin_sim = best_of(lin_simulate, z0)
@@ -149,6 +152,8 @@ def main(argv=None):
         "resonance_hz": unc.derived["resonance_hz"],
         "simulation_share": {
             "swarm_batch_loss_s": t_batch_loss, "swarm_batch_simulate_s": t_batch_sim,
+            "swarm_batch_loss_simulate_batch_s": t_swarm_batch,
+            "swarm_batch_vmap_over_simulate_batch": t_batch_loss / t_swarm_batch,
             "swarm_share": t_batch_sim / t_batch_loss,
             "linearise_residuals_s": t_lin_res, "linearise_simulate_s": t_lin_sim,
             "refine_share": t_lin_sim / t_lin_res, "primal_loss_s": t_primal,
@@ -162,10 +167,13 @@ def main(argv=None):
     }
     summary["ratios"] = {
         "scipy_lm_wall / jaxbearing_lm_wall (same start, same Jacobian count)":
-            t_peer / t_lm_warm}
+            t_peer / t_lm_warm,
+        "swarm batch: vmap(loss) / batch_loss (simulate_batch)": t_batch_loss / t_swarm_batch}
     print(f"identification: {total:.0f} s (swarm {t_swarm:.0f}, refine {t_refine:.0f}, "
           f"uncertainty {t_unc:.0f}); simulating: {100 * t_batch_sim / t_batch_loss:.0f} % "
           f"of a swarm iteration, {100 * t_lin_sim / t_lin_res:.0f} % of a linearisation")
+    print(f"a swarm batch of {args.particles} losses: {t_batch_loss:.2f} s vmapped, "
+          f"{t_swarm_batch:.2f} s as one simulate_batch ({t_batch_loss / t_swarm_batch:.2f}x)")
     print(f"refinement from the swarm's best: jaxbearing LM loss {ours[1]:.4g} in "
           f"{t_lm_warm:.0f} s; SciPy LM {np.sum(peer.fun**2):.4g} in "
           f"{t_peer:.0f} s ({peer.nfev} evaluations)")

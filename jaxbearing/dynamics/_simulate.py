@@ -183,11 +183,7 @@ def simulate(
     untouched. Compiled once per shape; vmappable and differentiable
     with respect to every array field of `model` and `operating`.
     """
-    if not jax.config.jax_enable_x64:
-        raise ValueError(
-            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
-            "call jax.config.update('jax_enable_x64', True) at start-up"
-        )
+    _check_x64()
     check_inputs(model, operating, duration, fs, config, band)
     check_key("key", key)
     check_nonnegative("noise_std", noise_std)
@@ -254,11 +250,7 @@ def simulate_batch(
     (traced parameters are flagged per member in `result`, never raised; concrete ones
     are checked before, as by `simulate`).
     """
-    if not jax.config.jax_enable_x64:
-        raise ValueError(
-            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
-            "call jax.config.update('jax_enable_x64', True) at start-up"
-        )
+    _check_x64()
     keys = key
     if (isinstance(keys, jax.Array | np.ndarray) and keys.dtype == np.uint32
             and keys.ndim == 2 and keys.shape[1] == 2):
@@ -319,6 +311,14 @@ def _with_batch_axis(tree, batch: int):
         return x
 
     return jtu.tree_map_with_path(leading, tree, is_leaf=shared_profile)
+
+
+def _check_x64() -> None:
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
+            "call jax.config.update('jax_enable_x64', True) at start-up"
+        )
 
 
 def as_float_arrays(tree):

@@ -140,8 +140,11 @@ class IdentificationProblem(eqx.Module):
 
     def batch_loss(self, xs):
         """`loss` at every row of `xs` `(n, dims)`, the rows simulated as one
-        `simulate_batch` (the swarm's objective: faster than a vmapped
-        `loss` on a CPU, the same values to rounding)."""
+        `simulate_batch` (the same values as a vmapped `loss`, to rounding), spread over
+        `mesh` when there is one: the swarm's objective over several devices. On one
+        device a vmapped `loss` is faster for a swarm, whose particles share the speed,
+        slip and spall place (vmap computes their kinematics once, `simulate_batch` once
+        per member)."""
         models = jax.vmap(self.model_at)(xs)
         operating, keys = jax.vmap(lambda _: (self.operating, self.key))(xs)
         sig = simulate_batch(models, operating, duration=self.duration, fs=self.target.fs,
@@ -495,10 +498,18 @@ def identify(problem: IdentificationProblem, *, key: Key, n_particles: int = 25,
     if isinstance(n_starts, bool) or not isinstance(n_starts, int) or n_starts < 1:
         raise ValueError(f"n_starts must be an integer >= 1, got {n_starts!r}")
     swarm = swarm or ParticleSwarm(n_particles=n_particles)
-    sol = run_pso(problem.batch_loss, np.asarray(problem.lower), np.asarray(problem.upper),
+    # On one device the particles go through a vmapped loss: they share the speed, the
+    # slip draw and the spall's place, so vmap computes the balls' kinematics once for
+    # the whole swarm (2.8 s per batch of 25 on the CWRU record against 7.4 s through
+    # simulate_batch, BENCHMARKS.md). Over a mesh, batch_loss spreads them over devices.
+    if problem.mesh is None:
+        objective, vectorized = problem.loss, False
+    else:
+        objective, vectorized = problem.batch_loss, True
+    sol = run_pso(objective, np.asarray(problem.lower), np.asarray(problem.upper),
                   key=key, n_iterations=n_iterations, swarm=swarm,
                   log_scale=np.asarray(problem.log_scale), progress=progress,
-                  vectorized=True)
+                  vectorized=vectorized)
     x_swarm = sol.x
     loss_swarm = float(sol.value)
     x, loss_ref, taken, hist_ref = x_swarm, loss_swarm, 0, np.zeros(0)
