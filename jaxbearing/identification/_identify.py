@@ -129,14 +129,21 @@ class IdentificationProblem(eqx.Module):
         """`loss_residuals` at `x`: the objective is their sum of squares. NaN where the
         simulation fails."""
         sig = self.simulate_at(x, config)
-        r = loss_residuals(sig.acceleration / G, self.target)
-        return jnp.where(sig.ok, r, jnp.nan)
+        return self._residuals_of(sig.acceleration, sig.ok)
+
+    def _residuals_of(self, acceleration, ok):
+        r = loss_residuals(acceleration / G, self.target)
+        return jnp.where(ok, r, jnp.nan)
+
+    @staticmethod
+    def _penalised(r):
+        value = jnp.sum(r**2)
+        return jnp.where(jnp.isfinite(value), value, PENALTY)
 
     def loss(self, x):
         """The objective at `x`, the one both the swarm and the refinement minimise
         (`spectral_loss`); `PENALTY` when the simulation fails."""
-        value = jnp.sum(self.residuals(x) ** 2)
-        return jnp.where(jnp.isfinite(value), value, PENALTY)
+        return self._penalised(self.residuals(x))
 
     def batch_loss(self, xs):
         """`loss` at every row of `xs` `(n, dims)`, the rows simulated as one
@@ -150,9 +157,8 @@ class IdentificationProblem(eqx.Module):
         sig = simulate_batch(models, operating, duration=self.duration, fs=self.target.fs,
                              key=keys, noise_std=jax.vmap(self.noise_at)(xs),
                              config=self.config, mesh=self.mesh)
-        r = jax.vmap(lambda a: loss_residuals(a / G, self.target))(sig.acceleration)
-        value = jnp.sum(jnp.where(sig.ok[:, None], r, jnp.nan) ** 2, axis=1)
-        return jnp.where(jnp.isfinite(value), value, PENALTY)
+        r = jax.vmap(self._residuals_of)(sig.acceleration, sig.ok)
+        return jax.vmap(self._penalised)(r)
 
     def feature_loss(self, x):
         """The thesis's feature-matching loss at `x` (penalty when the simulation fails),
