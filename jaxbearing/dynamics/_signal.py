@@ -34,7 +34,9 @@ class Signal(eqx.Module):
     - `acceleration`: resonator acceleration $\\ddot y_b$ in m/s$^2$, anti-aliased and
       sampled at `fs`, with sensor noise if asked for, shape `(N,)`.
     - `fs`: sampling rate in Hz (static).
-    - `dt`: integration step in s (static).
+    - `dt`: integration step in s on the fixed grid; with an adaptive
+      `SimulationConfig.stepsize_controller`, the grid on which the solver's dense output
+      was read before decimation (static).
     - `states`: the 10 states at the sample times, shape `(N, 10)`, or `None`.
     - `result`: `RESULTS` of this record (per batch member under `jax.vmap`): diffrax's
       outcome of the integration, or the first of `invalid_parameters`,

@@ -40,6 +40,17 @@ class SimulationConfig(eqx.Module):
       and unloaded: the shaft at its support point, the pedestal and resonator one
       clearance above it; the shaft then falls onto the balls).
     - `save_states`: also return the 10 states at the sample times.
+    - `stepsize_controller`: `None` (default: the fixed grid of step `1 / (fs q)`) or a
+      diffrax adaptive controller, e.g. `diffrax.PIDController(rtol=1e-6, atol=1e-9)`:
+      the solver then chooses its steps (at most `max_steps` of them) and the
+      accelerometer is read on the same grid `1 / (fs q)` from the solver's dense output,
+      then decimated as on the fixed grid. `benchmarks/work_precision.py` compares the two
+      (BENCHMARKS.md). In `simulate_batch` the batch is one ODE with one step for all
+      members, so the controller's error norm is taken per member and the worst member
+      sets the step.
+    - `max_steps`: the adaptive controller's step budget, as a multiple of the fixed
+      grid's steps (default 1.0: an adaptive run never takes more steps than the grid;
+      a run that needs more ends with `RESULTS.max_steps_reached`).
     - `progress_meter`: a diffrax progress meter over the integration steps (default
       none; `diffrax.TqdmProgressMeter(refresh_steps=...)` draws a bar, as `jaxbearing
       simulate` does on a terminal). Compilation, before the first step, is not shown.
@@ -59,12 +70,23 @@ class SimulationConfig(eqx.Module):
         static=True, default=diffrax.RecursiveCheckpointAdjoint())
     progress_meter: diffrax.AbstractProgressMeter = eqx.field(
         static=True, default=diffrax.NoProgressMeter())
+    stepsize_controller: diffrax.AbstractAdaptiveStepSizeController | None = eqx.field(
+        static=True, default=None)
+    max_steps: float = eqx.field(static=True, default=1.0)
 
     def __check_init__(self):
         if not self.dt_max > 0:
             raise ValueError(f"dt_max must be > 0, got {self.dt_max!r}")
         if self.initial not in ("static", "rest"):
             raise ValueError(f"initial must be 'static' or 'rest', got {self.initial!r}")
+        if not (self.stepsize_controller is None or isinstance(
+                self.stepsize_controller, diffrax.AbstractAdaptiveStepSizeController)):
+            raise ValueError(
+                "stepsize_controller must be None (the fixed grid) or an adaptive diffrax "
+                "controller such as diffrax.PIDController(rtol=1e-6, atol=1e-9), got "
+                f"{type(self.stepsize_controller).__name__}")
+        if not self.max_steps > 0:
+            raise ValueError(f"max_steps must be > 0, got {self.max_steps!r}")
 
 
 _STEP_FIELDS = ("kr", "mr", "mp", "ms", "ks", "kp", "kb")
@@ -377,7 +399,14 @@ def _integrate(field, y0, n_out, q, fs, config):
     def accelerometer(t, y, args):
         return resonator_acceleration(field.params, y), jnp.max(jnp.abs(y[:5]), axis=0)
 
-    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
+    grid = jnp.linspace(0.0, t1, n_steps + 1)
+    if config.stepsize_controller is None:
+        subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
+        controller, dt0, max_steps = diffrax.StepTo(ts=grid), None, n_steps
+    else:  # the solver's own steps; the accelerometer read on the grid (dense output)
+        subs = [diffrax.SubSaveAt(ts=grid, fn=accelerometer)]
+        controller, dt0 = _per_member_norm(config.stepsize_controller, y0), dt
+        max_steps = max(1, math.ceil(config.max_steps * n_steps))
     if config.save_states:
         subs.append(diffrax.SubSaveAt(ts=jnp.arange(n_out) * (1.0 / fs)))
     sol = diffrax.diffeqsolve(
@@ -385,11 +414,11 @@ def _integrate(field, y0, n_out, q, fs, config):
         config.solver,
         t0=0.0,
         t1=t1,
-        dt0=None,
+        dt0=dt0,
         y0=y0,
         saveat=diffrax.SaveAt(subs=subs),
-        stepsize_controller=diffrax.StepTo(ts=jnp.linspace(0.0, t1, n_steps + 1)),
-        max_steps=n_steps,
+        stepsize_controller=controller,
+        max_steps=max_steps,
         adjoint=config.adjoint,
         progress_meter=config.progress_meter,
         throw=False,
@@ -397,6 +426,20 @@ def _integrate(field, y0, n_out, q, fs, config):
     fine, displacement = sol.ys[0]
     states = sol.ys[1] if config.save_states else None
     return fine[:n_steps], displacement, states, sol.result
+
+
+def _per_member_norm(controller, y0):
+    """A batch-last state `(10, batch)` is one ODE with one step for every member: the
+    controller's error norm becomes the RMS over each member's states, maximised over the
+    members (the default RMS over the whole batch would let 63 quiet members hide one
+    member's error). A single member's state `(10,)` keeps the controller as given."""
+    if y0.ndim < 2 or not hasattr(controller, "norm"):
+        return controller
+
+    def worst_member(y):
+        return jnp.max(jnp.sqrt(jnp.mean(jnp.square(y), axis=0)))
+
+    return eqx.tree_at(lambda c: c.norm, controller, worst_member)
 
 
 def _finish(model, fine, displacement, states, solver_result, noise_key, noise_std,
@@ -407,9 +450,13 @@ def _finish(model, fine, displacement, states, solver_result, noise_key, noise_s
     accel = accel + noise_std * jax.random.normal(noise_key, accel.shape)
     # Lowest priority first: a later, more specific cause overrides an earlier one.
     result = RESULTS.promote(solver_result)
-    result = RESULTS.where(jnp.max(displacement) > RUNAWAY_M, RESULTS.runaway, result)
+    # A solver that stopped early (an adaptive run out of steps) leaves the rest of the
+    # record unfilled (inf): its own code says why, not a runaway or a NaN.
+    solver_ok = solver_result == diffrax.RESULTS.successful
+    runaway = solver_ok & (jnp.max(displacement) > RUNAWAY_M)
+    result = RESULTS.where(runaway, RESULTS.runaway, result)
     finite = jnp.all(jnp.isfinite(fine)) & jnp.all(jnp.isfinite(displacement))
-    result = RESULTS.where(finite, result, RESULTS.nonfinite_state)
+    result = RESULTS.where(finite | ~solver_ok, result, RESULTS.nonfinite_state)
     result = RESULTS.where(eq_ok, result, RESULTS.equilibrium_failed)
     step_ok = _highest_mode_rad_s(model) * dt <= STABLE_STEP
     result = RESULTS.where(step_ok, result, RESULTS.step_too_coarse)

@@ -1,0 +1,78 @@
+"""Adaptive steps (`SimulationConfig.stepsize_controller`): the same record statistics as
+the fixed grid, each member of a batch held to the tolerance, a budget that surfaces as a
+result code, and a clear error for a controller that is not adaptive."""
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxbearing as jb
+
+
+FS = 48_000.0
+DURATION = 0.02
+GEOMETRY = jb.get_bearing("cwru-6205-de")
+PID = diffrax.PIDController(rtol=1e-6, atol=1e-12)
+
+
+def _members():
+    """Two members that differ in what sets the step: a spall (impacts every BPFO period)
+    and none (a smooth ball-pass vibration), at two speeds."""
+    def one(depth, fr):
+        model = jb.BearingModel.default(GEOMETRY, faults=(jb.OuterRaceFault(0.05, depth),))
+        return model, jb.OperatingConditions.constant(fr, 1000.0)
+
+    return jax.vmap(one)(jnp.array([5e-6, 0.0]), jnp.array([29.95, 25.0]))
+
+
+def _stats(acc, fr):
+    acc = np.asarray(acc)
+    rms = np.sqrt(np.mean(acc**2, axis=-1))
+    f, ses = jb.squared_envelope_spectrum(acc, FS, band=(1000.0, 20_000.0))
+    df = f[1] - f[0]
+    line = np.array([float(jb.amplitude_at(f, np.asarray(ses)[i], GEOMETRY.bpfo(fr[i]),
+                                           1.5 * df)) for i in range(acc.shape[0])])
+    return rms, line
+
+
+def test_adaptive_batch_matches_the_fixed_grid_per_member():
+    model, operating = _members()
+    keys = jax.random.split(jax.random.key(0), 2)
+    fixed = jb.simulate_batch(model, operating, duration=DURATION, fs=FS, key=keys,
+                              config=jb.SimulationConfig())
+    cfg = jb.SimulationConfig(dt_max=8e-6, stepsize_controller=PID, max_steps=4.0)
+    adaptive = jb.simulate_batch(model, operating, duration=DURATION, fs=FS, key=keys,
+                                 config=cfg)
+    assert bool(np.all(adaptive.ok)) and bool(np.all(fixed.ok))
+    fr = np.array([29.95, 25.0])
+    rms_f, line_f = _stats(fixed.acceleration, fr)
+    rms_a, line_a = _stats(adaptive.acceleration, fr)
+    # The healthy member's record is 1000 times quieter than the spalled one's, and each
+    # is held to the tolerance: RMS within 1e-4 and the BPFO line within 0.01 dB of the
+    # fixed 1 us grid (measured: 2.5e-6 and 1.1e-6; 0.0006 and 0.0001 dB).
+    np.testing.assert_allclose(rms_a, rms_f, rtol=1e-4)
+    np.testing.assert_allclose(20 * np.log10(line_a / line_f), 0.0, atol=0.01)
+    assert rms_f[1] < 0.01 * rms_f[0]  # the two really differ in loudness
+
+
+def test_adaptive_run_out_of_steps_is_flagged():
+    model = jb.BearingModel.default(GEOMETRY, faults=(jb.OuterRaceFault(0.05, 5e-6),))
+    operating = jb.OperatingConditions.constant(29.95, 1000.0)
+    cfg = jb.SimulationConfig(dt_max=8e-6, stepsize_controller=PID, max_steps=0.05)
+    sig = jb.simulate(model, operating, duration=DURATION, fs=FS, key=jax.random.key(0),
+                      config=cfg)
+    assert not bool(sig.ok)
+    assert sig.result == jb.RESULTS.max_steps_reached
+
+
+@pytest.mark.parametrize("controller", [diffrax.ConstantStepSize(), "pid"])
+def test_a_controller_that_is_not_adaptive_is_refused(controller):
+    with pytest.raises(ValueError, match="stepsize_controller must be None"):
+        jb.SimulationConfig(stepsize_controller=controller)
+
+
+def test_a_nonpositive_step_budget_is_refused():
+    with pytest.raises(ValueError, match="max_steps must be > 0"):
+        jb.SimulationConfig(stepsize_controller=PID, max_steps=0.0)
