@@ -46,9 +46,23 @@ def test_simulate_progress_bar_leaves_the_signal_unchanged(tmp_path, capsys):
     np.testing.assert_array_equal(plain["acceleration"], bar["acceleration"])
 
 
+def test_simulate_adaptive_steps_give_the_fixed_grid_record(tmp_path):
+    args = ["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.02",
+            "--seed", "2", "--no-progress"]
+    assert main(args + ["--out", str(tmp_path / "fixed.npz")]) == 0
+    assert main(args + ["--rtol", "1e-6", "--out", str(tmp_path / "pid.npz")]) == 0
+    fixed, pid = np.load(tmp_path / "fixed.npz"), np.load(tmp_path / "pid.npz")
+    assert np.isnan(float(fixed["rtol"])) and float(pid["rtol"]) == 1e-6
+    assert float(pid["dt"]) > 5 * float(fixed["dt"])  # read on the coarser 8 us grid
+    rms = [np.sqrt(np.mean(d["acceleration"] ** 2)) for d in (fixed, pid)]
+    # the work-precision benchmark: 3e-5 worst of 64 members at rtol 1e-6
+    assert rms[1] == pytest.approx(rms[0], rel=5e-4)
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
+        (["--rpm", "1797", "--rtol", "0.5"], "--rtol must be below 0.1"),
         (["--rpm", "-5"], "argument --rpm: must be a positive number"),
         (["--rpm", "1797", "--fault", "outer", "--width", "9"], "a full turn"),
         (["--rpm", "1797", "--params", "MISSING.json"], "MISSING.json: no such file"),

@@ -52,8 +52,14 @@ def add_arguments(p):
                    help="sensor noise standard deviation in m/s^2 (default: the noise_std "
                         "`identify` wrote into --params, scaled by sqrt(--fs / its fs) so the "
                         "noise's spectral density stays; else 0; plausible: 0-100)")
-    p.add_argument("--dt-max", type=positive, default=1e-6,
-                   help="largest integration step in s (default: 1e-6)")
+    p.add_argument("--dt-max", type=positive, default=None,
+                   help="largest integration step in s (default: 1e-6); with --rtol, the "
+                        "grid the adaptive solution is read on (default then: 8e-6)")
+    p.add_argument("--rtol", type=positive, default=None,
+                   help="adaptive steps (diffrax PID controller, atol = 1e-6 rtol) to this "
+                        "relative tolerance instead of the fixed grid, e.g. 1e-6: about 10x "
+                        "faster for one simulation at 0.003 %% RMS error (BENCHMARKS.md, "
+                        "work-precision); default: the fixed grid")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
@@ -155,7 +161,20 @@ def run(args) -> int:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     model, kind, width, depth, noise = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
-    config = jb.SimulationConfig(dt_max=args.dt_max)
+    if args.rtol is not None:
+        import diffrax
+
+        if not args.rtol < 0.1:
+            raise ValueError(f"--rtol must be below 0.1 (e.g. 1e-6), got {args.rtol:g}")
+        if args.dt_max is None:
+            args.dt_max = 8e-6
+        config = jb.SimulationConfig(
+            dt_max=args.dt_max, max_steps=8.0, stepsize_controller=diffrax.PIDController(
+                rtol=args.rtol, atol=1e-6 * args.rtol))
+    else:
+        if args.dt_max is None:
+            args.dt_max = 1e-6
+        config = jb.SimulationConfig(dt_max=args.dt_max)
     if args.progress if args.progress is not None else sys.stderr.isatty():
         import diffrax
 
@@ -174,7 +193,8 @@ def run(args) -> int:
         raise ValueError(str(err).replace("SimulationConfig.dt_max", "--dt-max")
                          .replace("noise_std", "--noise")) from None
     if not bool(signal.ok):
-        raise ValueError(f"simulation failed: {jb.RESULTS[signal.result]}")
+        raise ValueError(f"simulation failed: {jb.RESULTS[signal.result]}".replace(
+            "Try increasing `max_steps`.", "Loosen --rtol or use the fixed grid."))
     accel = np.asarray(signal.acceleration, dtype=np.float64)
     params = model.params.to_dict()
     with atomic_path(args.out) as tmp, tmp.open("wb") as fh:
@@ -210,7 +230,9 @@ def _save(fh, args, accel, signal, kind, depth, width, model, params, noise):
         seed=np.int64(args.seed),
         noise_std=np.float64(noise),
         dt=np.float64(signal.dt),
+        rtol=np.float64(args.rtol if args.rtol is not None else np.nan),
         parameters=np.str_(json.dumps(params)),
         units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad; "
-                      "noise_std: m/s^2"),
+                      "noise_std: m/s^2; dt: s (the fixed step, or with rtol the grid the "
+                      "adaptive solution was read on); rtol: NaN on the fixed grid"),
     )
