@@ -28,7 +28,7 @@ import time
 
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _common import pin_cores, write_json  # noqa: E402
+from _common import every_parameter, member, pin_cores, write_json  # noqa: E402
 
 
 def main(argv=None):
@@ -107,18 +107,11 @@ def main(argv=None):
 
         # Every parameter batched, as in a swarm or a sweep: each particle its own speed,
         # load, stiffnesses, clearance, slip, spall size and PRNG key.
-        u = np.linspace(0.0, 1.0, batch)
-        sweep = {k: jax.numpy.asarray(v) for k, v in dict(
-            fr=fr * (0.95 + 0.1 * u), load=800.0 + 400.0 * u, kr=4.5e9 + 1e9 * u,
-            kb=9e9 + 1e9 * u, c=(0.7 + 0.3 * u) * 1e-6, slip=0.01 + 0.01 * u,
-            width=0.04 + 0.02 * u, depth=(4.0 + 2.0 * u) * 1e-6).items()}
+        sweep = {k: jax.numpy.asarray(v) for k, v in every_parameter(batch, fr).items()}
         keys = jax.random.split(key, batch)
 
         def each(p, k):
-            params = dataclasses.replace(model.params, kr=p["kr"], kb=p["kb"], c=p["c"],
-                                         slip=p["slip"])
-            m = jb.BearingModel(geometry, params, (jb.OuterRaceFault(p["width"], p["depth"]),))
-            op = jb.OperatingConditions.constant(p["fr"], p["load"])
+            m, op = member(p, model)
             return jb.simulate(m, op, duration=args.duration, fs=fs, key=k,
                                config=config).acceleration
 
@@ -126,15 +119,8 @@ def main(argv=None):
         record("jax-all", batch, n_steps, best, compile_s)
 
         # The same batch through simulate_batch: one ODE whose states are (10, batch).
-        def members(p):
-            params = dataclasses.replace(model.params, kr=p["kr"], kb=p["kb"], c=p["c"],
-                                         slip=p["slip"])
-            return (jb.BearingModel(geometry, params,
-                                    (jb.OuterRaceFault(p["width"], p["depth"]),)),
-                    jb.OperatingConditions.constant(p["fr"], p["load"]))
-
         def batched(p, k):
-            m, op = jax.vmap(members)(p)
+            m, op = jax.vmap(lambda p: member(p, model))(p)
             return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
                                      config=config).acceleration
 
