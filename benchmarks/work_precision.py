@@ -16,11 +16,15 @@ reported as the worst member. Schemes: Tsit5 on the fixed grid at several steps
 and Bosh3 (3rd order) and Dopri8 (8th order) on the fixed grid.
 
 Then the issue-15 goal, measured directly: one second of 48 kHz output at batch 64 with the
-default scheme (and with any other scheme asked for by `--second`), its wall time, and its
-accuracy over that second on the first `--check` members against Tsit5 at 1 us.
+default scheme (or `--second-dt-max` / `--second-rtol`), its wall time, and its accuracy
+over that second on `--check` members spread over the batch against Tsit5 at 1 us.
 
     python benchmarks/work_precision.py --json benchmarks/results/work_precision.json \
-        --figure docs/work_precision.png
+        --figure docs/work_precision.png --second 0
+    python benchmarks/work_precision.py --json benchmarks/results/work_precision.json \
+        --no-sweep --second-dt-max 8e-6
+    python benchmarks/work_precision.py --json benchmarks/results/work_precision.json \
+        --no-sweep --second-rtol 1e-5
 """
 
 import argparse
@@ -44,13 +48,15 @@ def main(argv=None):
     ap.add_argument("--second", type=float, default=1.0,
                     help="duration of the goal run (0: skip it)")
     ap.add_argument("--check", type=int, default=8,
-                    help="members of the goal run checked against the reference")
+                    help="members of the goal run checked against the reference, spread "
+                         "over the batch")
     ap.add_argument("--cores", type=int, default=1)
     ap.add_argument("--second-dt-max", type=float, default=None,
                     help="the goal run's fixed step (default: SimulationConfig()'s)")
     ap.add_argument("--second-rtol", type=float, default=None,
                     help="the goal run with the PID controller at this rtol instead")
-    ap.add_argument("--no-sweep", action="store_true", help="only the goal run")
+    ap.add_argument("--no-sweep", action="store_true",
+                    help="only the goal run, added to --json's goal_runs if it exists")
     ap.add_argument("--quick", action="store_true", help="a few schemes only (a smoke run)")
     ap.add_argument("--replot", type=pathlib.Path, default=None,
                     help="only draw --figure from this JSON of an earlier run")
@@ -79,12 +85,12 @@ def main(argv=None):
     members = jax.vmap(lambda p: member(p, model))(
         {k: jax.numpy.asarray(v) for k, v in sweep.items()})
 
-    def run(config, duration, how="batch", batch=None):
+    def run(config, duration, how="batch", members_at=None):
         """Records of the batch under `config`, the wall time of one run (compiled
         ahead), the compilation time and whether every member succeeded."""
         (mod, ope), k = members, keys
-        if batch is not None:
-            (mod, ope), k = jax.tree_util.tree_map(lambda x: x[:batch], (members, keys))
+        if members_at is not None:
+            (mod, ope), k = jax.tree_util.tree_map(lambda x: x[members_at], (members, keys))
 
         if how == "batch":
             def fn(mod, ope, k):
@@ -191,16 +197,22 @@ def main(argv=None):
             how = "batch"
             name += " (simulate_batch)"
         acc, wall, compile_s, ok = run(chosen, args.second, how)
-        check = min(args.check, args.batch)
-        tight, _, _, _ = run(jb.SimulationConfig(dt_max=1e-6), args.second, batch=check)
+        # members spread over the sweep's range (low to high speed, load, stiffness)
+        at = np.unique(np.round(np.linspace(0, args.batch - 1, min(args.check, args.batch)))
+                       .astype(int))
+        tight, _, _, _ = run(jb.SimulationConfig(dt_max=1e-6), args.second, members_at=at)
         goal = {"scheme": name, "duration_s": args.second,
                 "batch": args.batch, "wall_s": wall, "compile_s": compile_s, "all_ok": ok,
-                "checked_members": check, "reference": "Tsit5 fixed, dt_max 1 us",
-                **errors(acc[:check], features(tight, bpfo[:check]), bpfo[:check])}
-        summary["second"] = goal
+                "checked_members": at.tolist(), "reference": "Tsit5 fixed, dt_max 1 us",
+                **errors(acc[at], features(tight, bpfo[at]), bpfo[at])}
         print(f"goal run: {args.second} s at batch {args.batch}: {wall:.1f} s; RMS "
               f"{100 * goal['rms_rel']:.4f} %, line {goal['line_db']:.4f} dB "
-              f"(first {check} members against dt_max 1 us)", flush=True)
+              f"(members {at.tolist()} against dt_max 1 us)", flush=True)
+        if args.no_sweep and args.json is not None and args.json.exists():
+            import json  # add this goal run to an earlier run's results
+
+            summary = json.loads(args.json.read_text())
+        summary.setdefault("goal_runs", []).append(goal)
 
     write_json(args.json, summary)
     if args.figure is not None and rows:

@@ -99,3 +99,17 @@ def check_band(name: str, band, fs: float | None = None) -> tuple[float, float]:
         raise ValueError(f"{name} ({lo:g}, {hi:g}) Hz reaches above the Nyquist frequency "
                          f"{fs / 2:g} Hz of fs = {fs:g} Hz")
     return lo, hi
+
+
+CHAIN_METHODS = ("vectorized", "parallel", "sequential")
+
+
+def check_chain_method(chain_method: str) -> str:
+    """NumPyro's ways to run several chains: `"vectorized"` (one program, the chains a
+    batch axis; the default), `"parallel"` (one chain per device, NumPyro's `pmap`: with
+    several devices, e.g. GPUs or `XLA_FLAGS=--xla_force_host_platform_device_count=4`
+    on a CPU; with fewer devices than chains NumPyro warns and runs them one after
+    another) or `"sequential"`."""
+    if chain_method not in CHAIN_METHODS:
+        raise ValueError(f"chain_method must be one of {CHAIN_METHODS}, got {chain_method!r}")
+    return chain_method

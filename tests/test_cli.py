@@ -55,8 +55,9 @@ def test_simulate_adaptive_steps_give_the_fixed_grid_record(tmp_path):
     assert np.isnan(float(fixed["rtol"])) and float(pid["rtol"]) == 1e-6
     assert float(pid["dt"]) > 5 * float(fixed["dt"])  # read on the coarser 8 us grid
     rms = [np.sqrt(np.mean(d["acceleration"] ** 2)) for d in (fixed, pid)]
-    # the work-precision benchmark: 3e-5 worst of 64 members at rtol 1e-6
-    assert rms[1] == pytest.approx(rms[0], rel=5e-4)
+    # the work-precision benchmark: 3e-5 worst of 64 members at rtol 1e-6 (1.1e-5 measured
+    # on a record like this one)
+    assert rms[1] == pytest.approx(rms[0], rel=1e-4)
 
 
 @pytest.mark.parametrize(

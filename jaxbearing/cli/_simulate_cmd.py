@@ -57,9 +57,10 @@ def add_arguments(p):
                         "grid the adaptive solution is read on (default then: 8e-6)")
     p.add_argument("--rtol", type=positive, default=None,
                    help="adaptive steps (diffrax PID controller, atol = 1e-6 rtol) to this "
-                        "relative tolerance instead of the fixed grid, e.g. 1e-6: about 10x "
-                        "faster for one simulation at 0.003 %% RMS error (BENCHMARKS.md, "
-                        "work-precision); default: the fixed grid")
+                        "relative tolerance, below 0.1, instead of the fixed grid, e.g. 1e-6: "
+                        "about 10x less integration time for a record of 0.1 s or more, at "
+                        "0.003 %% RMS error (BENCHMARKS.md, work-precision; compilation, tens "
+                        "of seconds, is the same); default: the fixed grid")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
@@ -169,7 +170,7 @@ def run(args) -> int:
         if args.dt_max is None:
             args.dt_max = 8e-6
         config = jb.SimulationConfig(
-            dt_max=args.dt_max, max_steps=8.0, stepsize_controller=diffrax.PIDController(
+            dt_max=args.dt_max, stepsize_controller=diffrax.PIDController(
                 rtol=args.rtol, atol=1e-6 * args.rtol))
     else:
         if args.dt_max is None:

@@ -41,16 +41,22 @@ class SimulationConfig(eqx.Module):
       clearance above it; the shaft then falls onto the balls).
     - `save_states`: also return the 10 states at the sample times.
     - `stepsize_controller`: `None` (default: the fixed grid of step `1 / (fs q)`) or a
-      diffrax adaptive controller, e.g. `diffrax.PIDController(rtol=1e-6, atol=1e-9)`:
-      the solver then chooses its steps (at most `max_steps` of them) and the
-      accelerometer is read on the same grid `1 / (fs q)` from the solver's dense output,
-      then decimated as on the fixed grid. `benchmarks/work_precision.py` compares the two
-      (BENCHMARKS.md). In `simulate_batch` the batch is one ODE with one step for all
-      members, so the controller's error norm is taken per member and the worst member
-      sets the step.
-    - `max_steps`: the adaptive controller's step budget, as a multiple of the fixed
-      grid's steps (default 1.0: an adaptive run never takes more steps than the grid;
-      a run that needs more ends with `RESULTS.max_steps_reached`).
+      diffrax adaptive controller, e.g. `diffrax.PIDController(rtol=1e-6, atol=1e-12)`
+      (`atol` applies to metres and m/s alike; `1e-6 rtol` is what BENCHMARKS.md
+      measured): the solver then chooses its steps (at most `max_steps` times as many as
+      the grid has) and the accelerometer is read on the grid `1 / (fs q)` from the
+      solver's dense output, then decimated as on the fixed grid; `dt_max` then sets that
+      grid only (e.g. `8e-6`: q = 3 at 48 kHz), and the fixed grid's stability check does
+      not apply. `benchmarks/work_precision.py` compares the two (BENCHMARKS.md). In
+      `simulate_batch` the batch is one ODE with one step for all members: the
+      controller's error norm is taken per member and the worst finite member sets the
+      step (a member that goes non-finite mid-run still rejects every step, and the whole
+      batch then ends `max_steps_reached`: use `vmap(simulate)` where members must stay
+      independent).
+    - `max_steps`: the adaptive controller's step budget, as a multiple of the grid's
+      steps (default 16: at `dt_max = 8e-6` and 48 kHz, 48 steps per output sample; a
+      run that needs more ends with `RESULTS.max_steps_reached`). Unused on the fixed
+      grid.
     - `progress_meter`: a diffrax progress meter over the integration steps (default
       none; `diffrax.TqdmProgressMeter(refresh_steps=...)` draws a bar, as `jaxbearing
       simulate` does on a terminal). Compilation, before the first step, is not shown.
@@ -72,7 +78,7 @@ class SimulationConfig(eqx.Module):
         static=True, default=diffrax.NoProgressMeter())
     stepsize_controller: diffrax.AbstractAdaptiveStepSizeController | None = eqx.field(
         static=True, default=None)
-    max_steps: float = eqx.field(static=True, default=1.0)
+    max_steps: float = eqx.field(static=True, default=16.0)
 
     def __check_init__(self):
         if not self.dt_max > 0:
@@ -83,10 +89,10 @@ class SimulationConfig(eqx.Module):
                 self.stepsize_controller, diffrax.AbstractAdaptiveStepSizeController)):
             raise ValueError(
                 "stepsize_controller must be None (the fixed grid) or an adaptive diffrax "
-                "controller such as diffrax.PIDController(rtol=1e-6, atol=1e-9), got "
+                "controller such as diffrax.PIDController(rtol=1e-6, atol=1e-12), got "
                 f"{type(self.stepsize_controller).__name__}")
-        if not self.max_steps > 0:
-            raise ValueError(f"max_steps must be > 0, got {self.max_steps!r}")
+        if not (self.max_steps > 0 and math.isfinite(self.max_steps)):
+            raise ValueError(f"max_steps must be a finite number > 0, got {self.max_steps!r}")
 
 
 _STEP_FIELDS = ("kr", "mr", "mp", "ms", "ks", "kp", "kb")
@@ -150,7 +156,8 @@ def check_inputs(model, operating, duration, fs, config, band=None) -> None:
                 f"{hi:g} Hz (Nyquist {fs / 2:g} Hz): use fs >= {2 * hi:g} Hz"
             )
     p = model.params
-    if all(is_concrete(getattr(p, k)) for k in _STEP_FIELDS):
+    if config.stepsize_controller is None and all(is_concrete(getattr(p, k))
+                                                  for k in _STEP_FIELDS):
         w_max = float(np.max(_highest_mode_rad_s(model, np)))
         dt = 1.0 / (fs * substeps(fs, config.dt_max))
         if w_max * dt > STABLE_STEP:
@@ -182,7 +189,8 @@ def simulate(
     """Simulate the accelerometer signal of `model` under `operating` conditions.
 
     Integrates the 10 first-order states with `config.solver` on a fixed grid of step
-    `1 / (fs q)`, records the resonator acceleration at every step, low-passes it and
+    `1 / (fs q)` (or with the adaptive steps of `config.stepsize_controller`, read on that
+    grid), records the resonator acceleration at every grid point, low-passes it and
     decimates by `q` (no frequency above Nyquist folds into the band), adds Gaussian sensor
     noise of standard deviation `noise_std` (m/s^2).
 
@@ -437,13 +445,16 @@ def _per_member_norm(controller, y0):
         return controller
 
     def worst_member(y):
-        return jnp.max(jnp.sqrt(jnp.mean(jnp.square(y), axis=0)))
+        # a member already non-finite (NaN parameters) is flagged in its own result and
+        # left out, so that it does not reject every step of the others
+        e = jnp.sqrt(jnp.mean(jnp.square(y), axis=0))
+        return jnp.max(jnp.where(jnp.isfinite(e), e, 0.0))
 
     return eqx.tree_at(lambda c: c.norm, controller, worst_member)
 
 
 def _finish(model, fine, displacement, states, solver_result, noise_key, noise_std,
-            params_ok, eq_ok, n_out, q, fs) -> Signal:
+            params_ok, eq_ok, n_out, q, fs, fixed_grid=True) -> Signal:
     """One member's record: decimated, noisy, and its result code."""
     dt = 1.0 / (fs * q)
     accel = decimate(fine, q)[:n_out]
@@ -451,15 +462,17 @@ def _finish(model, fine, displacement, states, solver_result, noise_key, noise_s
     # Lowest priority first: a later, more specific cause overrides an earlier one.
     result = RESULTS.promote(solver_result)
     # A solver that stopped early (an adaptive run out of steps) leaves the rest of the
-    # record unfilled (inf): its own code says why, not a runaway or a NaN.
+    # record unfilled (inf; NaN after the decimation filter): its own code says why, not a
+    # runaway or a NaN.
     solver_ok = solver_result == diffrax.RESULTS.successful
     runaway = solver_ok & (jnp.max(displacement) > RUNAWAY_M)
     result = RESULTS.where(runaway, RESULTS.runaway, result)
     finite = jnp.all(jnp.isfinite(fine)) & jnp.all(jnp.isfinite(displacement))
     result = RESULTS.where(finite | ~solver_ok, result, RESULTS.nonfinite_state)
     result = RESULTS.where(eq_ok, result, RESULTS.equilibrium_failed)
-    step_ok = _highest_mode_rad_s(model) * dt <= STABLE_STEP
-    result = RESULTS.where(step_ok, result, RESULTS.step_too_coarse)
+    if fixed_grid:  # an adaptive controller keeps its own steps stable
+        step_ok = _highest_mode_rad_s(model) * dt <= STABLE_STEP
+        result = RESULTS.where(step_ok, result, RESULTS.step_too_coarse)
     result = RESULTS.where(params_ok, result, RESULTS.invalid_parameters)
     t_out = jnp.arange(n_out) * (1.0 / fs)
     return Signal(t_out, accel, fs, dt, states, result, eq_ok)
@@ -471,7 +484,7 @@ def _simulate(model, operating, key, noise_std, y0, n_out, q, fs, config) -> Sig
                                                     config)
     fine, displacement, states, solver_result = _integrate(field, y0, n_out, q, fs, config)
     return _finish(model, fine, displacement, states, solver_result, noise_key, noise_std,
-                   params_ok, eq_ok, n_out, q, fs)
+                   params_ok, eq_ok, n_out, q, fs, config.stepsize_controller is None)
 
 
 def _batch_last(tree):
@@ -512,9 +525,9 @@ def _simulate_batch(model, operating, key, noise_std, y0, n_out, q, fs, config,
         if states is not None:
             states = jnp.moveaxis(states, -1, 0)
         return jax.vmap(_finish, in_axes=(0, 1, 1, 0 if states is not None else None, None,
-                                          0, 0, 0, 0, None, None, None))(
+                                          0, 0, 0, 0, None, None, None, None))(
             model, fine, displacement, states, solver_result, noise_key, noise_std,
-            params_ok, eq_ok, n_out, q, fs)
+            params_ok, eq_ok, n_out, q, fs, config.stepsize_controller is None)
 
     inputs = (arrays, y0, model, noise_key, noise_std, params_ok, eq_ok)
     if mesh is not None:

@@ -21,6 +21,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_value
 
+from .._checks import check_chain_method
 from .._custom_types import Key
 from ._paris import paris_crack
 
@@ -208,11 +209,14 @@ def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0) -> dict:
 def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
              num_samples: int = 1000, num_warmup: int = 1000, num_chains: int = 4,
              priors: ParisPriors = ParisPriors(), observe=None, progress: bool = False,
-             time_compiled: bool = False, target_accept: float = 0.9) -> Posterior:
+             time_compiled: bool = False, target_accept: float = 0.9,
+             chain_method: str = "vectorized") -> Posterior:
     """NUTS posterior of the Paris-law model (`paris_model`) given measurements `crack`
     at `cycles`; warns when r-hat > 1.01, effective samples < 100 per parameter, or any
     divergence. `time_compiled` samples a second time, once compiled, to measure the
-    sampling alone (for benchmarks; it doubles the cost)."""
+    sampling alone (for benchmarks; it doubles the cost). `chain_method`: NumPyro's
+    `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`
+    (`check_chain_method`)."""
     import time
 
     cycles, crack = validate_measurements(cycles, crack)
@@ -226,7 +230,8 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
     kernel = NUTS(paris_model, target_accept_prob=target_accept,
                   init_strategy=init_to_value(values=centre))
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
-                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+                num_chains=num_chains, chain_method=check_chain_method(chain_method),
+                progress_bar=progress)
     args = (jnp.asarray(cycles), float(dsigma))
     kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "priors": priors, "observe": observe}
     t0 = time.perf_counter()

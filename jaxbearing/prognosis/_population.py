@@ -36,7 +36,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_median
 
-from .._checks import check_key
+from .._checks import check_chain_method, check_key
 from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
 
 
@@ -151,10 +151,11 @@ def fit_population(times, indicators, conditions, *, key, units=None,
                    propagation: Propagation = Propagation(), num_samples: int = 1000,
                    num_warmup: int = 1000, num_chains: int = 4, smoothing: float | None = None,
                    target_accept: float = 0.95, max_tree_depth: int = 10,
-                   progress: bool = False) -> Population:
+                   progress: bool = False, chain_method: str = "vectorized") -> Population:
     """Posterior of the population model from run-to-failure units: `times[i]`,
     `indicators[i]` (normalised to the unit's healthy level, > 0; the last observation
-    is the failure) and `conditions[i]` (any hashable label)."""
+    is the failure) and `conditions[i]` (any hashable label). `chain_method`:
+    `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`."""
     check_key("key", key)
     n = len(times)
     if n < 2 or len(indicators) != n or len(conditions) != n:
@@ -173,7 +174,8 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     kernel = NUTS(population_model, target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
                   init_strategy=init_to_median(num_samples=15))
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
-                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+                num_chains=num_chains, chain_method=check_chain_method(chain_method),
+                progress_bar=progress)
     mcmc.run(key, jnp.asarray(t_pad), jnp.asarray(y_pad), jnp.asarray(mask),
              jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=propagation,
              smoothing=smoothing, median_life=float(np.median(ends)),

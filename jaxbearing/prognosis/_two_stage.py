@@ -35,7 +35,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_sample
 
-from .._checks import check_key
+from .._checks import check_chain_method, check_key
 from ._paris_bayes import nuts_notes, validate_measurements
 
 
@@ -217,14 +217,16 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                   alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
                   num_chains: int = 4, smoothing: float | None = None,
                   target_accept: float = 0.9, max_tree_depth: int = 10,
-                  progress: bool = False) -> TwoStagePosterior:
+                  progress: bool = False, chain_method: str = "vectorized"
+                  ) -> TwoStagePosterior:
     """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
     level, > 0) at times `t`. `now` (default `t[-1]`): the time the RUL counts from, e.g.
     the last snapshot when `t` are block times. `alive`: the unit still runs at `now`
     (a test that goes on), so its failure lies beyond (right censoring). Chains start
     from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
     divergences, or when the chains' mean log densities differ by more than 2 nats (a
-    missed mode)."""
+    missed mode). `chain_method`: `"vectorized"` (default), `"parallel"` (a chain per
+    device) or `"sequential"`, as NumPyro runs them."""
     t, h = _check_series(t, h)
     check_key("key", key)
     if not isinstance(prior, TwoStagePrior) or prior.names != propagation.names:
@@ -238,7 +240,8 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
-                num_chains=num_chains, chain_method="vectorized", progress_bar=progress)
+                num_chains=num_chains, chain_method=check_chain_method(chain_method),
+                progress_bar=progress)
     mcmc.run(key, jnp.asarray(t), jnp.asarray(np.log(h)), prior=prior,
              propagation=propagation, smoothing=w, alive_at=now if alive else None,
              extra_fields=("diverging", "potential_energy"))

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import jaxbearing as jb
+from jaxbearing.dynamics._simulate import _per_member_norm
 
 
 FS = 48_000.0
@@ -50,21 +51,31 @@ def test_adaptive_batch_matches_the_fixed_grid_per_member():
     rms_f, line_f = _stats(fixed.acceleration, fr)
     rms_a, line_a = _stats(adaptive.acceleration, fr)
     # The healthy member's record is 1000 times quieter than the spalled one's, and each
-    # is held to the tolerance: RMS within 1e-4 and the BPFO line within 0.01 dB of the
+    # is held to the tolerance: RMS within 1e-5 and the BPFO line within 0.003 dB of the
     # fixed 1 us grid (measured: 2.5e-6 and 1.1e-6; 0.0006 and 0.0001 dB).
-    np.testing.assert_allclose(rms_a, rms_f, rtol=1e-4)
-    np.testing.assert_allclose(20 * np.log10(line_a / line_f), 0.0, atol=0.01)
+    np.testing.assert_allclose(rms_a, rms_f, rtol=1e-5)
+    np.testing.assert_allclose(20 * np.log10(line_a / line_f), 0.0, atol=0.003)
     assert rms_f[1] < 0.01 * rms_f[0]  # the two really differ in loudness
 
 
 def test_adaptive_run_out_of_steps_is_flagged():
     model = jb.BearingModel.default(GEOMETRY, faults=(jb.OuterRaceFault(0.05, 5e-6),))
     operating = jb.OperatingConditions.constant(29.95, 1000.0)
-    cfg = jb.SimulationConfig(dt_max=8e-6, stepsize_controller=PID, max_steps=0.05)
+    # a read grid of 2.1e-5 s, coarser than the fixed grid's stability limit (8.5e-6 s):
+    # not refused, since the controller chooses its own steps
+    cfg = jb.SimulationConfig(dt_max=2.5e-5, stepsize_controller=PID, max_steps=0.05)
     sig = jb.simulate(model, operating, duration=DURATION, fs=FS, key=jax.random.key(0),
                       config=cfg)
     assert not bool(sig.ok)
     assert sig.result == jb.RESULTS.max_steps_reached
+
+
+def test_the_batch_norm_is_the_worst_finite_member():
+    norm = _per_member_norm(PID, jnp.zeros((10, 64))).norm
+    err = jnp.full((10, 64), 1e-3).at[:, 17].set(0.5)
+    assert float(norm(err)) == pytest.approx(0.5, rel=1e-12)  # not the batch's RMS, 0.06
+    assert float(norm(err.at[:, 3].set(jnp.nan))) == pytest.approx(0.5, rel=1e-12)
+    assert _per_member_norm(PID, jnp.zeros(10)) is PID  # one member: as given
 
 
 @pytest.mark.parametrize("controller", [diffrax.ConstantStepSize(), "pid"])
@@ -73,6 +84,7 @@ def test_a_controller_that_is_not_adaptive_is_refused(controller):
         jb.SimulationConfig(stepsize_controller=controller)
 
 
-def test_a_nonpositive_step_budget_is_refused():
-    with pytest.raises(ValueError, match="max_steps must be > 0"):
-        jb.SimulationConfig(stepsize_controller=PID, max_steps=0.0)
+@pytest.mark.parametrize("budget", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_step_budget_that_is_not_a_positive_number_is_refused(budget):
+    with pytest.raises(ValueError, match="max_steps must be a finite number > 0"):
+        jb.SimulationConfig(stepsize_controller=PID, max_steps=budget)

@@ -1,6 +1,8 @@
 """Sharding on JAX's own machinery: `simulate_batch`, the swarm's objective
 (`IdentificationProblem.batch_loss`) and the degradation sweep spread their batch over the
-devices of a `jax.sharding.Mesh` (`jax.shard_map`), and give the records of one device.
+devices of a `jax.sharding.Mesh` (`jax.shard_map`), and give the records of one device;
+NUTS chains run one per device (NumPyro's `chain_method="parallel"`) and draw what the
+vectorised chains draw.
 
 Several CPU devices exist only if XLA is told so before JAX starts, so each check runs in
 a fresh Python process: four devices forced by `XLA_FLAGS`, and two processes joined by
@@ -82,6 +84,17 @@ xs = jnp.stack([lo + f * (hi - lo) for f in (0.1, 0.3, 0.5, 0.7, 0.9)])  # 5 par
 l1 = eqx.filter_jit(p1.batch_loss)(xs)
 l4 = eqx.filter_jit(problem(mesh).batch_loss)(xs)
 out["batch_loss"] = [float(jnp.max(jnp.abs(l4 - l1))), float(jnp.max(jnp.abs(l1)))]
+# NUTS chains: NumPyro's "parallel" puts one chain on each device
+cycles = np.linspace(0.0, 1000.0, 12)
+crack = np.asarray(jb.paris_crack(cycles, 3.8, 1.5e-10, 75.0, 0.01)) * (
+    1 + 0.01 * np.random.default_rng(1).normal(size=12))
+draws = {{}}
+for method in ("vectorized", "parallel"):
+    post = jb.run_nuts(cycles, crack, 75.0, key=jax.random.key(2), num_warmup=200,
+                       num_samples=200, num_chains=4, chain_method=method)
+    draws[method] = np.stack([np.asarray(post.samples[k]) for k in ("m", "log_c", "s")])
+out["nuts"] = [float(np.max(np.abs(draws["parallel"] - draws["vectorized"]))),
+               float(np.max(np.abs(draws["vectorized"]))), list(draws["parallel"].shape)]
 print("RESULT " + json.dumps(out))
 """
 
@@ -120,6 +133,9 @@ def test_four_devices_give_the_records_of_one():
     assert ok and scale > 0 and diff <= 1e-12 * scale
     diff, scale = out["batch_loss"]
     assert scale > 0 and diff <= 1e-12 * scale
+    # four chains, one per device, draw what the vectorised chains draw from the same key
+    diff, scale, shape = out["nuts"]
+    assert shape == [3, 800] and scale > 0 and diff <= 1e-8 * scale
 
 
 def test_two_processes_joined_by_jax_distributed(tmp_path):
