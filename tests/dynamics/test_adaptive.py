@@ -88,3 +88,31 @@ def test_a_controller_that_is_not_adaptive_is_refused(controller):
 def test_a_step_budget_that_is_not_a_positive_number_is_refused(budget):
     with pytest.raises(ValueError, match="max_steps must be a finite number > 0"):
         jb.SimulationConfig(stepsize_controller=PID, max_steps=budget)
+
+
+def test_a_nan_member_leaves_the_others_to_their_tolerance():
+    def one(depth, fr):
+        return (jb.BearingModel.default(GEOMETRY, faults=(jb.OuterRaceFault(0.05, depth),)),
+                jb.OperatingConditions.constant(fr, 1000.0))
+
+    cfg = jb.SimulationConfig(dt_max=8e-6, stepsize_controller=PID)
+    keys = jax.random.split(jax.random.key(0), 3)
+
+    @jax.jit
+    def run(fr):
+        model, operating = jax.vmap(one)(jnp.array([5e-6, 5e-6, 0.0]), fr)
+        sig = jb.simulate_batch(model, operating, duration=0.01, fs=FS, key=keys, config=cfg)
+        return sig.acceleration, sig.result._value
+
+    clean, ok = run(jnp.array([29.95, 29.95, 25.0]))
+    dirty, flags = run(jnp.array([29.95, jnp.nan, 25.0]))
+    assert np.all(np.asarray(ok) == jb.RESULTS.successful._value)
+    flags = np.asarray(flags)
+    assert flags[1] == jb.RESULTS.invalid_parameters._value
+    assert flags[0] == flags[2] == jb.RESULTS.successful._value
+    # The NaN member is left out of the shared step's error norm: the others keep their
+    # tolerance (their steps change, so their records move within it: measured 1.6e-5
+    # and 2e-7 of the peak). Without the exclusion its NaN error would make diffrax's
+    # `scaled_error < 1` false at every step: every step rejected.
+    peak = float(np.max(np.abs(clean)))
+    assert np.max(np.abs(np.asarray(dirty)[[0, 2]] - np.asarray(clean)[[0, 2]])) < 1e-4 * peak

@@ -1,8 +1,8 @@
 """Sharding on JAX's own machinery: `simulate_batch`, the swarm's objective
 (`IdentificationProblem.batch_loss`) and the degradation sweep spread their batch over the
 devices of a `jax.sharding.Mesh` (`jax.shard_map`), and give the records of one device;
-NUTS chains run one per device (NumPyro's `chain_method="parallel"`) and draw what the
-vectorised chains draw.
+NUTS chains run one per device (NumPyro's `chain_method="parallel"`) and sample the
+posterior the vectorised chains sample.
 
 Several CPU devices exist only if XLA is told so before JAX starts, so each check runs in
 a fresh Python process: four devices forced by `XLA_FLAGS`, and two processes joined by
@@ -85,16 +85,21 @@ l1 = eqx.filter_jit(p1.batch_loss)(xs)
 l4 = eqx.filter_jit(problem(mesh).batch_loss)(xs)
 out["batch_loss"] = [float(jnp.max(jnp.abs(l4 - l1))), float(jnp.max(jnp.abs(l1)))]
 # NUTS chains: NumPyro's "parallel" puts one chain on each device
+import warnings
 cycles = np.linspace(0.0, 1000.0, 12)
 crack = np.asarray(jb.paris_crack(cycles, 3.8, 1.5e-10, 75.0, 0.01)) * (
     1 + 0.01 * np.random.default_rng(1).normal(size=12))
-draws = {{}}
+out["nuts"] = {{}}
 for method in ("vectorized", "parallel"):
-    post = jb.run_nuts(cycles, crack, 75.0, key=jax.random.key(2), num_warmup=200,
-                       num_samples=200, num_chains=4, chain_method=method)
-    draws[method] = np.stack([np.asarray(post.samples[k]) for k in ("m", "log_c", "s")])
-out["nuts"] = [float(np.max(np.abs(draws["parallel"] - draws["vectorized"]))),
-               float(np.max(np.abs(draws["vectorized"]))), list(draws["parallel"].shape)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        post = jb.run_nuts(cycles, crack, 75.0, key=jax.random.key(2), num_warmup=200,
+                           num_samples=200, num_chains=4, chain_method=method)
+    out["nuts"][method] = {{
+        "m": [post.summary["m"]["mean"], post.summary["m"]["std"],
+              post.summary["m"]["n_eff"]],
+        "draws": int(post.samples["m"].shape[0]),
+        "warnings": [str(w.message) for w in caught]}}
 print("RESULT " + json.dumps(out))
 """
 
@@ -133,9 +138,16 @@ def test_four_devices_give_the_records_of_one():
     assert ok and scale > 0 and diff <= 1e-12 * scale
     diff, scale = out["batch_loss"]
     assert scale > 0 and diff <= 1e-12 * scale
-    # four chains, one per device, draw what the vectorised chains draw from the same key
-    diff, scale, shape = out["nuts"]
-    assert shape == [3, 800] and scale > 0 and diff <= 1e-8 * scale
+    # Four chains, one per device (NumPyro warns when it has too few devices and runs
+    # them one after another). Their draws are not those of the vectorised chains to
+    # rounding (vmapped and per-device arithmetic round differently, and NUTS amplifies
+    # it), so the posteriors are compared: the means of m within 0.25 posterior standard
+    # deviations (measured 0.04; the standard error of each mean is about 0.07).
+    vec, par = out["nuts"]["vectorized"], out["nuts"]["parallel"]
+    assert not any("devices" in w for w in par["warnings"]), par["warnings"]
+    assert vec["draws"] == par["draws"] == 800
+    assert min(vec["m"][2], par["m"][2]) > 100  # effective draws
+    assert abs(vec["m"][0] - par["m"][0]) < 0.25 * vec["m"][1]
 
 
 def test_two_processes_joined_by_jax_distributed(tmp_path):
