@@ -36,7 +36,14 @@ def main(argv=None):
     ap.add_argument("--balls", type=int, nargs="+", default=[7, 9, 12, 15])
     ap.add_argument("--dt-max", type=float, default=None)
     ap.add_argument("--cores", type=int, default=1)
+    ap.add_argument("--replot", type=pathlib.Path, default=None,
+                    help="only draw --figure from this JSON of an earlier run")
     args = ap.parse_args(argv)
+    if args.replot is not None:
+        import json
+
+        plot(json.loads(args.replot.read_text()), args.figure)
+        return
     pin_cores(args.cores)
 
     import jax
@@ -113,7 +120,9 @@ def plot(summary, path):
             ("duration", "duration_s", "simulated duration (s), batch 64"),
             ("balls", "n_balls", "number of balls, batch 64, 0.01 s")), strict=True):
         rows = summary["rows"][key]
-        ax.plot([r[field] for r in rows], [r["particle_steps_per_s"] for r in rows], "o-")
+        rates = [r["particle_steps_per_s"] for r in rows]
+        ax.plot([r[field] for r in rows], rates, "o-")
+        ax.set_ylim(min(rates) / 2, max(rates) * 2)  # a factor of 2 of room either side
         ax.set_xscale("log" if key != "balls" else "linear")
         ax.set_yscale("log")
         ax.set_xlabel(label)
