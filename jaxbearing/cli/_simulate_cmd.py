@@ -58,9 +58,9 @@ def add_arguments(p):
     p.add_argument("--rtol", type=positive, default=None,
                    help="adaptive steps (diffrax PID controller, atol = 1e-6 rtol) to this "
                         "relative tolerance, below 0.1, instead of the fixed grid, e.g. 1e-6: "
-                        "about 10x less integration time for a record of 0.1 s or more, at "
-                        "0.003 %% RMS error (BENCHMARKS.md, work-precision; compilation, tens "
-                        "of seconds, is the same); default: the fixed grid")
+                        "5-10x less integration time at 0.003 %% RMS error (the main job: "
+                        "26 s against 55 s in all; BENCHMARKS.md, work-precision; "
+                        "compilation, tens of seconds, is the same); default: the fixed grid")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
