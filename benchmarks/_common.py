@@ -43,3 +43,20 @@ def member(p: dict, model):
     return (jb.BearingModel(model.geometry, params,
                             (jb.OuterRaceFault(p["width"], p["depth"]),)),
             jb.OperatingConditions.constant(p["fr"], p["load"]))
+
+
+def add_replot_option(parser) -> None:
+    """`--replot JSON`: draw `--figure` from an earlier run's results instead of running."""
+    parser.add_argument("--replot", type=pathlib.Path, default=None,
+                        help="only draw --figure from this JSON of an earlier run")
+
+
+def replotted(args, plot) -> bool:
+    """Draw `args.figure` from `args.replot` with `plot(summary, path)` if asked; whether
+    it was (the script then stops)."""
+    if args.replot is None:
+        return False
+    if args.figure is None:
+        raise SystemExit("--replot needs --figure")
+    plot(json.loads(args.replot.read_text()), args.figure)
+    return True

@@ -22,7 +22,7 @@ import time
 
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _common import every_parameter, member, pin_cores, write_json  # noqa: E402
+from _common import add_replot_option, every_parameter, member, pin_cores, replotted, write_json  # noqa: E402
 
 
 def main(argv=None):
@@ -36,13 +36,9 @@ def main(argv=None):
     ap.add_argument("--balls", type=int, nargs="+", default=[7, 9, 12, 15])
     ap.add_argument("--dt-max", type=float, default=None)
     ap.add_argument("--cores", type=int, default=1)
-    ap.add_argument("--replot", type=pathlib.Path, default=None,
-                    help="only draw --figure from this JSON of an earlier run")
+    add_replot_option(ap)
     args = ap.parse_args(argv)
-    if args.replot is not None:
-        import json
-
-        plot(json.loads(args.replot.read_text()), args.figure)
+    if replotted(args, plot):
         return
     pin_cores(args.cores)
 

@@ -36,7 +36,7 @@ import time
 
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from _common import every_parameter, member, pin_cores, write_json  # noqa: E402
+from _common import add_replot_option, every_parameter, member, pin_cores, replotted, write_json  # noqa: E402
 
 
 def main(argv=None):
@@ -58,13 +58,9 @@ def main(argv=None):
     ap.add_argument("--no-sweep", action="store_true",
                     help="only the goal run, added to --json's goal_runs if it exists")
     ap.add_argument("--quick", action="store_true", help="a few schemes only (a smoke run)")
-    ap.add_argument("--replot", type=pathlib.Path, default=None,
-                    help="only draw --figure from this JSON of an earlier run")
+    add_replot_option(ap)
     args = ap.parse_args(argv)
-    if args.replot is not None:
-        import json
-
-        plot(json.loads(args.replot.read_text()), args.figure)
+    if replotted(args, plot):
         return
     pin_cores(args.cores)
 
