@@ -65,7 +65,7 @@ from ._metrics import frequency_accuracy
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 LABELS = FAMILIES + ("normal",)
-METHODS = ("kurtogram", "full_band", "med")
+METHODS = ("kurtogram", "full_band", "med", "band_search")
 
 
 class DiagnosisSettings(eqx.Module):
@@ -81,6 +81,11 @@ class DiagnosisSettings(eqx.Module):
     - `methods`: any of `"kurtogram"` (the kurtogram's band), `"full_band"` (the whole
       band `fmin_hz` to `fmax_fraction` fs) and `"med"` (minimum entropy deconvolution,
       `med_taps` taps, then the kurtogram's band of its output).
+      `"band_search"`: each family tested in every band of the kurtogram's tree down to
+      `band_search_level` (at least the lines' band width, inside [`fmin_hz`,
+      `fmax_fraction` fs]; 13 bands at 12 kHz), its smallest p-value times the number of
+      bands (Bonferroni: the search over bands is paid for). It looks for each family
+      where its own lines are strongest instead of where the signal is most impulsive.
     - `null_draws`, `null_seed`: the Monte Carlo null's size and its PRNG seed (fixed:
       the same record gets the same p-values).
     """
@@ -101,6 +106,7 @@ class DiagnosisSettings(eqx.Module):
     null_draws: int = eqx.field(static=True, default=2000)
     null_seed: int = eqx.field(static=True, default=0)
     med_taps: int = eqx.field(static=True, default=64)
+    band_search_level: int = eqx.field(static=True, default=3)
 
     def __check_init__(self):
         if not 0 < self.alpha < 1:
@@ -112,6 +118,9 @@ class DiagnosisSettings(eqx.Module):
                              f"{self.methods!r}")
         if not 0 <= self.taper < 0.5:
             raise ValueError(f"taper must be in [0, 0.5), got {self.taper!r}")
+        if not 0 <= self.band_search_level <= self.max_level:
+            raise ValueError(f"band_search_level must be in [0, max_level = "
+                             f"{self.max_level}], got {self.band_search_level!r}")
         if self.null_draws < 100:
             raise ValueError(f"null_draws must be at least 100, got {self.null_draws!r}")
 
@@ -239,12 +248,56 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft
     df = fs / x.shape[-1]
     out = {"band": {}, "sk": kg.best_sk}
     for method in settings.methods:
+        if method == "band_search":
+            out[method], out["band"][method] = _band_search(
+                x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft)
+            continue
         y, lo, hi = _method_signal(x, fs, method, bands, settings, min_band)
         power = _ses_power(y, fs, lo, hi, settings.edge_fraction)
         out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings),
                                      n_shaft)
         out["band"][method] = jnp.stack([lo, hi])
     return out
+
+
+def search_bands(fs, min_band, settings) -> np.ndarray:
+    """`(B, 2)` Hz: the bands of the kurtogram's tree down to `settings.band_search_level`
+    that are at least `min_band` wide and lie inside [`fmin_hz`, `fmax_fraction` fs]."""
+    fmax = settings.fmax_fraction * fs
+    rows = [(a, a + w) for _, w, starts in kurtogram_layout(fs, settings.band_search_level)
+            for a in starts
+            if w >= min_band - 1e-9 and a >= settings.fmin_hz - 1e-9 and a + w <= fmax + 1e-9]
+    if not rows:
+        raise ValueError(f"no band of the tree to level {settings.band_search_level} is "
+                         f"{min_band:.4g} Hz wide inside [{settings.fmin_hz:g}, {fmax:.4g}] Hz")
+    return np.asarray(rows, dtype=float)
+
+
+def band_search_all(x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft):
+    """Every family tested in every band of `search_bands` (`_test_families` per band,
+    stacked on a leading axis), and the bands."""
+    bands = jnp.asarray(search_bands(fs, min_band, settings))
+    scales = _scales(settings)
+
+    def one(band):
+        power = _ses_power(x, fs, band[0], band[1], settings.edge_fraction)
+        return _test_families(power, df, shaft_hz, orders, windows, scales, n_shaft)
+
+    return jax.lax.map(one, bands), bands
+
+
+def _band_search(x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft):
+    """Per family, the band where its p-value is smallest, that p-value times the number
+    of bands (Bonferroni), and the bands chosen (one per family)."""
+    res, bands = band_search_all(x, fs, df, shaft_hz, orders, windows, settings, min_band,
+                                 n_shaft)
+    out, chosen = {"shaft_scale": res["shaft_scale"][0]}, {}
+    for fam in FAMILIES:
+        i = jnp.argmin(res[fam]["log_p"])
+        out[fam] = jax.tree.map(lambda v: v[i], res[fam])
+        out[fam]["log_p"] = jnp.minimum(out[fam]["log_p"] + math.log(bands.shape[0]), 0.0)
+        chosen[fam] = bands[i]
+    return out, chosen
 
 
 def _method_signal(x, fs, method, bands, settings, min_band):
@@ -471,6 +524,8 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
             "theoretical_hz": float(orders[fam][0] * shaft_hz),
             "harmonics_db": lines_db[:h],
         }
+        if best == "band_search":
+            evidence[fam]["band_hz"] = [float(v) for v in out["band"][best][fam]]
         if len(lines_db) > h:
             evidence[fam]["sidebands_db"] = lines_db[h:]
             evidence[fam]["sideband_spacing_hz"] = float(
@@ -495,6 +550,8 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
         method = method_band = ev["method"]
         scale = ev["speed_scale"]
     band = out["band"][method_band]
+    if isinstance(band, dict):  # band_search: a band per family
+        band = band[fault if fault != "normal" else min(FAMILIES, key=log_p.get)]
     return Diagnosis(fault, measured, theoretical, accuracy, scores, evidence,
                      (float(band[0]), float(band[1])), float(out["sk"]), shaft_hz, fs,
                      p_values={f: math.exp(v) for f, v in log_p.items()},
