@@ -18,6 +18,10 @@
 # 4. **Variable speed.** Simulated run-ups 20 -> 40 Hz in 2 s, each fault kind, noise at
 #    CWRU's signal-to-noise ratio: order-domain diagnosis against the time domain.
 # 5. Simulated against measured envelope spectra for an outer- and an inner-race record.
+# 6. **Other sensors.** The fault records' fan-end and base-plate channels with the default
+#    setting (never used to choose). And where the ball records' lines are: every family
+#    tested in every band of the tree (`methods=("band_search",)`), p-values paid for
+#    the bands. `--sections sensors` runs only this part.
 #
 #     python experiments/cwru_diagnosis.py --data ../shared/data --out out/cwru_diagnosis
 #
@@ -28,6 +32,7 @@
 # %%
 import argparse
 import csv
+import dataclasses
 import json
 import os
 import pathlib
@@ -315,9 +320,71 @@ def _tally_text(t):
     return ", ".join(f"{k.replace('_race', '')} {v[0]}/{v[1]}" for k, v in t.items())
 
 
+def other_sensors(recs, settings, channels=("FE", "BA")):
+    """The fault records' fan-end and base-plate channels (the fault is in the drive-end
+    bearing, so its geometry), with the default setting: another sensor and transfer path,
+    never used to choose anything."""
+    table, rows = {}, []
+    for channel in channels:
+        chan_rows = []
+        for path, rec, _, _, info in recs:
+            if rec.label == "normal":
+                continue
+            other = jb.load_cwru(path, channel=channel)
+            x, fs = _signal_12k(other)
+            res = jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing), settings)
+            chan_rows.append(dict(info) | {"channel": channel, "predicted": res.fault,
+                                           "correct": res.fault == rec.label}
+                             | {f"p_{k}": v for k, v in res.p_values.items()})
+        table[channel] = _tally(chan_rows)
+        rows += chan_rows
+    return table, rows
+
+
+def band_search_evidence(recs, settings):
+    """Which families' lines exist anywhere in the tree's bands (`methods=("band_search",)`,
+    p-values paid for the 13 bands), on the records the default calls other than their
+    label says and on the ball records: evidence of what lines the record holds, not a
+    candidate setting."""
+    search = dataclasses.replace(settings, methods=("band_search",))
+    rows = []
+    for path, rec, x, fs, info in recs:
+        if rec.label != "ball":
+            continue
+        res = jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing), search)
+        rows.append({"record": path.name, "true": rec.label, "band_search": res.fault,
+                     "significant": res.significant,
+                     "bands_hz": {f: res.evidence[f]["band_hz"] for f in res.p_values}}
+                    | {f"p_{k}": v for k, v in res.p_values.items()})
+    return rows
+
+
+def sensor_sections(recs, settings):
+    """`(markdown lines, results)` of the other sensors and the band-search evidence."""
+    t0 = time.perf_counter()
+    table, sensor_rows = other_sensors(recs, settings)
+    evidence = band_search_evidence(recs, settings)
+    md = ["", "## Other sensors (default setting, never used to choose anything)", "",
+          "The drive-end fault records' fan-end (FE) and base-plate (BA) channels, the "
+          "drive-end bearing's geometry.", "", "| channel | right |", "|---|---|"]
+    md += [f"| {c} | {_tally_text(t)} |" for c, t in table.items()]
+    md += ["", "## Where the ball records' lines are (band search: every band of the tree, "
+           "p-values times the number of bands)", "",
+           "| record | band search names | significant (alpha/3) | p outer / inner / ball | "
+           "ball's band (Hz) |", "|---|---|---|---|---|"]
+    md += [f"| {r['record']} | {r['band_search']} | {', '.join(r['significant']) or '-'} | "
+           f"{r['p_outer_race']:.2g} / {r['p_inner_race']:.2g} / {r['p_ball']:.2g} | "
+           f"{r['bands_hz']['ball'][0]:.0f}-{r['bands_hz']['ball'][1]:.0f} |"
+           for r in evidence]
+    result = {"other_sensors": table, "other_sensor_rows": sensor_rows,
+              "ball_band_search": evidence,
+              "sensor_sections_wall_time_s": time.perf_counter() - t0}
+    return md, result
+
+
 def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diagnosis"),
          seed: int = 0, sim_duration: float = 1.0, plot: bool = True,
-         quick: bool | None = None) -> dict:
+         quick: bool | None = None, sections: str = "all") -> dict:
     jax.config.update("jax_enable_x64", True)
     global SMOKE_TEST
     if quick is not None:
@@ -327,6 +394,13 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     recs = load_all(data)
+    if sections == "sensors":  # only the other sensors and the band-search evidence
+        md, result = sensor_sections(recs, jb.DiagnosisSettings())
+        write_text(out / "sensors.md", "\n".join(md) + "\n")
+        write_text(out / "sensors.json", json.dumps(result, indent=2))
+        return result
+    if sections != "all":
+        raise ValueError(f"sections must be 'all' or 'sensors', got {sections!r}")
     candidates = dict(list(CANDIDATES.items())[:1]) if SMOKE_TEST else CANDIDATES
     default = next(iter(candidates))
     print("held-out groups", flush=True)
@@ -433,6 +507,9 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         md.append(f"| {name} | {c['theoretical_hz']:.2f} | {c['measured']['line_hz']:.2f} | "
                   f"{c['measured_accuracy_percent']:.2f} | {c['simulated']['line_hz']:.2f} | "
                   f"{c['simulated_accuracy_percent']:.2f} | {c['simulated']['fault']} |")
+    print("other sensors, band search", flush=True)
+    sensor_md, sensor_result = sensor_sections(recs, candidates[default])
+    md += sensor_md
     write_text(out / "diagnosis.md", "\n".join(md) + "\n")
 
     if plot:
@@ -498,10 +575,10 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     result = {"rows": rows, "summary": summary, "comparisons": comparisons,
               "held_out": splits, "groups": groups,
               "speed_robustness": {str(k): v for k, v in changed.items()},
-              "false_alarms": alarms, "run_ups": ramp_rows,
+              "false_alarms": alarms, "run_ups": ramp_rows, **sensor_result,
               "wall_time_s": time.perf_counter() - t_start,
               "settings": {f.name: getattr(settings, f.name)
-                           for f in __import__("dataclasses").fields(settings)},
+                           for f in dataclasses.fields(settings)},
               "version": jb.__version__}
     write_text(out / "diagnosis.json", json.dumps(result, indent=2))
     return result
@@ -547,7 +624,10 @@ if __name__ == "__main__":
                     help="three records, one candidate, small calibration sets (also "
                          "SMOKE_TEST=1)")
     ap.add_argument("--no-plot", action="store_true", help="skip the figures")
+    ap.add_argument("--sections", choices=("all", "sensors"), default="all",
+                    help="all (default), or only the other sensors (FE, BA channels) and "
+                         "the ball records' band search (OUT/sensors.md, sensors.json)")
     a = ap.parse_args()
-    main(data=a.data, out=a.out, seed=a.seed, plot=not a.no_plot,
+    main(data=a.data, out=a.out, seed=a.seed, plot=not a.no_plot, sections=a.sections,
          quick=True if a.quick else None)
-    print((a.out / "diagnosis.md").read_text())
+    print((a.out / ("diagnosis.md" if a.sections == "all" else "sensors.md")).read_text())
