@@ -153,6 +153,7 @@ from .signal import (
     crest_factor as crest_factor,
     envelope as envelope,
     envelope_spectrum as envelope_spectrum,
+    improved_envelope_spectrum as improved_envelope_spectrum,
     kurtogram as kurtogram,
     kurtosis as kurtosis,
     med_filter as med_filter,
@@ -164,6 +165,8 @@ from .signal import (
     real_cepstrum as real_cepstrum,
     rms as rms,
     skewness as skewness,
+    spectral_coherence as spectral_coherence,
+    SpectralCoherence as SpectralCoherence,
     squared_envelope_spectrum as squared_envelope_spectrum,
     time_features as time_features,
 )

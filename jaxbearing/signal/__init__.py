@@ -1,11 +1,17 @@
 """Stage 2, signal processing: filters, envelope and squared envelope spectra, kurtogram,
-cepstrum pre-whitening, minimum entropy deconvolution, time-domain features, order
+cepstrum pre-whitening, the cyclic spectral coherence and improved envelope spectrum,
+minimum entropy deconvolution, time-domain features, order
 tracking.
 
 May import from `dynamics` only (it re-exports the simulator's anti-alias `decimate`)."""
 
 from ..dynamics._antialias import decimate as decimate
 from ._cepstrum import prewhiten as prewhiten, real_cepstrum as real_cepstrum
+from ._cyclic import (
+    improved_envelope_spectrum as improved_envelope_spectrum,
+    spectral_coherence as spectral_coherence,
+    SpectralCoherence as SpectralCoherence,
+)
 from ._envelope import (
     amplitude_at as amplitude_at,
     analytic_signal as analytic_signal,
