@@ -143,6 +143,7 @@ from .prognosis import (
 )
 from .signal import (
     Kurtogram as Kurtogram,
+    SpectralCoherence as SpectralCoherence,
     amplitude_at as amplitude_at,
     analytic_signal as analytic_signal,
     angle_from_speed as angle_from_speed,
@@ -166,7 +167,6 @@ from .signal import (
     rms as rms,
     skewness as skewness,
     spectral_coherence as spectral_coherence,
-    SpectralCoherence as SpectralCoherence,
     squared_envelope_spectrum as squared_envelope_spectrum,
     time_features as time_features,
 )

@@ -127,6 +127,15 @@ def test_diagnose_json_contract(data_dir, capsys):
     assert "--alpha" in capsys.readouterr().err
 
 
+def test_diagnose_methods_option(capsys):
+    assert main(["diagnose", "--example", "outer", "--methods", "kurtogram,ies", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["fault"] == "outer_race" and out["method"] in ("kurtogram", "ies")
+    assert main(["diagnose", "--example", "outer", "--methods", "ies,envelope"]) == 2
+    err = capsys.readouterr().err
+    assert "--methods" in err and "envelope" in err and len(err.strip().splitlines()) == 1
+
+
 def test_diagnose_reads_simulate_output_and_plots(tmp_path, capsys):
     npz = tmp_path / "ir.npz"
     assert main(["simulate", "--fault", "inner", "--rpm", "1797", "--duration", "0.5",

@@ -55,9 +55,25 @@ def add_arguments(p):
                         "the encoder of an Ottawa file)")
     p.add_argument("--alpha", type=positive, default=0.01,
                    help="false-alarm rate per record (default 0.01)")
+    p.add_argument("--methods", default="kurtogram",
+                   help="comma-separated: kurtogram (default: the kurtogram's band), "
+                        "full_band, med (minimum entropy deconvolution), band_search (every "
+                        "band of the tree, Bonferroni over the bands), ies (the cyclic "
+                        "coherence averaged over carriers); several: the smallest p-value "
+                        "times their number. The JSON's method says which found the line")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", type=pathlib.Path, default=None,
                    help="draw the squared envelope spectrum with the families marked")
+
+
+def _methods(text: str) -> tuple:
+    from ..diagnosis._diagnose import METHODS
+
+    methods = tuple(m.strip() for m in text.split(",") if m.strip())
+    if not methods or any(m not in METHODS for m in methods):
+        raise ValueError(f"--methods must be a comma-separated list of {', '.join(METHODS)}; "
+                         f"got {text!r}")
+    return methods
 
 
 def run(args) -> int:
@@ -82,7 +98,7 @@ def run(args) -> int:
         raise ValueError(f"{args.file.name}: sampling rate unknown: pass --fs")
     bearing = args.bearing or rec.bearing or "cwru-6205-de"
     geometry = jb.get_bearing(bearing)
-    settings = jb.DiagnosisSettings(alpha=args.alpha)
+    settings = jb.DiagnosisSettings(alpha=args.alpha, methods=_methods(args.methods))
     angle = _angle(args, rec, fs)
     if angle is not None:
         result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)

@@ -162,6 +162,20 @@ def null_windows(draws: int, n_lines: int, hw: int, seed: int) -> np.ndarray:
     return np.abs(s) ** 2
 
 
+@functools.lru_cache(maxsize=4)
+def null_windows_mean(draws: int, n_lines: int, hw: int, seed: int, count: int) -> np.ndarray:
+    """Like `null_windows`, each value the mean of `count` independent ones: the null of
+    a spectrum averaged over `count` independent carriers (the squared coherence of
+    `diagnose`'s `"ies"` method, Gamma(count)-distributed in each bin)."""
+    rng = np.random.default_rng(seed)
+    total = np.zeros((draws, n_lines, 2 * hw + 1))
+    for _ in range(count):
+        z = (rng.standard_normal((draws, n_lines, 2 * hw + 3))
+             + 1j * rng.standard_normal((draws, n_lines, 2 * hw + 3)))
+        total += np.abs(0.5 * z[..., 1:-1] - 0.25 * (z[..., :-2] + z[..., 2:])) ** 2
+    return total / count
+
+
 def null_comb_statistics(windows, df, shaft_hz, orders, scales, keep=None):
     """`comb_statistic` on each set of line-free `windows` (`null_windows`): draws of the
     statistic under the null, for the lines at `orders` of `shaft_hz`, with the same

@@ -47,6 +47,7 @@ import numpy as np
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
+from ..signal._cyclic import default_window, spectral_coherence
 from ..signal._envelope import envelope_spectrum
 from ..signal._kurtogram import kurtogram, kurtogram_layout, tukey_window
 from ..signal._med import med_filter
@@ -56,6 +57,7 @@ from ._comb import (
     comb_window_bins,
     null_comb_statistics,
     null_windows,
+    null_windows_mean,
     shaft_nuisance_mask,
     shaft_scale_estimate,
     tail_log_p,
@@ -65,7 +67,8 @@ from ._metrics import frequency_accuracy
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 LABELS = FAMILIES + ("normal",)
-METHODS = ("kurtogram", "full_band", "med", "band_search")
+METHODS = ("kurtogram", "full_band", "med", "band_search", "ies")
+IES_STRIDE = 3  # the "ies" method's carriers: every third (see `ies_layout`)
 
 
 class DiagnosisSettings(eqx.Module):
@@ -86,6 +89,11 @@ class DiagnosisSettings(eqx.Module):
       `fmax_fraction` fs]; 13 bands at 12 kHz), its smallest p-value times the number of
       bands (Bonferroni: the search over bands is paid for). It looks for each family
       where its own lines are strongest instead of where the signal is most impulsive.
+      `"ies"`: the squared cyclic spectral coherence (`spectral_coherence`, carriers
+      `fs / ies_window` apart, default about 94 Hz) averaged over every third carrier in
+      [`fmin_hz`, `fmax_fraction` fs], the squared improved envelope spectrum: every
+      carrier counts by the share of its power that is modulated, not by its power, so no
+      band is chosen. Its null averages as many independent noise spectra.
     - `null_draws`, `null_seed`: the Monte Carlo null's size and its PRNG seed (fixed:
       the same record gets the same p-values).
     """
@@ -107,6 +115,7 @@ class DiagnosisSettings(eqx.Module):
     null_seed: int = eqx.field(static=True, default=0)
     med_taps: int = eqx.field(static=True, default=64)
     band_search_level: int = eqx.field(static=True, default=3)
+    ies_window: int | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         if not 0 < self.alpha < 1:
@@ -242,8 +251,10 @@ def _band_and_whiten(x, fs, settings, min_band):
     return x, kg, bands
 
 
-def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft):
-    """Per method and family: (log p, statistic, speed factor, line powers); the bands."""
+def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft,
+                   ies=None):
+    """Per method and family: (log p, statistic, speed factor, line powers); the bands.
+    `ies`: `ies_inputs`' `(alpha_max, nw, carriers, windows)` for the "ies" method."""
     x, kg, bands = _band_and_whiten(x, fs, settings, min_band)
     df = fs / x.shape[-1]
     out = {"band": {}, "sk": kg.best_sk}
@@ -252,12 +263,65 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft
             out[method], out["band"][method] = _band_search(
                 x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft)
             continue
+        if method == "ies":
+            power, step, band = _ies_power(x, fs, *ies[:3])
+            out[method] = _test_families(power, step, shaft_hz, orders, ies[3],
+                                         _scales(settings), n_shaft)
+            out["band"][method] = band
+            continue
         y, lo, hi = _method_signal(x, fs, method, bands, settings, min_band)
         power = _ses_power(y, fs, lo, hi, settings.edge_fraction)
         out[method] = _test_families(power, df, shaft_hz, orders, windows, _scales(settings),
                                      n_shaft)
         out["band"][method] = jnp.stack([lo, hi])
     return out
+
+
+def ies_layout(fs, n, fr_max, geometry, settings):
+    """`(alpha_max, nw, carriers)` of the "ies" method: the cyclic frequencies its combs
+    and their floor windows reach (rounded up to 50 Hz, so that nearby speeds share one
+    compilation), the window, and the carriers averaged: every `IES_STRIDE`-th (carriers 3
+    apart of a periodic Hann window are uncorrelated on white noise; 1 and 2 apart their
+    values correlate by 2/3 and 1/6, and the null, which averages independent spectra,
+    would be too narrow), whose partner `p` carriers up stays below `fmax_fraction` fs at
+    every shift."""
+    _, top, hw, _, _ = _comb_layout(fs, n, fr_max, geometry, settings)
+    alpha_max = 50.0 * math.ceil((top * fr_max * (1 + settings.speed_search)
+                                  + (hw + 4) * fs / n) / 50.0)
+    nw = settings.ies_window or default_window(fs)
+    dfc = fs / nw
+    k = np.arange(nw // 2 + 1)
+    ok = ((k * dfc >= settings.fmin_hz - 1e-9)
+          & ((k + round(alpha_max / dfc)) * dfc <= settings.fmax_fraction * fs + 1e-9))
+    carriers = k[ok][::IES_STRIDE]
+    if carriers.size < 2:
+        raise ValueError(f"the ies method needs carriers {dfc:g} Hz apart from "
+                         f"{settings.fmin_hz:g} Hz whose partner {alpha_max:g} Hz up stays "
+                         f"below {settings.fmax_fraction * fs:g} Hz: lower ies_window or "
+                         "use another method")
+    return alpha_max, nw, tuple(int(c) for c in carriers)
+
+
+def _ies_power(x, fs, alpha_max, nw, carriers):
+    """The squared coherence averaged over `carriers`, without the kernel's calibration
+    (a noise floor flat in alpha); its bin spacing; the carriers' span (Hz)."""
+    coh = spectral_coherence(x, fs, alpha_max, nw)
+    idx = jnp.asarray(carriers)
+    power = jnp.mean(jnp.abs(coh.coherence[idx] * coh.kernel[None, :]) ** 2, axis=0)
+    return power, coh.alpha_step_hz, jnp.asarray([carriers[0] * fs / nw,
+                                                  carriers[-1] * fs / nw])
+
+
+def ies_inputs(fs, n, speeds, geometry, settings):
+    """What `_diagnose_core` needs for the "ies" method, or None when it is not used."""
+    if "ies" not in settings.methods:
+        return None
+    alpha_max, nw, carriers = ies_layout(fs, n, float(np.max(speeds)), geometry, settings)
+    orders, _, hw, _, _ = _comb_layout(fs, n, float(np.max(speeds)), geometry, settings)
+    n_lines = max(int(o.shape[0]) for o in orders.values())
+    windows = jnp.asarray(null_windows_mean(settings.null_draws, n_lines, hw,
+                                            settings.null_seed, len(carriers)))
+    return alpha_max, nw, carriers, windows
 
 
 def search_bands(fs, min_band, settings) -> np.ndarray:
@@ -323,11 +387,11 @@ _core_jit = eqx.filter_jit(_diagnose_core)
 
 
 @eqx.filter_jit
-def _core_batch(xs, speeds, orders, windows, fs, settings, min_band, n_shaft):
+def _core_batch(xs, speeds, orders, windows, fs, settings, min_band, n_shaft, ies=None):
     # lax.map, not vmap: each record's Monte Carlo null (draws x scales x lines) would be
     # held for the whole batch at once (0.8 GB per family for 24 records of 10 s).
     return jax.lax.map(lambda a: _diagnose_core(a[0], a[1], orders, windows, fs, settings,
-                                                min_band, n_shaft), (xs, speeds))
+                                                min_band, n_shaft, ies), (xs, speeds))
 
 
 def _comb_layout(fs, n, fr_max, geometry, settings):
@@ -475,8 +539,9 @@ def diagnose(
     _check_lines(float(fs), x.shape[0], float(shaft_hz), geometry, settings)
     orders, windows, min_band, n_shaft = _window_bins(float(fs), x.shape[0],
                                                       [float(shaft_hz)], geometry, settings)
+    ies = ies_inputs(float(fs), x.shape[0], [float(shaft_hz)], geometry, settings)
     out = _core_jit(jnp.asarray(x), jnp.asarray(float(shaft_hz)), orders, windows,
-                    float(fs), settings, min_band, n_shaft)
+                    float(fs), settings, min_band, n_shaft, ies)
     return _assemble(jax.tree.map(np.asarray, out), float(fs), float(shaft_hz), geometry,
                      settings)
 
@@ -496,8 +561,9 @@ def diagnose_batch(signals, fs: float, shaft_hz, geometry: BearingGeometry,
         _check_lines(float(fs), x.shape[0], float(s), geometry, settings)
     orders, windows, min_band, n_shaft = _window_bins(float(fs), xs.shape[1], speeds,
                                                       geometry, settings)
+    ies = ies_inputs(float(fs), xs.shape[1], speeds, geometry, settings)
     out = _core_batch(jnp.asarray(xs), jnp.asarray(speeds), orders, windows, float(fs),
-                      settings, min_band, n_shaft)
+                      settings, min_band, n_shaft, ies)
     out = jax.tree.map(np.asarray, out)
     return [_assemble(jax.tree.map(lambda a: a[i], out), float(fs), float(speeds[i]),
                       geometry, settings) for i in range(xs.shape[0])]

@@ -38,6 +38,9 @@ from ._diagnose import (
 )
 
 
+ORDER_METHODS = ("kurtogram", "full_band", "med")
+
+
 def angle_from_profile(t_s, rpm, n: int, fs: float) -> np.ndarray:
     """Shaft angle (rad) at the `n` samples of a record sampled at `fs` Hz, from a speed
     profile: times `t_s` (s, increasing) and speeds `rpm`, interpolated linearly and
@@ -93,6 +96,9 @@ def diagnose_order_domain(
     x = np.asarray(signal, dtype=float)
     angle = np.asarray(angle, dtype=float)
     geometry = as_geometry(geometry)
+    if unsupported := [m for m in settings.methods if m not in ORDER_METHODS]:
+        raise ValueError(f"the order domain supports the methods {ORDER_METHODS}, not "
+                         f"{unsupported}")
     if angle.shape != x.shape:
         raise ValueError(f"angle has shape {angle.shape}, the signal {x.shape}")
     finite = np.isfinite(angle)

@@ -8,9 +8,9 @@ May import from `dynamics` only (it re-exports the simulator's anti-alias `decim
 from ..dynamics._antialias import decimate as decimate
 from ._cepstrum import prewhiten as prewhiten, real_cepstrum as real_cepstrum
 from ._cyclic import (
+    SpectralCoherence as SpectralCoherence,
     improved_envelope_spectrum as improved_envelope_spectrum,
     spectral_coherence as spectral_coherence,
-    SpectralCoherence as SpectralCoherence,
 )
 from ._envelope import (
     amplitude_at as amplitude_at,

@@ -42,6 +42,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import is_concrete
+
 
 class SpectralCoherence(eqx.Module):
     """`spectral_coherence`'s result.
@@ -52,7 +54,9 @@ class SpectralCoherence(eqx.Module):
     - `coherence`: complex `(F, A)`, $\\gamma(\\alpha, f)$ between carriers `k` and
       `k + p` (`p` the shift of `alpha`), stored at carrier `k`; 0 where `k + p` is past
       Nyquist. 1 at $\\alpha = 0$.
-    - `shift`: `(A,)`, the carrier shift `p` each cyclic frequency is read from.
+    - `shift`: `(A,)`, the carrier shift `p` each cyclic frequency is read from, and
+      `kernel` `(A,)` the calibration it was divided by, `K_w(alpha - p fs / nw) / K_w(0)`
+      (0.77 to 1; multiply by it for a noise floor flat in `alpha`).
     - `psd`: the mean power of each carrier `(F,)`.
     - `nw`, `hop`: the STFT's window and hop (samples).
     """
@@ -61,6 +65,7 @@ class SpectralCoherence(eqx.Module):
     carrier_hz: jax.Array
     coherence: jax.Array
     shift: jax.Array
+    kernel: jax.Array
     psd: jax.Array
     alpha_step_hz: float = eqx.field(static=True)
     nw: int = eqx.field(static=True)
@@ -96,7 +101,7 @@ def _check(x, fs, alpha_max, nw, hop):
     if x.shape[0] < 8 * nw:
         raise ValueError(f"signal has {x.shape[0]} samples; at least 8 windows of {nw} "
                          "are needed")
-    if not bool(np.all(np.isfinite(np.asarray(x)))):
+    if is_concrete(x) and not bool(np.all(np.isfinite(np.asarray(x)))):
         raise ValueError("signal contains NaN or inf")
 
 
@@ -122,7 +127,7 @@ def spectral_coherence(x, fs: float, alpha_max: float, nw: int | None = None,
                             tuple(int(p) for p in np.unique(shift)), jnp.asarray(shift),
                             jnp.asarray(calib))
     return SpectralCoherence(jnp.asarray(alpha), jnp.fft.rfftfreq(nw, 1 / fs), gamma,
-                             jnp.asarray(shift), psd, step, nw, hop)
+                             jnp.asarray(shift), jnp.asarray(calib), psd, step, nw, hop)
 
 
 @eqx.filter_jit

@@ -1,5 +1,6 @@
-"""The "band_search" method: each family tested in every band of the tree, its p-value
-paid for the search (Bonferroni over the bands)."""
+"""The methods beside the default: "band_search" (each family tested in every band of
+the tree, its p-value paid for the search, Bonferroni over the bands) and "ies" (the
+squared improved envelope spectrum, the cyclic coherence averaged over carriers)."""
 
 import math
 
@@ -94,3 +95,29 @@ def test_band_search_false_alarm_rate_on_noise_stays_below_alpha():
 def test_band_search_level_is_checked():
     with pytest.raises(ValueError, match="band_search_level"):
         jb.DiagnosisSettings(band_search_level=7)
+
+
+def test_ies_finds_the_fault_the_kurtogram_band_misses():
+    # Each carrier counts by the share of its power that is modulated: the periodic
+    # impacts' carriers near 4.7 kHz are modulated at BPFO, the random impacts' are not.
+    found = jb.diagnose(_hidden_fault(), FS, FR, CWRU, jb.DiagnosisSettings(methods=("ies",)))
+    assert found.fault == "outer_race" and found.method == "ies"
+    assert found.p_values["outer_race"] < 1e-5  # 4e-7 measured
+    assert abs(found.line_deviation_percent) < 1.0
+
+
+def test_ies_false_alarm_rate_on_noise_holds_and_needs_independent_carriers(monkeypatch):
+    # Every third carrier: the null (a mean of independent noise spectra) holds; 0.17 of
+    # 100 records alarm at alpha = 0.3 (measured). With every carrier, neighbours
+    # correlate and the null is too narrow: 0.60 (measured).
+    rng = np.random.default_rng(5)
+    xs = rng.normal(size=(100, 12_000))  # 1 s
+    settings = jb.DiagnosisSettings(methods=("ies",), null_draws=500, alpha=0.3)
+
+    def rate():
+        res = jb.diagnose_batch(xs, FS, FR, CWRU, settings)
+        return np.mean([min(r.p_values.values()) < 0.1 for r in res])
+
+    assert 0.05 <= rate() <= 0.45
+    monkeypatch.setattr(_diagnose, "IES_STRIDE", 1)
+    assert rate() > 0.45
