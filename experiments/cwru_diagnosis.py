@@ -5,10 +5,11 @@
 # 1. **Held-out groups.** `jaxbearing.diagnose` has one default setting, fixed before
 #    these records were scored. To show how a setting chosen on some records predicts
 #    others, a small grid of candidates (harmonics 2 or 3; the kurtogram's band alone,
-#    with the full band, after minimum entropy deconvolution, or with it) is scored on one
-#    group and the best candidate reported on the
-#    other: fit on 0.007" and test on 0.021", the reverse, fit on 0-1 hp and test on
-#    2-3 hp, the reverse. The outer-race faults at 3:00 and 12:00 are never used to choose.
+#    with the full band, after minimum entropy deconvolution, or with it; since
+#    2026-12-21 the IES and the band search) is scored on one group and the best
+#    candidate reported on the other: fit on 0.007" and test on 0.021", the reverse, fit
+#    on 0-1 hp and test on 2-3 hp, the reverse. The outer-race faults at 3:00 and 12:00
+#    are never used to choose.
 # 2. **Speed robustness.** Every record again with its rpm scaled by 0.98, 0.99, 1.01,
 #    1.02: how many verdicts change. And the shaft speed from the signal alone
 #    (`jb.estimate_shaft_speed` near the nominal speed of the load) against the file's.
@@ -64,6 +65,11 @@ CANDIDATES = {  # fixed before any record was scored; the first is the library's
         harmonics=2, methods=("kurtogram", "full_band")),
     "3 harmonics, MED then kurtogram band": jb.DiagnosisSettings(methods=("med",)),
     "3 harmonics, kurtogram band + MED": jb.DiagnosisSettings(methods=("kurtogram", "med")),
+    # Added 2026-12-21 with the methods (after their totals over all records were seen:
+    # race faults 32/32 each, ball 1/8 each): not blind to the labels.
+    "3 harmonics, IES": jb.DiagnosisSettings(methods=("ies",)),
+    "3 harmonics, kurtogram band + IES": jb.DiagnosisSettings(methods=("kurtogram", "ies")),
+    "3 harmonics, band search": jb.DiagnosisSettings(methods=("band_search",)),
 }
 SPLITS = (  # (name, fit group, test group): predicates on a row
     ("size: fit 0.007\", test 0.021\"", lambda r: r["size_in"] in (0.0, 0.007),
@@ -425,6 +431,10 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
              dict(noise=200, noise_n=24_000, healthy=10, surrogates=5))
     key_alarm, key_ramp, key_sim = jax.random.split(jax.random.key(seed), 3)
     alarms = false_alarms(recs, candidates[default], out, key_alarm, sizes)
+    ies = "3 harmonics, IES"
+    alarms_ies = (false_alarms(recs, candidates[ies], out, key_alarm,
+                               sizes | {"surrogates": min(2, sizes["surrogates"])})
+                  if ies in candidates else {})
     print("run-ups", flush=True)
     # quick: one fault kind (each kind is its own compiled simulation, ~20 s)
     ramp_rows, ramp_signals, ramp_fs = (run_ups(out, key_ramp, 1.0, ("outer_race",))
@@ -470,6 +480,11 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
            "| signals | n | alpha 0.01 | alpha 0.05 | alpha 0.1 |", "|---|---|---|---|---|"]
     md += [f"| {k} | {v['n']} | {v['0.01']:.3f} | {v['0.05']:.3f} | {v['0.1']:.3f} |"
            for k, v in alarms.items()]
+    if alarms_ies:
+        md += ["", "False alarms of the IES method alone:", "",
+               "| signals | n | alpha 0.01 | alpha 0.05 | alpha 0.1 |", "|---|---|---|---|---|"]
+        md += [f"| {k} | {v['n']} | {v['0.01']:.3f} | {v['0.05']:.3f} | {v['0.1']:.3f} |"
+               for k, v in alarms_ies.items()]
     md += ["", "## Run-ups 20 -> 40 Hz (simulated, noise at 1/4 RMS)", "",
            "| fault | order domain | p | line (order) | theory (order) | time domain at the "
            "mean speed | p |", "|---|---|---|---|---|---|---|"]
@@ -575,7 +590,8 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     result = {"rows": rows, "summary": summary, "comparisons": comparisons,
               "held_out": splits, "groups": groups,
               "speed_robustness": {str(k): v for k, v in changed.items()},
-              "false_alarms": alarms, "run_ups": ramp_rows, **sensor_result,
+              "false_alarms": alarms, "false_alarms_ies": alarms_ies, "run_ups": ramp_rows,
+              **sensor_result,
               "wall_time_s": time.perf_counter() - t_start,
               "settings": {f.name: getattr(settings, f.name)
                            for f in dataclasses.fields(settings)},
