@@ -152,6 +152,7 @@ from .signal import (
     band_gain as band_gain,
     bandpass as bandpass,
     crest_factor as crest_factor,
+    discrete_random_separation as discrete_random_separation,
     envelope as envelope,
     envelope_spectrum as envelope_spectrum,
     improved_envelope_spectrum as improved_envelope_spectrum,

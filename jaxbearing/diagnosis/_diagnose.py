@@ -51,6 +51,7 @@ from ..signal._cyclic import default_window, spectral_coherence
 from ..signal._envelope import envelope_spectrum
 from ..signal._kurtogram import kurtogram, kurtogram_layout, tukey_window
 from ..signal._med import med_filter
+from ..signal._separation import discrete_random_separation
 from ._comb import (
     LN2,
     comb_statistic,
@@ -94,6 +95,9 @@ class DiagnosisSettings(eqx.Module):
       [`fmin_hz`, `fmax_fraction` fs], the squared improved envelope spectrum: every
       carrier counts by the share of its power that is modulated, not by its power, so no
       band is chosen. Its null averages as many independent noise spectra.
+    - `drs`: remove the discrete part (`discrete_random_separation`, default frame)
+      before the pre-whitening (default False; records of at least 5 frames, 0.85 s at
+      12 kHz).
     - `null_draws`, `null_seed`: the Monte Carlo null's size and its PRNG seed (fixed:
       the same record gets the same p-values).
     """
@@ -105,6 +109,7 @@ class DiagnosisSettings(eqx.Module):
     floor_halfwidth_hz: float = eqx.field(static=True, default=20.0)
     harmonics: int = eqx.field(static=True, default=3)
     prewhiten: bool = eqx.field(static=True, default=True)
+    drs: bool = eqx.field(static=True, default=False)
     taper: float = eqx.field(static=True, default=0.02)
     edge_fraction: float = eqx.field(static=True, default=0.1)
     speed_search: float = eqx.field(static=True, default=0.03)
@@ -239,9 +244,11 @@ def _scales(settings):
 
 
 def _band_and_whiten(x, fs, settings, min_band):
-    """Mean removed, pre-whitened (`settings.prewhiten`), and the kurtogram (bands at
-    least `min_band` Hz wide)."""
+    """Mean removed, the discrete part removed (`settings.drs`), pre-whitened
+    (`settings.prewhiten`), and the kurtogram (bands at least `min_band` Hz wide)."""
     x = x - jnp.mean(x)
+    if settings.drs:
+        x = discrete_random_separation(x, fs)[1]
     if settings.prewhiten:
         x = prewhiten(x)
     lo, hi, kg = _kurtogram_band(x, fs, settings, min_band)

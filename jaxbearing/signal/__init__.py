@@ -1,6 +1,6 @@
 """Stage 2, signal processing: filters, envelope and squared envelope spectra, kurtogram,
-cepstrum pre-whitening, the cyclic spectral coherence and improved envelope spectrum,
-minimum entropy deconvolution, time-domain features, order
+cepstrum pre-whitening, discrete/random separation, the cyclic spectral coherence and
+improved envelope spectrum, minimum entropy deconvolution, time-domain features, order
 tracking.
 
 May import from `dynamics` only (it re-exports the simulator's anti-alias `decimate`)."""
@@ -38,3 +38,4 @@ from ._order import (
     angular_resample as angular_resample,
     order_spectrum as order_spectrum,
 )
+from ._separation import discrete_random_separation as discrete_random_separation
