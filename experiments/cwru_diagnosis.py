@@ -56,7 +56,7 @@ from jaxbearing.plot import draw_ses_panel, p_text  # noqa: E402
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
 COMPARE = ("12k_Drive_End_OR007@6_0_130.mat", "12k_Drive_End_IR007_0_105.mat")
 SPALL_IN = 0.007  # CWRU's 0.007 in. EDM faults
-CANDIDATES = {  # fixed before any record was scored; the first is the library's default
+CANDIDATES = {  # the first six fixed before any record was scored; the first is the default
     "default (3 harmonics, kurtogram band)": jb.DiagnosisSettings(),
     "2 harmonics, kurtogram band": jb.DiagnosisSettings(harmonics=2),
     "3 harmonics, kurtogram + full band": jb.DiagnosisSettings(
@@ -66,7 +66,7 @@ CANDIDATES = {  # fixed before any record was scored; the first is the library's
     "3 harmonics, MED then kurtogram band": jb.DiagnosisSettings(methods=("med",)),
     "3 harmonics, kurtogram band + MED": jb.DiagnosisSettings(methods=("kurtogram", "med")),
     # Added 2026-12-21 with the methods (after their totals over all records were seen:
-    # race faults 32/32 each, ball 1/8 each): not blind to the labels.
+    # race faults 32/32 each, ball 1/8 each): not blind to the labels (POST_HOC).
     "3 harmonics, IES": jb.DiagnosisSettings(methods=("ies",)),
     "3 harmonics, kurtogram band + IES": jb.DiagnosisSettings(methods=("kurtogram", "ies")),
     "3 harmonics, band search": jb.DiagnosisSettings(methods=("band_search",)),
@@ -157,6 +157,10 @@ def _race_score(rows):
     return (races, t.get("ball", [0, 0])[0])
 
 
+POST_HOC = ("3 harmonics, IES", "3 harmonics, kurtogram band + IES",
+            "3 harmonics, band search")
+
+
 def held_out(recs, candidates):
     """Every candidate on every record, then per split the candidate best on the fit group
     scored on the test group (the @3 and @12 outer-race records never enter a fit)."""
@@ -173,9 +177,13 @@ def held_out(recs, candidates):
         fit_score = {n: _race_score([r for r in rows if fit(r) and not off_zone(r)])
                      for n, rows in by_candidate.items()}
         chosen = max(fit_score, key=fit_score.get)  # ties: the first (the default)
+        blind = max((n for n in fit_score if n not in POST_HOC), key=fit_score.get)
         test_rows = [r for r in by_candidate[chosen] if test(r) and not off_zone(r)]
         fit_rows = [r for r in by_candidate[chosen] if fit(r) and not off_zone(r)]
-        splits.append({"split": split, "chosen": chosen, "fit": _tally(fit_rows),
+        blind_test = [r for r in by_candidate[blind] if test(r) and not off_zone(r)]
+        splits.append({"split": split, "chosen": chosen, "chosen_among_the_first_six": blind,
+                       "test_of_the_first_six_choice": _tally(blind_test),
+                       "fit": _tally(fit_rows),
                        "test": _tally(test_rows)})
     default = next(iter(candidates))
     rows = by_candidate[default]
@@ -327,16 +335,17 @@ def _tally_text(t):
 
 
 def other_sensors(recs, settings, channels=("FE", "BA")):
-    """The fault records' fan-end and base-plate channels (the fault is in the drive-end
-    bearing, so its geometry), with the default setting: another sensor and transfer path,
-    never used to choose anything."""
+    """Every record's fan-end and base-plate channels (the fault is in the drive-end
+    bearing, so its geometry; the normal record has no base-plate channel), with the
+    default setting: another sensor and transfer path, never used to choose anything."""
     table, rows = {}, []
     for channel in channels:
         chan_rows = []
         for path, rec, _, _, info in recs:
-            if rec.label == "normal":
+            try:
+                other = jb.load_cwru(path, channel=channel)
+            except ValueError:  # the normal record has no BA channel
                 continue
-            other = jb.load_cwru(path, channel=channel)
             x, fs = _signal_12k(other)
             res = jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing), settings)
             chan_rows.append(dict(info) | {"channel": channel, "predicted": res.fault,
@@ -349,9 +358,8 @@ def other_sensors(recs, settings, channels=("FE", "BA")):
 
 def band_search_evidence(recs, settings):
     """Which families' lines exist anywhere in the tree's bands (`methods=("band_search",)`,
-    p-values paid for the 13 bands), on the records the default calls other than their
-    label says and on the ball records: evidence of what lines the record holds, not a
-    candidate setting."""
+    p-values paid for the bands searched), on the ball records: evidence of what lines
+    they hold, not a candidate setting."""
     search = dataclasses.replace(settings, methods=("band_search",))
     rows = []
     for path, rec, x, fs, info in recs:
@@ -371,8 +379,8 @@ def sensor_sections(recs, settings):
     table, sensor_rows = other_sensors(recs, settings)
     evidence = band_search_evidence(recs, settings)
     md = ["", "## Other sensors (default setting, never used to choose anything)", "",
-          "The drive-end fault records' fan-end (FE) and base-plate (BA) channels, the "
-          "drive-end bearing's geometry.", "", "| channel | right |", "|---|---|"]
+          "Every record's fan-end (FE) and base-plate (BA) channels (the normal record: "
+          "FE only), the drive-end bearing's geometry.", "", "| channel | right |", "|---|---|"]
     md += [f"| {c} | {_tally_text(t)} |" for c, t in table.items()]
     md += ["", "## Where the ball records' lines are (band search: every band of the tree, "
            "p-values times the number of bands)", "",
@@ -455,11 +463,15 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     md += ["", "## Held-out groups", "",
            "Per split, the candidate best on the fit group (race faults and normal first, "
            "then ball), scored on the test group. The @3:00 and @12:00 records never "
-           "enter a fit.", "",
-           "| split | chosen on the fit group | fit group | test group |", "|---|---|---|---|"]
+           "enter a fit. The candidates " + ", ".join(POST_HOC) + " were added after their "
+           "totals over all records were seen (not blind); the last column is the choice "
+           "among the first six alone.", "",
+           "| split | chosen on the fit group | fit group | test group | first six: chosen, "
+           "test group |", "|---|---|---|---|---|"]
     for sp in splits:
         md.append(f"| {sp['split']} | {sp['chosen']} | {_tally_text(sp['fit'])} | "
-                  f"{_tally_text(sp['test'])} |")
+                  f"{_tally_text(sp['test'])} | {sp['chosen_among_the_first_six']}: "
+                  f"{_tally_text(sp['test_of_the_first_six_choice'])} |")
     md += ["", "Default setting, by group:", "", "| group | right |", "|---|---|"]
     md += [f"| {g} | {_tally_text(t)} |" for g, t in groups.items()]
     md += ["", "## Speed robustness (default setting)", "",

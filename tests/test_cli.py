@@ -128,9 +128,15 @@ def test_diagnose_json_contract(data_dir, capsys):
 
 
 def test_diagnose_methods_option(capsys):
-    assert main(["diagnose", "--example", "outer", "--methods", "kurtogram,ies", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["fault"] == "outer_race" and out["method"] in ("kurtogram", "ies")
+    runs = {}
+    for methods in ("kurtogram,ies", "kurtogram", "ies"):
+        assert main(["diagnose", "--example", "outer", "--methods", methods, "--json"]) == 0
+        runs[methods] = json.loads(capsys.readouterr().out)
+    both = runs["kurtogram,ies"]
+    assert both["fault"] == "outer_race" and both["method"] in ("kurtogram", "ies")
+    for fam, p in both["p_values"].items():  # the smallest of the two, times two
+        alone = min(runs["kurtogram"]["p_values"][fam], runs["ies"]["p_values"][fam])
+        assert p == pytest.approx(min(1.0, 2 * alone), rel=1e-6, abs=1e-300)
     assert main(["diagnose", "--example", "outer", "--methods", "ies,envelope"]) == 2
     err = capsys.readouterr().err
     assert "--methods" in err and "envelope" in err and len(err.strip().splitlines()) == 1

@@ -50,6 +50,9 @@ def test_every_python_block_runs(monkeypatch):
     assert 0 < namespace["ind"].failure_size <= 3e-3
     lo, hi = np.percentile(namespace["unit"].rul, [5, 95])  # the two-stage block
     assert lo <= 600.0 <= hi
+    alpha, ies = (np.asarray(v) for v in (namespace["alpha"], namespace["ies"]))
+    above = alpha > 20  # the coherence block: BPFO is the highest line
+    assert alpha[above][np.argmax(ies[above])] == pytest.approx(107.30, rel=3e-3)
     runup = namespace["runup"]  # the order-domain block
     assert runup.fault == "outer_race"
     assert runup.evidence["outer_race"]["first_line_order"] == pytest.approx(3.5848, rel=3e-3)

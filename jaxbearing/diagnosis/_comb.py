@@ -162,7 +162,7 @@ def null_windows(draws: int, n_lines: int, hw: int, seed: int) -> np.ndarray:
     return np.abs(s) ** 2
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=16)
 def null_windows_mean(draws: int, n_lines: int, hw: int, seed: int, count: int) -> np.ndarray:
     """Like `null_windows`, each value the mean of `count` independent ones: the null of
     a spectrum averaged over `count` independent carriers (the squared coherence of

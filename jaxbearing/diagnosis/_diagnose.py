@@ -87,14 +87,19 @@ class DiagnosisSettings(eqx.Module):
       `med_taps` taps, then the kurtogram's band of its output).
       `"band_search"`: each family tested in every band of the kurtogram's tree down to
       `band_search_level` (at least the lines' band width, inside [`fmin_hz`,
-      `fmax_fraction` fs]; 13 bands at 12 kHz), its smallest p-value times the number of
-      bands (Bonferroni: the search over bands is paid for). It looks for each family
+      `fmax_fraction` fs]), its smallest p-value times the number of
+      bands (Bonferroni: the search over bands is paid for; 7 bands at 12 kHz and
+      1730-1797 rpm, where the lines need 875 Hz). It looks for each family
       where its own lines are strongest instead of where the signal is most impulsive.
       `"ies"`: the squared cyclic spectral coherence (`spectral_coherence`, carriers
-      `fs / ies_window` apart, default about 94 Hz) averaged over every third carrier in
-      [`fmin_hz`, `fmax_fraction` fs], the squared improved envelope spectrum: every
-      carrier counts by the share of its power that is modulated, not by its power, so no
-      band is chosen. Its null averages as many independent noise spectra.
+      `fs / ies_window` apart, default about 94 Hz) of every third carrier in
+      [`fmin_hz`, `fmax_fraction` fs], each over its own median, averaged (a squared
+      improved envelope spectrum): every carrier counts by the share of its power that
+      is modulated, not by its power, so no band is chosen. Its null averages as many
+      independent noise spectra as the record's own spread allows (`_ies_dof_index`:
+      fewer where aperiodic impacts ring in several carriers), and a shaft harmonic
+      counts as present at the same per-bin probability as for the other methods
+      (`shaft_present_above`).
     - `drs`: remove the discrete part (`discrete_random_separation`, default frame)
       before the pre-whitening (default False; records of at least 5 frames, 0.85 s at
       12 kHz).
@@ -217,14 +222,15 @@ def _ses_power(x, fs, lo, hi, edge_fraction):
     return amp**2
 
 
-def _test_families(power, df, shaft, orders, windows, scales, n_shaft):
+def _test_families(power, df, shaft, orders, windows, scales, n_shaft, present_above=10.0):
     """Per family: the comb statistic of its lines in the SES power `power` (bins `df`
     apart; `shaft` in the same unit, Hz or orders), its log p-value, speed factor and the
     lines' power over the floor in dB. Comb positions on one of the first `n_shaft`
     shaft harmonics that stands out of the floor (at the shaft's own fitted speed factor)
     are left out, in the record and in the null alike."""
     hw = _hw(windows)
-    shaft_scale, present = shaft_scale_estimate(power, df, shaft, scales, n_shaft, hw)
+    shaft_scale, present = shaft_scale_estimate(power, df, shaft, scales, n_shaft, hw,
+                                                present_above)
     res = {"shaft_scale": shaft_scale}
     for fam in FAMILIES:
         keep = shaft_nuisance_mask(df, shaft, orders[fam], scales, shaft_scale, present)
@@ -261,7 +267,8 @@ def _band_and_whiten(x, fs, settings, min_band):
 def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft,
                    ies=None):
     """Per method and family: (log p, statistic, speed factor, line powers); the bands.
-    `ies`: `ies_inputs`' `(alpha_max, nw, carriers, windows)` for the "ies" method."""
+    `ies`: `ies_inputs`' `(alpha_max, nw, carriers, windows, counts)` for the "ies"
+    method."""
     x, kg, bands = _band_and_whiten(x, fs, settings, min_band)
     df = fs / x.shape[-1]
     out = {"band": {}, "sk": kg.best_sk}
@@ -272,8 +279,11 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft
             continue
         if method == "ies":
             power, step, band = _ies_power(x, fs, *ies[:3])
-            out[method] = _test_families(power, step, shaft_hz, orders, ies[3],
-                                         _scales(settings), n_shaft)
+            i = _ies_dof_index(power, ies[4])
+            out[method] = _test_families(power, step, shaft_hz, orders, ies[3][i],
+                                         _scales(settings), n_shaft,
+                                         jnp.asarray([shaft_present_above(c)
+                                                      for c in ies[4]])[i])
             out["band"][method] = band
             continue
         y, lo, hi = _method_signal(x, fs, method, bands, settings, min_band)
@@ -310,13 +320,42 @@ def ies_layout(fs, n, fr_max, geometry, settings):
 
 
 def _ies_power(x, fs, alpha_max, nw, carriers):
-    """The squared coherence averaged over `carriers`, without the kernel's calibration
-    (a noise floor flat in alpha); its bin spacing; the carriers' span (Hz)."""
+    """The squared coherence of each of `carriers` over its own median (over the cyclic
+    frequencies: a carrier that holds aperiodic impacts has a higher floor, and unequal
+    floors would leave the mean fewer degrees of freedom than its null), averaged; its
+    bin spacing; the band the carrier pairs span (Hz)."""
     coh = spectral_coherence(x, fs, alpha_max, nw)
-    idx = jnp.asarray(carriers)
-    power = jnp.mean(jnp.abs(coh.coherence[idx] * coh.kernel[None, :]) ** 2, axis=0)
-    return power, coh.alpha_step_hz, jnp.asarray([carriers[0] * fs / nw,
-                                                  carriers[-1] * fs / nw])
+    power = jnp.abs(coh.coherence[jnp.asarray(carriers)]) ** 2  # (K, A)
+    power = power / jnp.median(power[:, 1:], axis=-1, keepdims=True)
+    top = carriers[-1] + round(alpha_max * nw / fs)  # the largest shift
+    return jnp.mean(power, axis=0), coh.alpha_step_hz, jnp.asarray(
+        [carriers[0] * fs / nw, top * fs / nw])
+
+
+def _ies_dof_index(power, counts):
+    """Which of the nulls (means of `counts` independent spectra, increasing) the record's
+    own spread allows: the largest count whose Gamma(count) quantile ratio q90/q50 is at
+    least the record's. Carriers are independent on Gaussian noise, but aperiodic impacts
+    that ring in several carriers give them one and the same cyclic spectrum: the mean
+    then has fewer degrees of freedom than carriers, its spread is wider, and the null of
+    a smaller count holds (the lines are too few bins to move the quantiles)."""
+    import scipy.stats
+
+    ratio = jnp.quantile(power[1:], 0.9) / jnp.quantile(power[1:], 0.5)
+    table = jnp.asarray([scipy.stats.gamma.ppf(0.9, c) / scipy.stats.gamma.ppf(0.5, c)
+                         for c in counts])  # decreasing in the count
+    return jnp.maximum(jnp.sum(table >= ratio) - 1, 0)
+
+
+def shaft_present_above(count: int) -> float:
+    """The threshold on `u` above which a shaft harmonic counts as present, for a
+    spectrum averaged over `count` independent ones (`u` = ln 2 times the value over its
+    local median): the one that a bin without a line exceeds with probability 4.5e-5,
+    as `u > 10` for a single exponential spectrum."""
+    import scipy.stats
+
+    return float(LN2 * scipy.stats.gamma.isf(math.exp(-10.0), count)
+                 / scipy.stats.gamma.median(count))
 
 
 def ies_inputs(fs, n, speeds, geometry, settings):
@@ -326,9 +365,12 @@ def ies_inputs(fs, n, speeds, geometry, settings):
     alpha_max, nw, carriers = ies_layout(fs, n, float(np.max(speeds)), geometry, settings)
     orders, _, hw, _, _ = _comb_layout(fs, n, float(np.max(speeds)), geometry, settings)
     n_lines = max(int(o.shape[0]) for o in orders.values())
-    windows = jnp.asarray(null_windows_mean(settings.null_draws, n_lines, hw,
-                                            settings.null_seed, len(carriers)))
-    return alpha_max, nw, carriers, windows
+    k = len(carriers)
+    counts = tuple(sorted({max(1, round(k ** (j / 7))) for j in range(8)}))  # 1 ... k
+    windows = jnp.stack([jnp.asarray(null_windows_mean(settings.null_draws, n_lines, hw,
+                                                       settings.null_seed, c))
+                         for c in counts])
+    return alpha_max, nw, carriers, windows, counts
 
 
 def search_bands(fs, min_band, settings) -> np.ndarray:
@@ -623,8 +665,9 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
         method = method_band = ev["method"]
         scale = ev["speed_scale"]
     band = out["band"][method_band]
-    if isinstance(band, dict):  # band_search: a band per family
-        band = band[fault if fault != "normal" else min(FAMILIES, key=log_p.get)]
+    if isinstance(band, dict):  # band_search: a band per family (normal: its best)
+        band = band[fault if fault != "normal" else
+                    min(FAMILIES, key=lambda f: float(out[method_band][f]["log_p"]))]
     return Diagnosis(fault, measured, theoretical, accuracy, scores, evidence,
                      (float(band[0]), float(band[1])), float(out["sk"]), shaft_hz, fs,
                      p_values={f: math.exp(v) for f, v in log_p.items()},

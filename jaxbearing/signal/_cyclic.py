@@ -22,7 +22,9 @@ K_w(\beta) = \sum_m w_m^2 \cos\big(2\pi\beta (m - n_w/2)/f_s\big),$$
 $v$ a Hann taper over the frames. A product of carriers $p$ apart sees the cyclic
 frequencies near $p \Delta f$ through the window's kernel $K_w$; each cyclic frequency is
 read from its nearest shift, $p = \operatorname{round}(\alpha / \Delta f)$, where the
-kernel keeps at least 77 % of its height, and divided by it (Antoni et al. also add the
+kernel keeps at least 90.5 % of its height (at half a carrier), and divided by it, with
+the phase $e^{-\pi j (\alpha - p\Delta f) / \Delta f}$ that refers the frames to their
+window's centre (Antoni et al. also add the
 neighbouring shifts, which lowers the variance a little). The frame rate $f_s / R$ (hop
 `nw // 8`) is 8 carrier spacings, beyond the kernel's reach, so nothing aliases. The
 coherence divides by $\sqrt{\hat S(0, f_{k+p}) \hat S(0, f_k)}$; its carrier is $f_k +
@@ -56,7 +58,8 @@ class SpectralCoherence(eqx.Module):
       Nyquist. 1 at $\\alpha = 0$.
     - `shift`: `(A,)`, the carrier shift `p` each cyclic frequency is read from, and
       `kernel` `(A,)` the calibration it was divided by, `K_w(alpha - p fs / nw) / K_w(0)`
-      (0.77 to 1; multiply by it for a noise floor flat in `alpha`).
+      (0.905 to 1). With it the noise floor of `|coherence|^2` is flat in `alpha` (within
+      about 2 %).
     - `psd`: the mean power of each carrier `(F,)`.
     - `nw`, `hop`: the STFT's window and hop (samples).
     """
@@ -122,12 +125,14 @@ def spectral_coherence(x, fs: float, alpha_max: float, nw: int | None = None,
     alpha = np.arange(count) * step
     dfc = fs / nw
     shift = np.rint(alpha / dfc).astype(int)
-    calib = _kernel_ratio(alpha - shift * dfc, nw, fs)
+    calib = _kernel_ratio(alpha - shift * dfc, nw, fs) * np.exp(
+        1j * np.pi * (alpha - shift * dfc) / dfc)  # divided by: kernel and phase
     gamma, psd = _coherence(jnp.asarray(x, dtype=float), nw, hop, frames, n_fft,
                             tuple(int(p) for p in np.unique(shift)), jnp.asarray(shift),
                             jnp.asarray(calib))
     return SpectralCoherence(jnp.asarray(alpha), jnp.fft.rfftfreq(nw, 1 / fs), gamma,
-                             jnp.asarray(shift), jnp.asarray(calib), psd, step, nw, hop)
+                             jnp.asarray(shift), jnp.asarray(np.abs(calib)), psd, step, nw,
+                             hop)
 
 
 @eqx.filter_jit

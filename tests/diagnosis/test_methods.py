@@ -84,7 +84,7 @@ def test_band_search_false_alarm_rate_on_noise_stays_below_alpha():
     settings = jb.DiagnosisSettings(methods=("band_search",), alpha=0.1, null_draws=500)
     res = jb.diagnose_batch(xs, FS, FR, CWRU, settings)
     alarms = sum(min(r.p_values.values()) < 0.1 / 3 for r in res)
-    assert alarms <= 12  # 60 x 0.1 = 6 expected at most; 12 is 2x alpha
+    assert alarms <= 9  # 60 x 0.1 = 6 expected at most (Bonferroni: fewer)
     bands = _diagnose.search_bands(FS, _diagnose._window_bins(FS, 6000, [FR], CWRU,
                                                              settings)[2], settings)
     assert bands.shape[0] == 7
@@ -102,22 +102,36 @@ def test_ies_finds_the_fault_the_kurtogram_band_misses():
     # impacts' carriers near 4.7 kHz are modulated at BPFO, the random impacts' are not.
     found = jb.diagnose(_hidden_fault(), FS, FR, CWRU, jb.DiagnosisSettings(methods=("ies",)))
     assert found.fault == "outer_race" and found.method == "ies"
-    assert found.p_values["outer_race"] < 1e-5  # 4e-7 measured
+    assert found.p_values["outer_race"] < 1e-5  # 5.9e-7 measured
+    assert min(found.p_values["inner_race"], found.p_values["ball"]) > 0.01
     assert abs(found.line_deviation_percent) < 1.0
 
 
-def test_ies_false_alarm_rate_on_noise_holds_and_needs_independent_carriers(monkeypatch):
-    # Every third carrier: the null (a mean of independent noise spectra) holds; 0.17 of
-    # 100 records alarm at alpha = 0.3 (measured). With every carrier, neighbours
-    # correlate and the null is too narrow: 0.60 (measured).
-    rng = np.random.default_rng(5)
-    xs = rng.normal(size=(100, 12_000))  # 1 s
-    settings = jb.DiagnosisSettings(methods=("ies",), null_draws=500, alpha=0.3)
+def _aperiodic_impacts(count=100, seed=5):
+    """1 s of unit white noise with 6 strong impacts at random times ringing at 1.3 kHz:
+    they ring in several carriers at once, which then share one cyclic spectrum."""
+    rng = np.random.default_rng(seed)
+    xs = []
+    for _ in range(count):
+        times = np.sort(rng.uniform(0, 0.96, 6))
+        xs.append(rng.normal(size=12_000)
+                  + _ringing(12_000, times, 1300.0, rng.choice([-1.0, 1.0], 6) * 8.0))
+    return np.stack(xs)
 
-    def rate():
+
+def test_ies_false_alarm_rate_on_noise_and_aperiodic_impacts(monkeypatch):
+    # The null is the mean of as many independent noise spectra as the record's spread
+    # allows. Record-level alarms at alpha = 0.3 (measured): Gaussian noise 0.13,
+    # aperiodic impacts 0.08 (conservative; the kurtogram method: 0.09). With the null of
+    # every carrier regardless of the spread, the impacts alarm far more often.
+    def rate(xs, draws=500):  # another draws count: another compilation
+        settings = jb.DiagnosisSettings(methods=("ies",), null_draws=draws, alpha=0.3)
         res = jb.diagnose_batch(xs, FS, FR, CWRU, settings)
         return np.mean([min(r.p_values.values()) < 0.1 for r in res])
 
-    assert 0.05 <= rate() <= 0.45
-    monkeypatch.setattr(_diagnose, "IES_STRIDE", 1)
-    assert rate() > 0.45
+    noise = np.random.default_rng(6).normal(size=(100, 12_000))
+    impacts = _aperiodic_impacts()
+    assert rate(noise) <= 0.3
+    assert rate(impacts) <= 0.3
+    monkeypatch.setattr(_diagnose, "_ies_dof_index", lambda power, counts: len(counts) - 1)
+    assert rate(impacts, draws=501) > 0.3

@@ -24,13 +24,15 @@ def _at(alpha, values, a):
     return float(np.max(np.asarray(values)[i - 1:i + 2]))
 
 
-@pytest.mark.parametrize("alpha0", [107.3, 251.0, 400.0])  # carrier shifts 1, 3, 4
+# Carrier shifts 1, 1, 3, 4; 140 Hz lies half a carrier (93.75 Hz) from the nearest
+# shift, where the kernel is down to 0.905: without the calibration it would read 0.40.
+@pytest.mark.parametrize("alpha0", [107.3, 140.0, 251.0, 400.0])
 def test_ies_of_modulated_noise_is_the_theoretical_coherence(alpha0):
     m = 0.5
     coh = jb.spectral_coherence(_am_noise(alpha0, m), FS, 600.0)
     alpha, ies = jb.improved_envelope_spectrum(coh)
     # Measured 0.4437 and 0.4414 at 107.3 and 400 Hz, for 0.4444.
-    assert _at(alpha, ies, alpha0) == pytest.approx(m / (1 + m**2 / 2), rel=0.03)
+    assert _at(alpha, ies, alpha0) == pytest.approx(m / (1 + m**2 / 2), rel=0.015)
     if 2 * alpha0 < 600.0:
         # 0.0556, plus the bias of |gamma| on noise (its median here is 0.025).
         assert abs(_at(alpha, ies, 2 * alpha0) - m**2 / 4 / (1 + m**2 / 2)) < 0.015
@@ -70,14 +72,36 @@ def test_coherence_equals_the_direct_sum_over_frames():
         prod = stft[:, k + p] * np.conj(stft[:, k])
         s = np.sum(v * prod * np.exp(-2j * np.pi * alpha * np.arange(frames) * hop / FS))
         s /= v.sum() * _kernel_ratio(alpha - p * dfc, nw, FS)[0]
+        s *= np.exp(-1j * np.pi * (alpha - p * dfc) / dfc)  # to the window's centre
         direct = s / np.sqrt(psd[k + p] * psd[k])
         assert complex(coh.coherence[k, j]) == pytest.approx(direct, rel=1e-9, abs=1e-12)
 
 
 def test_kernel_keeps_most_of_its_height_within_half_a_carrier():
+    # Hann^2 = 3/8 - cos/2 + cos(2 .)/8: at half a bin its transform is
+    # 3/8 sinc(1/2) + 1/4 (sinc(1/2) + sinc(3/2)) + 1/16 (sinc(3/2) + sinc(5/2)) = 0.3395
+    # (large nw), over 3/8.
     nw = 128
     ratio = _kernel_ratio(np.linspace(-0.5, 0.5, 11) * FS / nw, nw, FS)
-    assert ratio.max() == pytest.approx(1.0) and ratio.min() > 0.77
+    sinc = np.sinc
+    half = (3 / 8 * sinc(0.5) + (sinc(0.5) + sinc(1.5)) / 4
+            + (sinc(1.5) + sinc(2.5)) / 16) / (3 / 8)
+    assert ratio.max() == pytest.approx(1.0)
+    assert ratio.min() == pytest.approx(half, abs=1e-3)  # 0.9054
+
+
+def test_phase_of_the_coherence_is_the_modulation_phase():
+    # (1 + m cos(2 pi alpha0 t + phi)) n(t): the coherence at alpha0 is
+    # m exp(j phi) / (1 + m^2 / 2), at every carrier (time referred to the record's start).
+    t = np.arange(N) / FS
+    for alpha0, phi in ((140.0, 1.0), (251.0, -2.0)):
+        x = (1 + 0.5 * np.cos(2 * np.pi * alpha0 * t + phi)) * np.random.default_rng(4).normal(
+            size=N)
+        coh = jb.spectral_coherence(x, FS, 300.0)
+        j = int(np.argmin(np.abs(np.asarray(coh.alpha_hz) - alpha0)))
+        g = np.mean(np.asarray(coh.coherence)[2:-8, j])  # carriers whose partner is inside
+        assert abs(g) == pytest.approx(0.5 / 1.125, rel=0.02)
+        assert np.angle(g * np.exp(-1j * phi)) == pytest.approx(0.0, abs=0.05)
 
 
 @pytest.mark.parametrize("kwargs, message", [
