@@ -49,7 +49,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 import jaxbearing as jb  # noqa: E402
 from jaxbearing._outputs import atomic_path, save_figure, write_text  # noqa: E402
-from jaxbearing.diagnosis._diagnose import LABELS  # noqa: E402
+from jaxbearing.diagnosis._families import LABELS  # noqa: E402
 from jaxbearing.plot import draw_ses_panel, p_text  # noqa: E402
 
 

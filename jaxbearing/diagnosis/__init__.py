@@ -7,8 +7,8 @@ from ._diagnose import (
     DiagnosisSettings as DiagnosisSettings,
     diagnose as diagnose,
     diagnose_batch as diagnose_batch,
-    family_orders as family_orders,
 )
+from ._families import family_orders as family_orders
 from ._metrics import frequency_accuracy as frequency_accuracy
 from ._order_domain import (
     angle_from_profile as angle_from_profile,

@@ -47,29 +47,23 @@ import numpy as np
 from ..dynamics._geometry import BearingGeometry
 from ..dynamics._plausible import ImplausibleInputWarning, outside
 from ..signal._cepstrum import prewhiten
-from ..signal._cyclic import default_window, spectral_coherence
-from ..signal._envelope import envelope_spectrum
 from ..signal._kurtogram import kurtogram, kurtogram_layout, tukey_window
 from ..signal._med import med_filter
 from ..signal._separation import discrete_random_separation
-from ._comb import (
-    LN2,
-    comb_statistic,
-    comb_window_bins,
-    null_comb_statistics,
-    null_windows,
-    null_windows_mean,
-    shaft_nuisance_mask,
-    shaft_scale_estimate,
-    tail_log_p,
+from ._comb import null_windows
+from ._families import (
+    FAMILIES,
+    _comb_layout,
+    _scales,
+    _ses_power,
+    _test_families,
+    family_orders,
 )
+from ._methods import band_search, ies_inputs, ies_test
 from ._metrics import frequency_accuracy
 
 
-FAMILIES = ("outer_race", "inner_race", "ball")
-LABELS = FAMILIES + ("normal",)
 METHODS = ("kurtogram", "full_band", "med", "band_search", "ies")
-IES_STRIDE = 3  # the "ies" method's carriers: every third (see `ies_layout`)
 
 
 class DiagnosisSettings(eqx.Module):
@@ -202,53 +196,6 @@ class Diagnosis:
         return dataclasses.asdict(self) | {"band_hz": list(self.band_hz)}
 
 
-def family_orders(geometry: BearingGeometry, harmonics: int = 3) -> dict:
-    """The comb of each family, in orders of the shaft speed: `harmonics` harmonics of
-    BPFO; of BPFI, then BPFI -+ 1; of 2 BSF, then 2 BSF -+ FTF."""
-    h = jnp.arange(1, harmonics + 1, dtype=float)
-    bpfo, bpfi = geometry.bpfo_order, geometry.bpfi_order
-    bsf2, ftf = 2 * geometry.bsf_order, geometry.cage_order
-    return {
-        "outer_race": h * bpfo,
-        "inner_race": jnp.concatenate([h * bpfi, jnp.stack([bpfi - 1, bpfi + 1])]),
-        "ball": jnp.concatenate([h * bsf2, jnp.stack([bsf2 - ftf, bsf2 + ftf])]),
-    }
-
-
-def _ses_power(x, fs, lo, hi, edge_fraction):
-    """SES power of `x` in the band [lo, hi] (traced), raised-cosine edges."""
-    _, amp = envelope_spectrum(x, fs, (lo, hi), squared=True,
-                               edge_hz=edge_fraction * (hi - lo))
-    return amp**2
-
-
-def _test_families(power, df, shaft, orders, windows, scales, n_shaft, present_above=10.0):
-    """Per family: the comb statistic of its lines in the SES power `power` (bins `df`
-    apart; `shaft` in the same unit, Hz or orders), its log p-value, speed factor and the
-    lines' power over the floor in dB. Comb positions on one of the first `n_shaft`
-    shaft harmonics that stands out of the floor (at the shaft's own fitted speed factor)
-    are left out, in the record and in the null alike."""
-    hw = _hw(windows)
-    shaft_scale, present = shaft_scale_estimate(power, df, shaft, scales, n_shaft, hw,
-                                                present_above)
-    res = {"shaft_scale": shaft_scale}
-    for fam in FAMILIES:
-        keep = shaft_nuisance_mask(df, shaft, orders[fam], scales, shaft_scale, present)
-        null = null_comb_statistics(windows, df, shaft, orders[fam], scales, keep)
-        t, s, u = comb_statistic(power, df, shaft, orders[fam], scales, hw, keep)
-        res[fam] = {"log_p": tail_log_p(t, null), "statistic": t, "scale": s,
-                    "lines_db": 10 * jnp.log10(jnp.maximum(u, 1e-300) / LN2)}
-    return res
-
-
-def _hw(windows):
-    return (windows.shape[-1] - 1) // 2
-
-
-def _scales(settings):
-    return 1.0 + settings.speed_search * jnp.linspace(-1.0, 1.0, settings.scale_steps)
-
-
 def _band_and_whiten(x, fs, settings, min_band):
     """Mean removed, the discrete part removed (`settings.drs`), pre-whitened
     (`settings.prewhiten`), and the kurtogram (bands at least `min_band` Hz wide)."""
@@ -274,17 +221,12 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft
     out = {"band": {}, "sk": kg.best_sk}
     for method in settings.methods:
         if method == "band_search":
-            out[method], out["band"][method] = _band_search(
+            out[method], out["band"][method] = band_search(
                 x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft)
             continue
         if method == "ies":
-            power, step, band = _ies_power(x, fs, *ies[:3])
-            i = _ies_dof_index(power, ies[4])
-            out[method] = _test_families(power, step, shaft_hz, orders, ies[3][i],
-                                         _scales(settings), n_shaft,
-                                         jnp.asarray([shaft_present_above(c)
-                                                      for c in ies[4]])[i])
-            out["band"][method] = band
+            out[method], out["band"][method] = ies_test(x, fs, shaft_hz, orders, settings,
+                                                        n_shaft, ies)
             continue
         y, lo, hi = _method_signal(x, fs, method, bands, settings, min_band)
         power = _ses_power(y, fs, lo, hi, settings.edge_fraction)
@@ -292,125 +234,6 @@ def _diagnose_core(x, shaft_hz, orders, windows, fs, settings, min_band, n_shaft
                                      n_shaft)
         out["band"][method] = jnp.stack([lo, hi])
     return out
-
-
-def ies_layout(fs, n, fr_max, geometry, settings):
-    """`(alpha_max, nw, carriers)` of the "ies" method: the cyclic frequencies its combs
-    and their floor windows reach (rounded up to 50 Hz, so that nearby speeds share one
-    compilation), the window, and the carriers averaged: every `IES_STRIDE`-th (carriers 3
-    apart of a periodic Hann window are uncorrelated on white noise; 1 and 2 apart their
-    values correlate by 2/3 and 1/6, and the null, which averages independent spectra,
-    would be too narrow), whose partner `p` carriers up stays below `fmax_fraction` fs at
-    every shift."""
-    _, top, hw, _, _ = _comb_layout(fs, n, fr_max, geometry, settings)
-    alpha_max = 50.0 * math.ceil((top * fr_max * (1 + settings.speed_search)
-                                  + (hw + 4) * fs / n) / 50.0)
-    nw = settings.ies_window or default_window(fs)
-    dfc = fs / nw
-    k = np.arange(nw // 2 + 1)
-    ok = ((k * dfc >= settings.fmin_hz - 1e-9)
-          & ((k + round(alpha_max / dfc)) * dfc <= settings.fmax_fraction * fs + 1e-9))
-    carriers = k[ok][::IES_STRIDE]
-    if carriers.size < 2:
-        raise ValueError(f"the ies method needs carriers {dfc:g} Hz apart from "
-                         f"{settings.fmin_hz:g} Hz whose partner {alpha_max:g} Hz up stays "
-                         f"below {settings.fmax_fraction * fs:g} Hz: lower ies_window or "
-                         "use another method")
-    return alpha_max, nw, tuple(int(c) for c in carriers)
-
-
-def _ies_power(x, fs, alpha_max, nw, carriers):
-    """The squared coherence of each of `carriers` over its own median (over the cyclic
-    frequencies: a carrier that holds aperiodic impacts has a higher floor, and unequal
-    floors would leave the mean fewer degrees of freedom than its null), averaged; its
-    bin spacing; the band the carrier pairs span (Hz)."""
-    coh = spectral_coherence(x, fs, alpha_max, nw)
-    power = jnp.abs(coh.coherence[jnp.asarray(carriers)]) ** 2  # (K, A)
-    power = power / jnp.median(power[:, 1:], axis=-1, keepdims=True)
-    top = carriers[-1] + round(alpha_max * nw / fs)  # the largest shift
-    return jnp.mean(power, axis=0), coh.alpha_step_hz, jnp.asarray(
-        [carriers[0] * fs / nw, top * fs / nw])
-
-
-def _ies_dof_index(power, counts):
-    """Which of the nulls (means of `counts` independent spectra, increasing) the record's
-    own spread allows: the largest count whose Gamma(count) quantile ratio q90/q50 is at
-    least the record's. Carriers are independent on Gaussian noise, but aperiodic impacts
-    that ring in several carriers give them one and the same cyclic spectrum: the mean
-    then has fewer degrees of freedom than carriers, its spread is wider, and the null of
-    a smaller count holds (the lines are too few bins to move the quantiles)."""
-    import scipy.stats
-
-    ratio = jnp.quantile(power[1:], 0.9) / jnp.quantile(power[1:], 0.5)
-    table = jnp.asarray([scipy.stats.gamma.ppf(0.9, c) / scipy.stats.gamma.ppf(0.5, c)
-                         for c in counts])  # decreasing in the count
-    return jnp.maximum(jnp.sum(table >= ratio) - 1, 0)
-
-
-def shaft_present_above(count: int) -> float:
-    """The threshold on `u` above which a shaft harmonic counts as present, for a
-    spectrum averaged over `count` independent ones (`u` = ln 2 times the value over its
-    local median): the one that a bin without a line exceeds with probability 4.5e-5,
-    as `u > 10` for a single exponential spectrum."""
-    import scipy.stats
-
-    return float(LN2 * scipy.stats.gamma.isf(math.exp(-10.0), count)
-                 / scipy.stats.gamma.median(count))
-
-
-def ies_inputs(fs, n, speeds, geometry, settings):
-    """What `_diagnose_core` needs for the "ies" method, or None when it is not used."""
-    if "ies" not in settings.methods:
-        return None
-    alpha_max, nw, carriers = ies_layout(fs, n, float(np.max(speeds)), geometry, settings)
-    orders, _, hw, _, _ = _comb_layout(fs, n, float(np.max(speeds)), geometry, settings)
-    n_lines = max(int(o.shape[0]) for o in orders.values())
-    k = len(carriers)
-    counts = tuple(sorted({max(1, round(k ** (j / 7))) for j in range(8)}))  # 1 ... k
-    windows = jnp.stack([jnp.asarray(null_windows_mean(settings.null_draws, n_lines, hw,
-                                                       settings.null_seed, c))
-                         for c in counts])
-    return alpha_max, nw, carriers, windows, counts
-
-
-def search_bands(fs, min_band, settings) -> np.ndarray:
-    """`(B, 2)` Hz: the bands of the kurtogram's tree down to `settings.band_search_level`
-    that are at least `min_band` wide and lie inside [`fmin_hz`, `fmax_fraction` fs]."""
-    fmax = settings.fmax_fraction * fs
-    rows = [(a, a + w) for _, w, starts in kurtogram_layout(fs, settings.band_search_level)
-            for a in starts
-            if w >= min_band - 1e-9 and a >= settings.fmin_hz - 1e-9 and a + w <= fmax + 1e-9]
-    if not rows:
-        raise ValueError(f"no band of the tree to level {settings.band_search_level} is "
-                         f"{min_band:.4g} Hz wide inside [{settings.fmin_hz:g}, {fmax:.4g}] Hz")
-    return np.asarray(rows, dtype=float)
-
-
-def band_search_all(x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft):
-    """Every family tested in every band of `search_bands` (`_test_families` per band,
-    stacked on a leading axis), and the bands."""
-    bands = jnp.asarray(search_bands(fs, min_band, settings))
-    scales = _scales(settings)
-
-    def one(band):
-        power = _ses_power(x, fs, band[0], band[1], settings.edge_fraction)
-        return _test_families(power, df, shaft_hz, orders, windows, scales, n_shaft)
-
-    return jax.lax.map(one, bands), bands
-
-
-def _band_search(x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaft):
-    """Per family, the band where its p-value is smallest, that p-value times the number
-    of bands (Bonferroni), and the bands chosen (one per family)."""
-    res, bands = band_search_all(x, fs, df, shaft_hz, orders, windows, settings, min_band,
-                                 n_shaft)
-    out, chosen = {"shaft_scale": res["shaft_scale"][0]}, {}
-    for fam in FAMILIES:
-        i = jnp.argmin(res[fam]["log_p"])
-        out[fam] = jax.tree.map(lambda v: v[i], res[fam])
-        out[fam]["log_p"] = jnp.minimum(out[fam]["log_p"] + math.log(bands.shape[0]), 0.0)
-        chosen[fam] = bands[i]
-    return out, chosen
 
 
 def _method_signal(x, fs, method, bands, settings, min_band):
@@ -443,17 +266,6 @@ def _core_batch(xs, speeds, orders, windows, fs, settings, min_band, n_shaft, ie
                                                 min_band, n_shaft, ies), (xs, speeds))
 
 
-def _comb_layout(fs, n, fr_max, geometry, settings):
-    """`(orders, top_order, hw, min_band, n_shaft)` of the combs at shaft speeds up to
-    `fr_max`: the families' orders, the highest, the half-width in bins of each line's
-    window (floor window and speed search), and `line_support`'s band and shaft count."""
-    orders = family_orders(geometry, settings.harmonics)
-    top = max(float(np.max(np.asarray(o))) for o in orders.values())
-    hw = comb_window_bins(fs / n, fr_max, top, settings.speed_search,
-                          settings.floor_halfwidth_hz)
-    return orders, top, hw, *line_support(top, fr_max, settings)
-
-
 def _window_bins(fs, n, speeds, geometry, settings):
     """The combs' orders and the line-free null windows."""
     orders, _, hw, min_band, n_shaft = _comb_layout(fs, n, float(np.max(speeds)), geometry,
@@ -477,20 +289,6 @@ def snap_min_band(min_band, fs, max_level):
     if not above:  # no band is wide enough: kept as it is (and refused downstream)
         return float(min_band)
     return 0.5 * (below[-1] + above[0]) if below else 0.5 * above[0]
-
-
-def line_support(top_order, fr_max, settings):
-    """`(min_band, n_shaft)`: the narrowest envelope band whose squared envelope spectrum
-    still carries every tested line, and how many shaft harmonics can meet the combs.
-
-    The SES of a band B wide lives on [0, B] and falls like a triangle towards B; near B
-    the local median collapses and the null no longer holds (white noise at 12 kHz, 750 Hz
-    bands: 0 of 300 records called faulty at 2400 rpm, 34 at 2700, 168 at 3000). The
-    highest window edge, `top_order fr (1 + search) + floor_halfwidth`, is therefore kept
-    below 2/3 of the band width, where the triangle still stands at a third of its top."""
-    edge = top_order * fr_max * (1 + settings.speed_search) + settings.floor_halfwidth_hz
-    n_shaft = int(math.ceil(top_order * (1 + settings.speed_search))) + 1
-    return max(settings.min_bandwidth_hz, 1.5 * edge), n_shaft
 
 
 def as_geometry(geometry) -> BearingGeometry:

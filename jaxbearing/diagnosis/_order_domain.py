@@ -23,19 +23,15 @@ from ..signal._envelope import analytic_signal
 from ..signal._order import angle_from_speed, angular_resample
 from ._comb import comb_window_bins, null_windows
 from ._diagnose import (
-    FAMILIES,
     Diagnosis,
     DiagnosisSettings,
     _assemble,
     _band_and_whiten,
     _method_signal,
-    _scales,
-    _test_families,
     _validate,
     as_geometry,
-    family_orders,
-    line_support,
 )
+from ._families import FAMILIES, _scales, _test_families, family_orders, line_support
 
 
 ORDER_METHODS = ("kurtogram", "full_band", "med")

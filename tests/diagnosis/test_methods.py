@@ -9,7 +9,7 @@ import pytest
 from helpers import CWRU
 
 import jaxbearing as jb
-from jaxbearing.diagnosis import _diagnose
+from jaxbearing.diagnosis import _diagnose, _methods
 
 
 FS, FR = 12_000.0, 29.95
@@ -65,10 +65,10 @@ def test_band_search_p_value_is_the_smallest_band_p_value_times_the_bands():
     orders, windows, min_band, n_shaft = _diagnose._window_bins(FS, x.size, [FR], CWRU,
                                                                 settings)
     xw, _, _ = _diagnose._band_and_whiten(x, FS, settings, min_band)
-    per_band, bands = _diagnose.band_search_all(xw, FS, FS / x.size, FR, orders, windows,
+    per_band, bands = _methods.band_search_all(xw, FS, FS / x.size, FR, orders, windows,
                                                 settings, min_band, n_shaft)
-    assert bands.shape[0] == _diagnose.search_bands(FS, min_band, settings).shape[0] >= 5
-    for fam in _diagnose.FAMILIES:
+    assert bands.shape[0] == _methods.search_bands(FS, min_band, settings).shape[0] >= 5
+    for fam in _methods.FAMILIES:
         log_p = np.asarray(per_band[fam]["log_p"])
         expected = min(1.0, bands.shape[0] * math.exp(log_p.min()))
         assert res.p_values[fam] == pytest.approx(expected, rel=1e-6), fam
@@ -85,7 +85,7 @@ def test_band_search_false_alarm_rate_on_noise_stays_below_alpha():
     res = jb.diagnose_batch(xs, FS, FR, CWRU, settings)
     alarms = sum(min(r.p_values.values()) < 0.1 / 3 for r in res)
     assert alarms <= 9  # 60 x 0.1 = 6 expected at most (Bonferroni: fewer)
-    bands = _diagnose.search_bands(FS, _diagnose._window_bins(FS, 6000, [FR], CWRU,
+    bands = _methods.search_bands(FS, _diagnose._window_bins(FS, 6000, [FR], CWRU,
                                                              settings)[2], settings)
     assert bands.shape[0] == 7
     unadjusted = sum(min(r.p_values.values()) / bands.shape[0] < 0.1 / 3 for r in res)
@@ -133,5 +133,5 @@ def test_ies_false_alarm_rate_on_noise_and_aperiodic_impacts(monkeypatch):
     impacts = _aperiodic_impacts()
     assert rate(noise) <= 0.3
     assert rate(impacts) <= 0.3
-    monkeypatch.setattr(_diagnose, "_ies_dof_index", lambda power, counts: len(counts) - 1)
+    monkeypatch.setattr(_methods, "_ies_dof_index", lambda power, counts: len(counts) - 1)
     assert rate(impacts, draws=501) > 0.3
