@@ -155,11 +155,14 @@ def null_windows(draws: int, n_lines: int, hw: int, seed: int) -> np.ndarray:
     """`draws` sets of `n_lines` windows of `2 hw + 1` bins of SES power without lines:
     Hann-correlated circular complex Gaussian values, `|z_k / 2 - (z_{k-1} + z_{k+1}) / 4|^2`.
     Drawn once per shape (NumPy, seeded) and reused: they do not depend on the record."""
-    rng = np.random.default_rng(seed)
-    shape = (draws, n_lines, 2 * hw + 3)
+    return _hann_power(np.random.default_rng(seed), (draws, n_lines, 2 * hw + 3))
+
+
+def _hann_power(rng, shape):
+    """`|z_k / 2 - (z_{k-1} + z_{k+1}) / 4|^2` of circular complex Gaussian `z` of `shape`
+    (the last axis loses its two ends)."""
     z = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
-    s = 0.5 * z[..., 1:-1] - 0.25 * (z[..., :-2] + z[..., 2:])
-    return np.abs(s) ** 2
+    return np.abs(0.5 * z[..., 1:-1] - 0.25 * (z[..., :-2] + z[..., 2:])) ** 2
 
 
 @functools.lru_cache(maxsize=16)
@@ -170,9 +173,7 @@ def null_windows_mean(draws: int, n_lines: int, hw: int, seed: int, count: int) 
     rng = np.random.default_rng(seed)
     total = np.zeros((draws, n_lines, 2 * hw + 1))
     for _ in range(count):
-        z = (rng.standard_normal((draws, n_lines, 2 * hw + 3))
-             + 1j * rng.standard_normal((draws, n_lines, 2 * hw + 3)))
-        total += np.abs(0.5 * z[..., 1:-1] - 0.25 * (z[..., :-2] + z[..., 2:])) ** 2
+        total += _hann_power(rng, (draws, n_lines, 2 * hw + 3))
     return total / count
 
 

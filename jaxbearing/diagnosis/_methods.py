@@ -19,14 +19,15 @@ IES_STRIDE = 3  # the "ies" method's carriers: every third (see `ies_layout`)
 
 
 def ies_layout(fs, n, fr_max, geometry, settings):
-    """`(alpha_max, nw, carriers)` of the "ies" method: the cyclic frequencies its combs
+    """`(alpha_max, nw, carriers, hw, n_lines)` of the "ies" method (the last two: the
+    combs' window half-width and most lines, for the null): the cyclic frequencies its combs
     and their floor windows reach (rounded up to 50 Hz, so that nearby speeds share one
     compilation), the window, and the carriers averaged: every `IES_STRIDE`-th (carriers 3
     apart of a periodic Hann window are uncorrelated on white noise; 1 and 2 apart their
     values correlate by 2/3 and 1/6, and the null, which averages independent spectra,
     would be too narrow), whose partner `p` carriers up stays below `fmax_fraction` fs at
     every shift."""
-    _, top, hw, _, _ = _comb_layout(fs, n, fr_max, geometry, settings)
+    orders, top, hw, _, _ = _comb_layout(fs, n, fr_max, geometry, settings)
     alpha_max = 50.0 * math.ceil((top * fr_max * (1 + settings.speed_search)
                                   + (hw + 4) * fs / n) / 50.0)
     nw = settings.ies_window or default_window(fs)
@@ -40,7 +41,8 @@ def ies_layout(fs, n, fr_max, geometry, settings):
                          f"{settings.fmin_hz:g} Hz whose partner {alpha_max:g} Hz up stays "
                          f"below {settings.fmax_fraction * fs:g} Hz: lower ies_window or "
                          "use another method")
-    return alpha_max, nw, tuple(int(c) for c in carriers)
+    n_lines = max(int(o.shape[0]) for o in orders.values())
+    return alpha_max, nw, tuple(int(c) for c in carriers), hw, n_lines
 
 
 def _ies_power(x, fs, alpha_max, nw, carriers):
@@ -86,9 +88,8 @@ def ies_inputs(fs, n, speeds, geometry, settings):
     """What `_diagnose_core` needs for the "ies" method, or None when it is not used."""
     if "ies" not in settings.methods:
         return None
-    alpha_max, nw, carriers = ies_layout(fs, n, float(np.max(speeds)), geometry, settings)
-    orders, _, hw, _, _ = _comb_layout(fs, n, float(np.max(speeds)), geometry, settings)
-    n_lines = max(int(o.shape[0]) for o in orders.values())
+    alpha_max, nw, carriers, hw, n_lines = ies_layout(fs, n, float(np.max(speeds)), geometry,
+                                                      settings)
     k = len(carriers)
     counts = tuple(sorted({max(1, round(k ** (j / 7))) for j in range(8)}))  # 1 ... k
     windows = jnp.stack([jnp.asarray(null_windows_mean(settings.null_draws, n_lines, hw,
