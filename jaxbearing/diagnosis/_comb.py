@@ -65,7 +65,9 @@ def _comb_from_windows(win, centre_idx, centres, scales, keep=None):
     The floor is the median of every second bin of the window (neighbouring bins of a
     Hann-windowed spectrum are correlated). `keep` `(S, L)`, 1 or 0: positions to count
     (0 where a line would sit on a shaft harmonic, a nuisance). Returns
-    `(T, s_hat, u at s_hat)`."""
+    `(T, s_hat, u at s_hat, T without its largest line, the first line alone)` (the last
+    two searched over the scales on their own: the comb's evidence once its strongest
+    line is set aside, and its fundamental's)."""
     floor = jnp.median(win[..., ::2], axis=-1, keepdims=True)
     u = LN2 * win / floor
     u3 = jnp.maximum(jnp.maximum(u[..., 1:-1], u[..., :-2]), u[..., 2:])  # bins 1..size-2
@@ -78,6 +80,8 @@ def _comb_from_windows(win, centre_idx, centres, scales, keep=None):
     if keep is not None:
         vals = vals * keep
     total = jnp.sum(vals, axis=-1)
+    t_drop = jnp.max(total - jnp.max(vals, axis=-1), axis=-1)
+    t_first = jnp.max(vals[..., 0], axis=-1)
     k = jnp.argmax(total, axis=-1)
     t = jnp.max(total, axis=-1)
     at = jnp.take_along_axis(vals, k[..., None, None], axis=-2)[..., 0, :]
@@ -92,7 +96,7 @@ def _comb_from_windows(win, centre_idx, centres, scales, keep=None):
     centre = jnp.where(best, centre, -jnp.inf)
     top = centre >= jnp.max(centre, axis=-1, keepdims=True) * (1 - 1e-12)
     s_hat = jnp.sum(jnp.where(top, scales, 0.0), axis=-1) / jnp.sum(top, axis=-1)
-    return t, s_hat, at
+    return t, s_hat, at, t_drop, t_first
 
 
 def shaft_nuisance_mask(df, shaft_hz, orders, scales, shaft_scale, present,
@@ -142,9 +146,10 @@ def shaft_scale_estimate(power, df, shaft_hz, scales, harmonics: int, hw: int,
 
 
 def comb_statistic(power, df, shaft_hz, orders, scales, hw, keep=None):
-    """`(T, s_hat, u_lines)`: the comb statistic of the lines at `orders` of `shaft_hz` in
-    the SES power `power` (bins `df` Hz apart), searched over `scales`, with the normalised
-    power of each line at the best scale (`keep`: see `_comb_from_windows`)."""
+    """`(T, s_hat, u_lines, T_drop, T_first)`: the comb statistic of the lines at `orders`
+    of `shaft_hz` in the SES power `power` (bins `df` Hz apart), searched over `scales`,
+    with the normalised power of each line at the best scale, the statistic without its
+    largest line and that of its first line alone (`keep`: see `_comb_from_windows`)."""
     centres = orders * shaft_hz / df
     win, cidx = _line_windows(power, centres, hw)
     return _comb_from_windows(win, cidx, centres, scales, keep)
@@ -180,15 +185,19 @@ def null_windows_mean(draws: int, n_lines: int, hw: int, seed: int, count: int) 
 def null_comb_statistics(windows, df, shaft_hz, orders, scales, keep=None):
     """`comb_statistic` on each set of line-free `windows` (`null_windows`): draws of the
     statistic under the null, for the lines at `orders` of `shaft_hz`, with the same
-    positions left out (`keep`) as in the record."""
+    positions left out (`keep`) as in the record: `(T, T_drop, T_first)`, each
+    `(draws,)`."""
     centres = orders * shaft_hz / df
     n_lines, size = orders.shape[0], windows.shape[-1]
     cidx = jnp.full((n_lines,), (size - 1) // 2)  # the real lines' offsets, own windows
     # In batches of 100 draws: all at once, a 60 s record's windows (2401 bins) and their
     # sorted copies for the median held 2.4 GB.
-    return jax.lax.map(
-        lambda w: _comb_from_windows(w, cidx, centres, scales, keep)[0],
-        windows[:, :n_lines], batch_size=100)
+
+    def parts(w):
+        t, _, _, t_drop, t_first = _comb_from_windows(w, cidx, centres, scales, keep)
+        return t, t_drop, t_first
+
+    return jax.lax.map(parts, windows[:, :n_lines], batch_size=100)
 
 
 def tail_log_p(t, null):

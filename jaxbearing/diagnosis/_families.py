@@ -50,16 +50,35 @@ def _test_families(power, df, shaft, orders, windows, scales, n_shaft, present_a
     apart; `shaft` in the same unit, Hz or orders), its log p-value, speed factor and the
     lines' power over the floor in dB. Comb positions on one of the first `n_shaft`
     shaft harmonics that stands out of the floor (at the shaft's own fitted speed factor)
-    are left out, in the record and in the null alike."""
+    are left out, in the record and in the null alike.
+
+    The p-value is that of an intersection-union test: the larger of the comb's and of
+    a second test's, itself the smaller of the comb's without its largest line and of
+    the first line's alone, doubled (Bonferroni). Each part has the test's level, so the
+    whole has it. A family is significant only when its lines stand out with any one of
+    them set aside, or when its fundamental stands out by itself: one discrete line that
+    is not the bearing's (noise bursts at twice the mains frequency put a line at
+    480 Hz, on 3 BPFI x 0.986 at 1797 rpm: "inner race", p 1e-17 on the comb alone)
+    cannot name a family unless it sits on the family's fundamental, whereas a fault
+    whose fundamental dominates its weak harmonics (OR021@3_1's first 5 s: BPFO
+    19 dB over the floor, 2 BPFO 9 dB) is still found."""
     hw = _hw(windows)
     shaft_scale, present = shaft_scale_estimate(power, df, shaft, scales, n_shaft, hw,
                                                 present_above)
     res = {"shaft_scale": shaft_scale}
     for fam in FAMILIES:
         keep = shaft_nuisance_mask(df, shaft, orders[fam], scales, shaft_scale, present)
-        null = null_comb_statistics(windows, df, shaft, orders[fam], scales, keep)
-        t, s, u = comb_statistic(power, df, shaft, orders[fam], scales, hw, keep)
-        res[fam] = {"log_p": tail_log_p(t, null), "statistic": t, "scale": s,
+        null, null_drop, null_first = null_comb_statistics(windows, df, shaft, orders[fam],
+                                                           scales, keep)
+        t, s, u, t_drop, t_first = comb_statistic(power, df, shaft, orders[fam], scales,
+                                                  hw, keep)
+        log_p_comb = tail_log_p(t, null)
+        log_p_drop = tail_log_p(t_drop, null_drop)
+        log_p_first = tail_log_p(t_first, null_first)
+        log_p_second = jnp.minimum(jnp.minimum(log_p_drop, log_p_first) + LN2, 0.0)
+        res[fam] = {"log_p": jnp.maximum(log_p_comb, log_p_second), "statistic": t,
+                    "scale": s, "log_p_comb": log_p_comb, "log_p_without_largest": log_p_drop,
+                    "log_p_first": log_p_first,
                     "lines_db": 10 * jnp.log10(jnp.maximum(u, 1e-300) / LN2)}
     return res
 

@@ -133,7 +133,8 @@ def band_search(x, fs, df, shaft_hz, orders, windows, settings, min_band, n_shaf
     for fam in FAMILIES:
         i = jnp.argmin(res[fam]["log_p"])
         out[fam] = jax.tree.map(lambda v: v[i], res[fam])
-        out[fam]["log_p"] = jnp.minimum(out[fam]["log_p"] + math.log(bands.shape[0]), 0.0)
+        for k in ("log_p", "log_p_comb", "log_p_without_largest", "log_p_first"):
+            out[fam][k] = jnp.minimum(out[fam][k] + math.log(bands.shape[0]), 0.0)
         chosen[fam] = bands[i]
     return out, chosen
 

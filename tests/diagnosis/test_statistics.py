@@ -37,9 +37,9 @@ def _p_values(power, orders, settings=jb.DiagnosisSettings()):
                                 settings.floor_halfwidth_hz)
     windows = jnp.asarray(_comb.null_windows(settings.null_draws, len(orders), hw, 0))
     orders = jnp.asarray(orders)
-    null = _comb.null_comb_statistics(windows, df, FR, orders, scales)
+    null, *_ = _comb.null_comb_statistics(windows, df, FR, orders, scales)
     stat = jax.jit(jax.vmap(lambda p: _comb.comb_statistic(p, df, FR, orders, scales, hw)))
-    t, s, _ = stat(jnp.asarray(power))
+    t, s, *_ = stat(jnp.asarray(power))
     return np.exp(np.asarray(jax.vmap(lambda v: _comb.tail_log_p(v, null))(t))), np.asarray(s)
 
 
@@ -151,8 +151,10 @@ def test_default_band_edges_are_raised_cosine_with_minus_6_db_at_the_edges():
 @pytest.mark.parametrize("rpm", [1797.0, 3000.0])
 def test_false_alarm_rate_on_noise_and_on_shaft_modulated_noise(rpm):
     # 40 records each of white noise, and of noise modulated once per revolution (a
-    # healthy machine's shaft harmonics in the envelope, no bearing line). Expected
-    # alarms at alpha = 0.01: 0.4 per set; P(more than 3) < 1e-3. At 3000 rpm the lines
+    # healthy machine's shaft harmonics in the envelope, no bearing line), at alpha = 0.1
+    # (where a null too liberal shows: at 0.01, 3 alarms in 40 pass with probability
+    # 0.86 were the rate five times alpha). Expected alarms: at most 4 per set;
+    # P(more than 10) = 1.5e-3 at a rate of 0.1, 0.69 at 0.3. At 3000 rpm the lines
     # reach 850 Hz: narrow bands whose SES does not carry them must not be chosen, and
     # a comb stretched onto one shaft harmonic must not count it.
     rng = np.random.default_rng(int(rpm))
@@ -161,5 +163,28 @@ def test_false_alarm_rate_on_noise_and_on_shaft_modulated_noise(rpm):
     burst = 1 + 3 * np.exp(-((np.mod(fr * t, 1.0) - 0.5) ** 2) / (2 * 0.03**2))
     for name, make in (("noise", lambda: rng.normal(size=N)),
                        ("shaft-modulated", lambda: rng.normal(size=N) * burst)):
-        alarms = sum(jb.diagnose(make(), FS, fr, CWRU).fault != "normal" for _ in range(40))
-        assert alarms <= 3, (name, rpm, alarms)
+        settings = jb.DiagnosisSettings(alpha=0.1)
+        alarms = sum(jb.diagnose(make(), FS, fr, CWRU, settings).fault != "normal"
+                     for _ in range(40))
+        assert alarms <= 10, (name, rpm, alarms)
+
+
+def test_one_discrete_line_that_is_not_the_bearings_names_no_family():
+    # Noise in bursts at 120 Hz (twice the mains frequency; no bearing line): its squared
+    # envelope has lines at 120 Hz and harmonics, and 480 Hz falls on 3 BPFI x 0.986 at
+    # 1797 rpm. The comb alone calls that inner race (p ~1e-17 to 1e-29 on these three
+    # records); with the largest line set aside nothing remains, BPFI itself holds no
+    # line, and the intersection-union p-value calls every record normal.
+    t = np.arange(N) / FS
+    mod = 1 + 3 * np.exp(-((np.mod(120.0 * t, 1.0) - 0.5) ** 2) / (2 * 0.03**2))
+    rng = np.random.default_rng(0)
+    xs = rng.normal(size=(3, N)) * mod
+    for res in jb.diagnose_batch(xs, FS, FR, CWRU):
+        ev = res.evidence["inner_race"]
+        assert ev["p_value_comb"] < 1e-10  # the comb alone is fooled
+        assert ev["p_value_without_largest_line"] > 1e-2
+        assert ev["p_value_first_line"] > 1e-2
+        second = min(1.0, 2 * min(ev["p_value_without_largest_line"],
+                                  ev["p_value_first_line"]))
+        assert res.p_values["inner_race"] == pytest.approx(max(ev["p_value_comb"], second))
+        assert res.fault == "normal"
