@@ -18,9 +18,13 @@ out by fault size, load and position):
    ball (2 BSF with sidebands at +-FTF), `harmonics` harmonics and the sidebands form a
    comb; the comb is stretched by one speed factor within +-`speed_search` (the rpm's
    error and the slip), and its statistic is tested against the SES noise floor
-   (`_comb.py`: Monte Carlo null of Hann-correlated Gaussian spectra). Each method of
-   `methods` gives a p-value; a family's p-value is the smallest, times the number of
-   methods (Bonferroni);
+   (`_comb.py`: Monte Carlo null of Hann-correlated Gaussian spectra); so are the comb
+   without its largest line and the first line alone, and the family's p-value is the
+   comb's or, if larger, twice the smaller of those two (an intersection-union test:
+   one discrete line that is not the bearing's, e.g. of electrical interference,
+   cannot name a family unless it sits on its fundamental). Each method of `methods` gives a
+   p-value; a family's p-value is the smallest, times the number of methods
+   (Bonferroni);
 5. decision: each family is tested at `alpha / 3` (Bonferroni over the three families),
    so that a record without bearing lines (Gaussian noise, or a healthy machine's shaft
    harmonics, which the combs leave out) is called faulty with probability at most
@@ -170,8 +174,10 @@ class Diagnosis:
       ~97 % by construction: kept for comparison with the thesis, it confirms nothing.
     - `method`: the method whose p-value named the fault.
     - `evidence`: per family, the statistic, p-value, fitted speed factor, the first
-      line's measured and theoretical frequency, the method, and each line's power over
-      the local floor in dB (harmonics, then sidebands).
+      line's measured and theoretical frequency, the method, each line's power over
+      the local floor in dB (harmonics, then sidebands), and the parts of the p-value:
+      `p_value_comb` (every line), `p_value_without_largest_line`, `p_value_first_line`
+      (the p-value is the first, or twice the smaller of the other two when larger).
     - `band_hz`: the envelope band of `method`; `spectral_kurtosis`: the kurtogram's value.
     """
 
@@ -320,6 +326,15 @@ def _check_lines(fs, n, shaft_hz, geometry, settings):
             f"band must be at least {min_band:.4g} Hz wide, and fs = {fs:g} Hz leaves "
             f"{settings.fmax_fraction * fs - settings.fmin_hz:.4g} Hz above "
             f"{settings.fmin_hz:g} Hz: record at a higher rate, or check the shaft speed")
+    fmin, fmax = settings.fmin_hz, settings.fmax_fraction * fs
+    snapped = snap_min_band(min_band, fs, settings.max_level)
+    if not any(w >= snapped - 1e-9 and a >= fmin - 1e-9 and a + w <= fmax + 1e-9
+               for _, w, starts in kurtogram_layout(fs, settings.max_level) for a in starts):
+        raise ValueError(
+            f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz: their envelope "
+            f"band must be at least {min_band:.4g} Hz wide, and no band of the kurtogram "
+            f"(halves and thirds of 0-{fs / 2:g} Hz) that wide lies in [{fmin:g}, "
+            f"{fmax:.4g}] Hz: record at a higher rate, or check the shaft speed")
     low = min(float(np.min(np.asarray(o))) for o in orders.values()) * shaft_hz
     df = fs / n
     if low < 3 * df or low / df < hw + 2:
@@ -436,6 +451,11 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
             "first_line_hz": float(orders[fam][0] * shaft_hz * scale),
             "theoretical_hz": float(orders[fam][0] * shaft_hz),
             "harmonics_db": lines_db[:h],
+            "p_value_comb": math.exp(min(0.0, float(r["log_p_comb"]) + math.log(n_methods))),
+            "p_value_without_largest_line": math.exp(
+                min(0.0, float(r["log_p_without_largest"]) + math.log(n_methods))),
+            "p_value_first_line": math.exp(
+                min(0.0, float(r["log_p_first"]) + math.log(n_methods))),
         }
         if best == "band_search":
             evidence[fam]["band_hz"] = [float(v) for v in out["band"][best][fam]]

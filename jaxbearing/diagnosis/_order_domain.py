@@ -115,8 +115,10 @@ def diagnose_order_domain(
         samples_per_rev = max(32, 2 ** math.ceil(math.log2(need)))
     revs = (angle[last - 1] - angle[first]) / (2 * np.pi)
     if revs < 20:
-        raise ValueError(f"the record covers {revs:.3g} shaft revolutions; order-domain "
-                         "diagnosis needs at least 20")
+        hint = (f" (a mean speed of {mean_hz * 60:.3g} rpm: a speed profile in Hz, not "
+                "rpm?)" if mean_hz * 60 < 60 else "")
+        raise ValueError(f"the record covers {revs:.3g} shaft revolution(s); order-domain "
+                         f"diagnosis needs at least 20{hint}")
     min_band, n_shaft = line_support(top, f_max, settings)
     if settings.fmax_fraction * fs - settings.fmin_hz < min_band:
         raise ValueError(f"at {f_max * 60:g} rpm the fault lines need an envelope band "
