@@ -168,6 +168,48 @@ def test_diagnose_unknown_speed_or_rate_is_a_one_line_error(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["fault"] == "normal"
 
 
+def test_diagnose_reads_a_column_of_samples_and_a_plain_npz(tmp_path, capsys):
+    from jaxbearing.data import example_recording
+
+    rec = example_recording("inner")
+    column, plain = tmp_path / "ir.csv", tmp_path / "ir.npz"
+    column.write_text("acc_g\n" + "\n".join(f"{v:.9g}" for v in rec.signal))
+    np.savez(plain, rec.signal)  # 'arr_0', no fs
+    runs = []
+    for path in (column, plain):
+        assert main(["diagnose", str(path), "--rpm", "1797"]) == 2  # no rate
+        err = capsys.readouterr().err
+        assert "--fs" in err and path.name in err and len(err.strip().splitlines()) == 1
+        assert main(["diagnose", str(path), "--rpm", "1797", "--fs", "12000", "--json"]) == 0
+        runs.append(json.loads(capsys.readouterr().out))
+    assert runs[0]["fault"] == runs[1]["fault"] == "inner_race"
+    assert runs[0]["p_values"] == pytest.approx(runs[1]["p_values"], rel=1e-6)
+
+
+def test_diagnose_warns_when_the_shaft_runs_at_twice_the_stated_speed(tmp_path, capsys):
+    # The inner-race excerpt (12 kHz) stored as if it were sampled at 24 kHz: every line
+    # sits at twice its frequency, the shaft's harmonics at twice the file's 1797 rpm.
+    from jaxbearing.data import example_recording
+
+    rec = example_recording("inner")
+    path = tmp_path / "wrong_rate.npz"
+    np.savez(path, acceleration=rec.signal, fs=24_000.0, rpm=1797.0)
+    assert main(["diagnose", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "twice the file" in err and "sampling rate" in err
+
+
+def test_diagnose_too_short_record_is_named_before_the_speed(tmp_path, capsys):
+    path = tmp_path / "acc_00001.csv"  # a FEMTO snapshot outside its BearingX_Y folder
+    rows = np.random.default_rng(0).normal(size=(2560, 2))
+    path.write_text("\n".join(f"9,39,39,{65431 + i},{a:.4f},{b:.4f}"
+                              for i, (a, b) in enumerate(rows)))
+    assert main(["diagnose", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and path.name in err and "too short" in err
+    assert "0.1 s" in err and "--rpm" not in err
+
+
 def test_version_and_python_dash_m(capsys):
     import jaxbearing as jb
 

@@ -24,7 +24,23 @@ from --speed-profile, a CSV with a header and columns t_s,rpm (seconds from the 
 first sample, shaft speed in rpm, linearly interpolated; it must cover the record).
 
 records: at least 0.4 s (8 / floor half-width of 20 Hz); a 0.1 s FEMTO snapshot is too
-short. Speeds whose lines fall above fs/2 are refused.
+short. Speeds whose lines fall above fs/2 are refused. Files: CWRU, Paderborn, Ottawa .mat;
+FEMTO acc_*.csv; a .csv of one column of samples (a header line allowed; --fs); an .npz
+with the signal as 'acceleration' (or as its only array) and optional fs, rpm, bearing,
+label, unit, channel entries (`jaxbearing simulate --out` writes one).
+
+--json keys: fault (outer_race, inner_race, ball, normal); fault_frequency_hz (the named
+family's first line as found) and theoretical_frequency_hz (at the stated speed), null for
+normal; speed_scale (the fitted factor; 1.0 for normal: nothing fitted) and
+line_deviation_percent; p_values, scores, alpha, significant (families below alpha/3: a
+strong fault makes others significant too, so not a list of faults); method and band_hz
+(the envelope band); spectral_kurtosis; evidence (per family: statistic, p-value and its
+parts, fitted factor, each line's dB over the floor, null for a line left out because it
+sits on a shaft harmonic); accuracy_percent (the thesis's measure: >= 97 % by
+construction, for comparison only); shaft_hz and fs as analysed; file, channel, rpm,
+rpm_source (option, file, signal), rpm_estimate (the shaft-harmonic estimate, null when
+unclear), bearing, domain (time or order); label is the file's own label (from its name
+or entries), not a result. p-values below ~1e-10 are extrapolated and only rank.
 """
 
 
@@ -99,15 +115,23 @@ def run(args) -> int:
     bearing = args.bearing or rec.bearing or "cwru-6205-de"
     geometry = jb.get_bearing(bearing)
     settings = jb.DiagnosisSettings(alpha=args.alpha, methods=_methods(args.methods))
+    need = 8 / settings.floor_halfwidth_hz  # diagnose's own limit, before asking for a speed
+    if rec.signal.shape[0] / fs < need:
+        raise ValueError(f"{args.file.name}: record too short: {rec.signal.shape[0] / fs:.3g} s; "
+                         f"diagnosis needs at least {need:.3g} s (a FEMTO snapshot is 0.1 s)")
     angle = _angle(args, rec, fs)
-    if angle is not None:
-        result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
-        rpm = result.shaft_hz * 60.0
-    else:
-        rpm, rpm_source, estimate = _shaft_rpm(args, rec, fs)
-        result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
-        if estimate is None:  # a stated speed, checked once it diagnosed (not refused)
-            estimate = _check_stated_speed(args, rec, fs, rpm, rpm_source)
+    try:  # the diagnosis's refusals name the file
+        if angle is not None:
+            result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
+            rpm = result.shaft_hz * 60.0
+        else:
+            rpm, rpm_source, estimate = _shaft_rpm(args, rec, fs)
+            result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
+    except ValueError as err:
+        name = args.file.name
+        raise ValueError(str(err) if str(err).startswith(name) else f"{name}: {err}") from None
+    if angle is None and estimate is None:  # a stated speed, checked once it diagnosed
+        estimate = _check_stated_speed(args, rec, fs, rpm, rpm_source)
     if args.plot is not None:
         from ..plot._figures import plot_diagnosis, plot_order_diagnosis
 
@@ -119,10 +143,21 @@ def run(args) -> int:
             plot_diagnosis(rec.signal, fs, geometry, result, title=title, path=args.plot)
     if result.fault != "normal" and abs(result.line_deviation_percent) > 1.0:
         edge = result.evidence[result.fault]["at_search_edge"]
+        confirmed = (angle is None and estimate is not None and estimate.reliable
+                     and abs(estimate.shaft_hz * 60.0 / rpm - 1) < 0.005)
+        if edge:
+            why = "at the edge of the +-3 % speed search, so the call is suspect"
+        elif confirmed and result.fault == "ball":
+            why = (f"the shaft harmonics confirm {rpm:g} rpm, and balls slip by 1-2 %: "
+                   "expected")
+        elif confirmed:
+            why = (f"the shaft harmonics confirm {rpm:g} rpm, so the offset is the lines' "
+                   "own (slip), or they are another family's")
+        else:
+            why = "the stated speed may be off by that much"
         print(f"jaxbearing diagnose: warning: the {result.fault} lines sit "
-              f"{result.line_deviation_percent:+.2f} % from theory at {rpm:g} rpm: "
-              + ("at the edge of the +-3 % speed search, so the call is suspect" if edge
-                 else "the stated speed may be off by that much"), file=sys.stderr)
+              f"{result.line_deviation_percent:+.2f} % from theory at {rpm:g} rpm: " + why,
+              file=sys.stderr)
     if args.json:
         out = result.to_json() | {"file": str(args.file), "channel": rec.channel,
                                   "rpm": rpm, "bearing": bearing, "label": rec.label,
@@ -154,7 +189,8 @@ def run(args) -> int:
               + ", ".join(f"{k} {_p(v)}" for k, v in result.p_values.items())
               + (" [order domain]" if angle is not None else ""))
         if len(result.significant) > 1:
-            print(f"note: {', '.join(result.significant)} are all significant; a strong "
+            both = "both" if len(result.significant) == 2 else "all"
+            print(f"note: {', '.join(result.significant)} are {both} significant; a strong "
                   "fault makes other families' combs meet its harmonics (3 BPFO and "
                   "2 BPFI differ by 0.7 %), so this is not evidence of several faults")
     return 0
@@ -209,7 +245,32 @@ def _check_stated_speed(args, rec, fs, rpm, source):
         print(f"jaxbearing diagnose: warning: the shaft harmonics put the speed at "
               f"{est.shaft_hz * 60:.1f} rpm, {100 * (est.shaft_hz * 60 / rpm - 1):+.2f} % "
               f"from the {source}'s {rpm:g} rpm", file=sys.stderr)
+    else:
+        _check_double_or_half(rec, fs, rpm, source, est)
     return est
+
+
+def _check_double_or_half(rec, fs, rpm, source, est):
+    """Warn where the shaft's harmonics say twice or half the stated speed (a wrong
+    sampling rate scales every line): twice, when the stated speed's odd harmonics 1 and
+    3 are both missing and the doubled speed has clear harmonics of its own; half, when
+    the halved speed shows at least two of its odd harmonics 1, 3, 5 (lines the stated
+    speed cannot explain)."""
+    import jaxbearing as jb
+
+    found = set(est.harmonics_found)
+    for factor, what in ((2.0, "twice"), (0.5, "half")):
+        try:
+            other = jb.estimate_shaft_speed(rec.signal, fs, factor * rpm / 60.0)
+        except ValueError:
+            continue
+        odd = set(other.harmonics_found) & {1, 3, 5}
+        if other.reliable and ((factor == 2.0 and not found & {1, 3})
+                               or (factor == 0.5 and len(odd) >= 2)):
+            print(f"jaxbearing diagnose: warning: the shaft's harmonics sit at "
+                  f"{other.shaft_hz * 60:.1f} rpm, {what} the {source}'s {rpm:g} rpm: check "
+                  f"the sampling rate ({fs:g} Hz) and the speed", file=sys.stderr)
+            return
 
 
 def _p(v):

@@ -3,7 +3,8 @@
 Errors a user can fix (bad values, unreadable files, failed simulations) print one line,
 `jaxbearing <command>: error: ...`, and exit with code 2. Legal but implausible inputs
 print `jaxbearing <command>: warning: ...` lines and go on. `JAXBEARING_DEBUG=1` shows the
-traceback instead.
+traceback instead. The console script keeps JAX's compiled programs between runs
+(`_persistent_cache`).
 """
 
 import argparse
@@ -53,6 +54,26 @@ def _message(err: BaseException) -> str:
     return lines[0] if lines else type(err).__name__
 
 
+def _persistent_cache(jax) -> None:
+    """JAX's persistent compilation cache for the console script, so that a command run
+    again on records of the same shape skips XLA's compilation: `$JAXBEARING_CACHE`, else
+    `$XDG_CACHE_HOME/jaxbearing/jax` (`~/.cache/jaxbearing/jax`); `JAXBEARING_CACHE=off`
+    turns it off, and `$JAX_COMPILATION_CACHE_DIR`, where set, is JAX's own choice and
+    left alone. An unwritable folder leaves the cache off."""
+    where = os.environ.get("JAXBEARING_CACHE")
+    if where == "off" or os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return
+    if not where:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"),
+                                                                ".cache")
+        where = os.path.join(base, "jaxbearing", "jax")
+    try:
+        os.makedirs(where, exist_ok=True)
+    except OSError:
+        return
+    jax.config.update("jax_compilation_cache_dir", where)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     try:
@@ -66,6 +87,8 @@ def main(argv=None) -> int:
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    if argv is None:  # the console script (not a caller's main([...])): reuse compilations
+        _persistent_cache(jax)
     os.environ["MPLBACKEND"] = "Agg"  # figures go to files: no window, headless machines too
 
     def show_warning(message, category, filename, lineno, file=None, line=None):

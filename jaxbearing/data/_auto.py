@@ -12,7 +12,7 @@ from ._paderborn import load_paderborn
 from ._recording import Recording, as_signal, read_mat
 
 
-def _load_npz(path: pathlib.Path) -> Recording:
+def _load_npz(path: pathlib.Path, fs_given: float | None = None) -> Recording:
     if not zipfile.is_zipfile(path):
         size = path.stat().st_size
         what = "an empty file" if size == 0 else f"{size} bytes that are no zip archive"
@@ -23,15 +23,16 @@ def _load_npz(path: pathlib.Path) -> Recording:
     except (ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
         raise ValueError(f"{path.name}: cannot read as .npz ({err})") from None
     with data:
-        if "acceleration" not in data or "fs" not in data:
-            raise ValueError(f"{path.name}: an .npz needs 'acceleration' and 'fs' "
-                             f"(as written by `jaxbearing simulate`); has {list(data)}")
+        key = _signal_key(path, data)
+        if "fs" not in data and fs_given is None:
+            raise ValueError(f"{path.name}: the .npz has no 'fs' entry: pass the sampling "
+                             "rate (--fs)")
         try:
             bearing = str(data["bearing"]) if "bearing" in data else None
             fault = str(data["fault"]) if "fault" in data else None
-            fs = float(data["fs"])
+            fs = float(data["fs"]) if "fs" in data else float(fs_given)
             rpm = float(data["rpm"]) if "rpm" in data else None
-            signal = as_signal(data["acceleration"], f"{path.name}:acceleration")
+            signal = as_signal(data[key], f"{path.name}:{key}")
         except (TypeError, ValueError, OSError, zipfile.BadZipFile, EOFError) as err:
             raise ValueError(f"{path.name}: unreadable or malformed entry ({err})") from None
         for name, value in (("fs", fs), ("rpm", rpm)):
@@ -47,6 +48,42 @@ def _load_npz(path: pathlib.Path) -> Recording:
         return Recording(signal, fs, rpm, channel, unit, label, bearing, str(path))
 
 
+_NPZ_META = ("fs", "rpm", "bearing", "fault", "label", "unit", "channel")
+
+
+def _signal_key(path, data) -> str:
+    """The entry holding the signal: 'acceleration' (as `jaxbearing simulate` writes it),
+    else the one entry that is not metadata (e.g. `np.savez(path, x)`'s 'arr_0')."""
+    if "acceleration" in data:
+        return "acceleration"
+    others = [k for k in data if k not in _NPZ_META]
+    if len(others) != 1:
+        raise ValueError(f"{path.name}: an .npz needs its signal as 'acceleration' (or as its "
+                         f"only entry besides {', '.join(_NPZ_META)}); has {list(data)}")
+    return others[0]
+
+
+def _load_plain_csv(path: pathlib.Path, fs: float | None) -> Recording:
+    """One column of samples, an optional header line; the rate from the user."""
+    from ._recording import read_text
+
+    lines = [ln for ln in read_text(path).splitlines() if ln.strip()]
+    try:
+        float(lines[0].split(",")[0])
+    except (ValueError, IndexError):
+        lines = lines[1:]  # a header
+    try:
+        values = np.array([float(ln) for ln in lines])
+    except ValueError:
+        raise ValueError(f"{path.name}: a .csv is read as a FEMTO acc file (6 columns) or "
+                         "as one column of samples (a header line allowed); this is "
+                         "neither") from None
+    if fs is None:
+        raise ValueError(f"{path.name}: one column of samples: pass the sampling rate (--fs)")
+    return Recording(as_signal(values, path.name), float(fs), None, "column", "unknown",
+                     None, None, str(path))
+
+
 def _agree(rec: Recording, fs: float | None, where: str) -> Recording:
     """`fs` given by the user must not contradict the rate the file documents."""
     if fs is not None and not abs(fs - rec.fs) <= 1e-6 * rec.fs:
@@ -55,9 +92,18 @@ def _agree(rec: Recording, fs: float | None, where: str) -> Recording:
     return rec
 
 
+def _columns(path) -> int:
+    """Columns of a .csv's first line (`,` or `;` separated)."""
+    with open(path, newline="", errors="replace") as fh:
+        first = fh.readline()
+    return max(first.count(","), first.count(";")) + 1
+
+
 def load_recording(path, channel: str | None = None, fs: float | None = None) -> Recording:
-    """Load a CWRU, Paderborn or Ottawa `.mat`, a FEMTO `acc_*.csv` or a `jaxbearing
-    simulate` `.npz`, recognised by extension and content."""
+    """Load a CWRU, Paderborn or Ottawa `.mat`, a FEMTO `acc_*.csv`, a `.csv` of one column
+    of samples (a header line allowed; `fs` required), or an `.npz` (the signal as
+    `acceleration` or as its only array; `fs` from the file or the argument; optional
+    `rpm`, `bearing`, `label`, `unit`, `channel`), recognised by extension and content."""
     path = pathlib.Path(path)
     if path.is_dir():
         raise ValueError(f"{path} is a folder, not a recording file")
@@ -68,8 +114,13 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
         if channel not in (None, "acceleration"):
             raise ValueError(f"{path.name}: an .npz holds one channel, 'acceleration'; "
                              f"--channel {channel} does not apply")
-        return _agree(_load_npz(path), fs, "its 'fs' entry")
+        return _agree(_load_npz(path, fs), fs, "its 'fs' entry")
     if suffix == ".csv":
+        if _columns(path) == 1:
+            if channel is not None:
+                raise ValueError(f"{path.name}: one column of samples; --channel {channel} "
+                                 "does not apply")
+            return _load_plain_csv(path, fs)
         return _agree(load_femto_snapshot(path, channel or "horizontal"), fs,
                       "FEMTO records at 25.6 kHz")
     if suffix != ".mat":

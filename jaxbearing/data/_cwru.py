@@ -117,7 +117,10 @@ def _rpm_key(keys, data_key, name) -> str | None:
 def as_signal_scalar(value, name):
     import numpy as np
 
-    arr = np.asarray(value, dtype=float).ravel()
+    try:
+        arr = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: RPM entry is not a number: {value!r}") from None
     if arr.size != 1 or not np.isfinite(arr[0]) or arr[0] <= 0:
         raise ValueError(f"{name}: RPM entry is not one positive number: {value!r}")
     return arr[0]

@@ -53,10 +53,13 @@ def test_simulated_faults_are_diagnosed():
                           key=jax.random.key(5), noise_std=0.05)
         res = jb.diagnose(sig.acceleration, FS, RPM / 60, CWRU)
         assert res.fault == label, kind
-        # The line within a bin (2 Hz for 0.5 s) and the ball slip (1 %) of theory.
-        df = FS / sig.acceleration.shape[0]
-        theory = res.theoretical_frequency_hz
-        assert abs(res.fault_frequency_hz - theory) <= 1.5 * df + 0.01 * theory
+        # The simulation runs at the stated speed: the fitted speed factor within the
+        # model's own offsets (races: the cage's kinematics, < 0.5 %; ball: its slip,
+        # 1 %), not just inside the +-3 % search, and the line where the factor puts it.
+        allowed = 0.012 if kind == "ball" else 0.005
+        assert abs(res.speed_scale - 1) < allowed, (kind, res.speed_scale)
+        assert res.fault_frequency_hz == pytest.approx(
+            res.theoretical_frequency_hz * res.speed_scale, rel=1e-9)
 
 
 def test_pure_noise_is_normal():

@@ -55,9 +55,12 @@ def test_bad_arguments():
         jb.discrete_random_separation(np.r_[np.nan, x], FS)
 
 
-def test_diagnosis_with_drs_analyses_the_random_part_and_names_the_fault():
+def test_diagnosis_with_drs_analyses_the_random_part():
     # Outer-race impacts (1 % slip, ringing at 3.5 kHz) under tones 30x their RMS, three
-    # of them inside the ringing's band.
+    # of them inside the ringing's band. The verdict alone would not show DRS at work
+    # (the pre-whitening, or the kurtogram's band, removes these tones as well: outer
+    # race without DRS too); what is DRS's is that the pipeline analyses its random
+    # part, and that this part is the impacts.
     from helpers import CWRU
 
     from jaxbearing.diagnosis import _diagnose
