@@ -19,15 +19,17 @@ The JSON's p_values are per family; scores are -10 log10 p in dB ("normal" score
 threshold -10 log10(alpha/3)).
 
 variable speed: an Ottawa-layout file (Channel_1 accelerometer, Channel_2 encoder at 1024
-pulses per revolution) is order-tracked from its encoder; any other record is order-tracked
-from --speed-profile, a CSV with a header and columns t_s,rpm (seconds from the record's
+pulses per revolution) or an .npz with a tacho entry is order-tracked from it; any other
+record is order-tracked from --speed-profile, a CSV with a header and columns t_s,rpm (seconds from the record's
 first sample, shaft speed in rpm, linearly interpolated; it must cover the record).
 
 records: at least 0.4 s (8 / floor half-width of 20 Hz); a 0.1 s FEMTO snapshot is too
 short. Speeds whose lines fall above fs/2 are refused. Files: CWRU, Paderborn, Ottawa .mat;
 FEMTO acc_*.csv; a .csv of one column of samples (a header line allowed; --fs); an .npz
 with the signal as 'acceleration' (or as its only array) and optional fs, rpm, bearing,
-label, unit, channel entries (`jaxbearing simulate --out` writes one).
+label, unit, channel entries, and tacho (a tacho or encoder channel of the same length,
+with pulses_per_rev, default 1: the record is then order-tracked from it);
+`jaxbearing simulate --out` writes one.
 
 --json keys: fault (outer_race, inner_race, ball, normal); fault_frequency_hz (the named
 family's first line as found) and theoretical_frequency_hz (at the stated speed), null for

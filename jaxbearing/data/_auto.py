@@ -39,16 +39,28 @@ def _load_npz(path: pathlib.Path, fs_given: float | None = None) -> Recording:
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{path.name}: '{name}' must be a positive number, got "
                                  f"{value:g}")
+        extra = {}
+        if "tacho" in data:  # a tacho or encoder channel: `diagnose` order-tracks from it
+            extra["tacho"] = as_signal(data["tacho"], f"{path.name}:tacho")
+            if extra["tacho"].shape != signal.shape:
+                raise ValueError(f"{path.name}: 'tacho' has {extra['tacho'].size} samples, "
+                                 f"the signal {signal.size}")
+            ppr = float(data["pulses_per_rev"]) if "pulses_per_rev" in data else 1.0
+            if not (ppr >= 1 and ppr == int(ppr)):
+                raise ValueError(f"{path.name}: 'pulses_per_rev' must be a whole number "
+                                 f">= 1, got {ppr:g}")
+            extra["pulses_per_rev"] = int(ppr)
         label = {"outer": "outer_race", "inner": "inner_race", "ball": "ball",
                  "none": "normal"}.get(fault)
         # Measured excerpts (`example_recording`) state their label, unit and channel.
         label = str(data["label"]) if "label" in data else label
         unit = str(data["unit"]) if "unit" in data else "m/s^2"
         channel = str(data["channel"]) if "channel" in data else "acceleration"
-        return Recording(signal, fs, rpm, channel, unit, label, bearing, str(path))
+        return Recording(signal, fs, rpm, channel, unit, label, bearing, str(path), extra)
 
 
-_NPZ_META = ("fs", "rpm", "bearing", "fault", "label", "unit", "channel")
+_NPZ_META = ("fs", "rpm", "bearing", "fault", "label", "unit", "channel", "tacho",
+             "pulses_per_rev")
 
 
 def _signal_key(path, data) -> str:
@@ -103,7 +115,9 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
     """Load a CWRU, Paderborn or Ottawa `.mat`, a FEMTO `acc_*.csv`, a `.csv` of one column
     of samples (a header line allowed; `fs` required), or an `.npz` (the signal as
     `acceleration` or as its only array; `fs` from the file or the argument; optional
-    `rpm`, `bearing`, `label`, `unit`, `channel`), recognised by extension and content."""
+    `rpm`, `bearing`, `label`, `unit`, `channel`, and `tacho` with `pulses_per_rev`, a
+    tacho or encoder channel of the signal's length), recognised by extension and
+    content."""
     path = pathlib.Path(path)
     if path.is_dir():
         raise ValueError(f"{path} is a folder, not a recording file")

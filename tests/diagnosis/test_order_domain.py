@@ -109,6 +109,20 @@ def test_ottawa_file_is_order_tracked_from_its_encoder(tmp_path, capsys):
     assert out["p_values"]["outer_race"] < out["alpha"] / 3
 
 
+def test_npz_tacho_channel_drives_order_tracking(tmp_path, capsys):
+    # A user's own run-up with a once-per-revolution tacho, as an .npz.
+    t, x, angle, _ = run_up("outer_race", duration=2.0)
+    tacho = (np.mod(angle, 2 * np.pi) < 0.3).astype(float)
+    path = tmp_path / "runup_tacho.npz"
+    np.savez(path, acceleration=x, fs=FS, tacho=tacho, pulses_per_rev=1)
+    assert main(["diagnose", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["domain"] == "order" and out["fault"] == "outer_race"
+    np.savez(path, acceleration=x, fs=FS, tacho=tacho[:-5])
+    assert main(["diagnose", str(path)]) == 2
+    assert "'tacho'" in capsys.readouterr().err
+
+
 def test_speed_profile_csv_drives_order_tracking(tmp_path, capsys):
     t, x, _, speed = run_up("inner_race")
     npz = tmp_path / "runup.npz"
