@@ -166,16 +166,26 @@ class TwoStagePrior:
 
 
 def two_stage_model(t, y=None, *, prior: TwoStagePrior, propagation: Propagation,
-                    smoothing: float, alive_at=None):
+                    smoothing: float, alive_at=None, now_fraction=None):
     """NumPyro model of one unit's log indicator `y` at times `t`. `alive_at`: a time
     the unit is known to run at (right censoring: its failure time lies beyond), as a
-    smooth factor $\\ln\\sigma(10 (T_f - t_a)/w)$ that keeps a gradient."""
+    smooth factor $\\ln\\sigma(10 (T_f - t_a)/w)$ that keeps a gradient.
+    `now_fraction` `(lo, hi)`: the record was cut at `alive_at` by a rule that depends on
+    the life, at a fraction of it uniform on `[lo, hi]` (an evaluation that truncates
+    run-to-failure records): the factor $p(t_a \\mid T_f) = 1 / (T_f (hi - lo))$ on
+    $lo \\le t_a / T_f \\le hi$, with the same smooth edges, replaces the censoring."""
     z = numpyro.sample("z", dist.MultivariateNormal(
         jnp.asarray(prior.mean), scale_tril=jnp.asarray(np.linalg.cholesky(prior.cov))))
     beta = numpyro.sample("beta", dist.Normal(*prior.beta))
     p = unpack(z, prior.names)
     failure = numpyro.deterministic("failure_time", p["onset"] + p["duration"])
-    if alive_at is not None:  # -10 nats per smoothing width of failure before alive_at
+    if now_fraction is not None:
+        lo, hi = now_fraction
+        edges = jax.nn.log_sigmoid(10.0 * (hi * failure - alive_at) / smoothing)
+        if lo > 0:
+            edges = edges + jax.nn.log_sigmoid(10.0 * (alive_at - lo * failure) / smoothing)
+        numpyro.factor("cut", edges - jnp.log(failure * (hi - lo)))
+    elif alive_at is not None:  # -10 nats per smoothing width of failure before alive_at
         numpyro.factor("alive", jax.nn.log_sigmoid(10.0 * (failure - alive_at) / smoothing))
     mean, u = latent_path(t, onset=p["onset"], duration=p["duration"], rise=p["rise"],
                           beta=beta, m=p["m"], propagation=propagation,
@@ -217,8 +227,8 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                   alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
                   num_chains: int = 4, smoothing: float | None = None,
                   target_accept: float = 0.9, max_tree_depth: int = 10,
-                  progress: bool = False, chain_method: str = "vectorized"
-                  ) -> TwoStagePosterior:
+                  progress: bool = False, chain_method: str = "vectorized",
+                  now_fraction: tuple[float, float] | None = None) -> TwoStagePosterior:
     """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
     level, > 0) at times `t`. `now` (default `t[-1]`): the time the RUL counts from, e.g.
     the last snapshot when `t` are block times. `alive`: the unit still runs at `now`
@@ -226,7 +236,15 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
     divergences, or when the chains' mean log densities differ by more than 2 nats (a
     missed mode). `chain_method`: `"vectorized"` (default), `"parallel"` (a chain per
-    device) or `"sequential"`, as NumPyro runs them."""
+    device) or `"sequential"`, as NumPyro runs them.
+
+    `now_fraction` `(lo, hi)`: where `now` is not independent of the unit's life, because
+    the record was cut at a fraction of it uniform on `[lo, hi]` (a benchmark that
+    truncates run-to-failure records; `experiments/rul_coverage.py` draws histories so):
+    the likelihood of a cut at `now` given the failure time, `1 / (T_f (hi - lo))` there,
+    replaces the censoring (`alive` must be True). Without it such records are
+    predicted late: the censoring alone treats `now` as independent of the life.
+    `(0, 1)`: a cut at a uniformly random point of the life."""
     t, h = _check_series(t, h)
     check_key("key", key)
     if not isinstance(prior, TwoStagePrior) or prior.names != propagation.names:
@@ -237,6 +255,15 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     w = float(np.median(np.diff(t))) / 2 if smoothing is None else float(smoothing)
     if not w > 0:
         raise ValueError(f"smoothing must be > 0, got {w}")
+    if now_fraction is not None:
+        lo, hi = (float(v) for v in now_fraction)
+        if not 0 <= lo < hi <= 1:
+            raise ValueError(f"now_fraction must be (lo, hi) with 0 <= lo < hi <= 1, got "
+                             f"{now_fraction!r}")
+        if not alive:
+            raise ValueError("now_fraction describes a unit cut while alive: alive=False "
+                             "contradicts it")
+        now_fraction = (lo, hi)
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
@@ -244,7 +271,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                 progress_bar=progress)
     mcmc.run(key, jnp.asarray(t), jnp.asarray(np.log(h)), prior=prior,
              propagation=propagation, smoothing=w, alive_at=now if alive else None,
-             extra_fields=("diverging", "potential_energy"))
+             now_fraction=now_fraction, extra_fields=("diverging", "potential_energy"))
     return _posterior(mcmc, prior.names, now)
 
 

@@ -123,6 +123,63 @@ def test_censoring_makes_the_difference_for_a_unit_past_the_failure_level(getkey
     assert np.mean(alive.samples["failure_time"] < t[-1] - 50.0) < 0.01
 
 
+def _importance_quantiles(t, h, prior, now, fraction, levels, n=200_000, seed=0):
+    """Failure-time quantiles of the posterior by importance sampling, independent of
+    NUTS: prior draws weighted by the Student-t likelihood of the data and the cut's
+    factor 1 / (T_f (hi - lo)) on lo <= now / T_f <= hi (hard edges)."""
+    import scipy.stats
+
+    rng = np.random.default_rng(seed)
+    z = rng.multivariate_normal(prior.mean, prior.cov, size=n)
+    p = {k: np.asarray(v) for k, v in jb.prognosis._two_stage.unpack(z, prior.names).items()}
+    beta = prior.beta[0] + prior.beta[1] * rng.standard_normal(n)
+    x = 50.0 * np.logaddexp(0.0, (t[None, :] - p["onset"][:, None]) / 50.0)  # w = 50 s
+    u = np.minimum(x / p["duration"][:, None], 1.0)
+    mean = beta[:, None] + p["rise"][:, None] * u
+    scale = p["noise"][:, None] * (1.0 + p["kappa"][:, None] * u)
+    logw = scipy.stats.t.logpdf(np.log(h)[None, :], jb.prognosis._two_stage.NU, mean,
+                                scale).sum(axis=1)
+    failure = p["onset"] + p["duration"]
+    lo, hi = fraction
+    inside = (now / failure >= lo) & (now / failure <= hi)
+    logw = np.where(inside, logw - np.log(failure * (hi - lo)), -np.inf)
+    w = np.exp(logw - logw.max())
+    order = np.argsort(failure)
+    cdf = np.cumsum(w[order]) / w.sum()
+    ess = w.sum() ** 2 / np.sum(w**2)
+    return np.interp(levels, cdf, failure[order]), ess
+
+
+def test_a_cut_at_a_fraction_of_the_life_is_the_posterior_importance_sampling_gives(getkey):
+    # A unit flat for 3000 s, cut at a fraction of its life uniform on [0.3, 0.95]: the
+    # failure time's posterior from NUTS against importance sampling of the same model
+    # (2e5 prior draws, their effective size asserted). The cut is informative: it
+    # bounds the life by now / 0.3 and weighs it by 1 / T_f, so the RUL is shorter than
+    # with the censoring alone, which treats now as independent of the life.
+    t, h = _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=3000.0)
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    levels = np.array([0.1, 0.5, 0.9])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        cut = jb.run_two_stage(t, h, prior=prior, key=getkey(), num_samples=1000,
+                               num_warmup=500, num_chains=4, smoothing=50.0,
+                               now_fraction=(0.3, 0.95))
+        censored = jb.run_two_stage(t, h, prior=prior, key=getkey(), num_samples=1000,
+                                    num_warmup=500, num_chains=4, smoothing=50.0)
+    expected, ess = _importance_quantiles(t, h, prior, t[-1], (0.3, 0.95), levels)
+    assert ess > 1000  # 1900 measured: the quantiles to about 1 %
+    got = np.quantile(cut.samples["failure_time"], levels)
+    # 4000 draws: the 10/50/90 % quantiles to about 1 % of the failure time; 3 % allowed.
+    np.testing.assert_allclose(got, expected, rtol=0.03)  # 1.0-1.5 % measured
+    assert np.max(cut.samples["failure_time"]) < t[-1] / 0.3 * 1.01
+    # Median RUL 3190 s cut, 4200 s censored (measured).
+    assert np.median(cut.rul) < 0.85 * np.median(censored.rul)
+    with pytest.raises(ValueError, match="now_fraction"):
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), now_fraction=(0.9, 0.3))
+    with pytest.raises(ValueError, match="alive"):
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), now_fraction=(0, 1), alive=False)
+
+
 def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
     truth = [(4000.0, 800.0), (6000.0, 600.0), (8000.0, 1200.0), (5000.0, 900.0)]
     times, inds = [], []
