@@ -278,7 +278,7 @@ def test_smoothing_sweep_smoke(tmp_path):
 def test_rul_coverage_smoke(tmp_path, monkeypatch):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("rul_coverage")
-    result = module.main(out=tmp_path)
+    result = module.main(out=tmp_path)["designs"]["independent"]
     assert result["histories"] == 6
     for row in result["rows"]:
         assert 0.0 <= row["pit"] <= 1.0 and row["true_rul"] > 0
