@@ -70,6 +70,9 @@ CANDIDATES = {  # the first six fixed before any record was scored; the first is
     "3 harmonics, IES": jb.DiagnosisSettings(methods=("ies",)),
     "3 harmonics, kurtogram band + IES": jb.DiagnosisSettings(methods=("kurtogram", "ies")),
     "3 harmonics, band search": jb.DiagnosisSettings(methods=("band_search",)),
+    # Added 2026-12-22 after its verdicts on the 40 drive-end fault records were seen
+    # (the default's, in a script of 2026-12-21): not blind either.
+    "3 harmonics, DRS then kurtogram band": jb.DiagnosisSettings(drs=True),
 }
 SPLITS = (  # (name, fit group, test group): predicates on a row
     ("size: fit 0.007\", test 0.021\"", lambda r: r["size_in"] in (0.0, 0.007),
@@ -158,7 +161,7 @@ def _race_score(rows):
 
 
 POST_HOC = ("3 harmonics, IES", "3 harmonics, kurtogram band + IES",
-            "3 harmonics, band search")
+            "3 harmonics, band search", "3 harmonics, DRS then kurtogram band")
 
 
 def held_out(recs, candidates):
@@ -181,7 +184,11 @@ def held_out(recs, candidates):
         test_rows = [r for r in by_candidate[chosen] if test(r) and not off_zone(r)]
         fit_rows = [r for r in by_candidate[chosen] if fit(r) and not off_zone(r)]
         blind_test = [r for r in by_candidate[blind] if test(r) and not off_zone(r)]
+        best = fit_score[chosen]
         splits.append({"split": split, "chosen": chosen, "chosen_among_the_first_six": blind,
+                       "fit_scores": {n: list(v) for n, v in fit_score.items()},
+                       "tied_with_the_chosen": [n for n, v in fit_score.items()
+                                                if v == best and n != chosen],
                        "test_of_the_first_six_choice": _tally(blind_test),
                        "fit": _tally(fit_rows),
                        "test": _tally(test_rows)})
@@ -465,13 +472,24 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
            "then ball), scored on the test group. The @3:00 and @12:00 records never "
            "enter a fit. The candidates " + ", ".join(POST_HOC) + " were added after their "
            "totals over all records were seen (not blind); the last column is the choice "
-           "among the first six alone.", "",
+           "among the first six alone. Ties on the fit group go to the first candidate "
+           "listed (the default); the candidates tied with the chosen one are named. The "
+           "default was designed on these same records in earlier sessions, so its test "
+           "groups are in-sample for that design; the protocol shows that no candidate "
+           "does better on a fit group, not that the default was chosen blind.", "",
            "| split | chosen on the fit group | fit group | test group | first six: chosen, "
            "test group |", "|---|---|---|---|---|"]
     for sp in splits:
         md.append(f"| {sp['split']} | {sp['chosen']} | {_tally_text(sp['fit'])} | "
                   f"{_tally_text(sp['test'])} | {sp['chosen_among_the_first_six']}: "
                   f"{_tally_text(sp['test_of_the_first_six_choice'])} |")
+    md += ["", "Fit-group scores (race faults and normal right, ball right) of every "
+           "candidate, per split:", "",
+           "| candidate | " + " | ".join(sp["split"] for sp in splits) + " |",
+           "|---|" + "---|" * len(splits)]
+    for name in splits[0]["fit_scores"] if splits else ():
+        md.append(f"| {name} | " + " | ".join(
+            "{} + {}".format(*sp["fit_scores"][name]) for sp in splits) + " |")
     md += ["", "Default setting, by group:", "", "| group | right |", "|---|---|"]
     md += [f"| {g} | {_tally_text(t)} |" for g, t in groups.items()]
     md += ["", "## Speed robustness (default setting)", "",
