@@ -121,17 +121,22 @@ def _aperiodic_impacts(count=100, seed=5):
 
 def test_ies_false_alarm_rate_on_noise_and_aperiodic_impacts(monkeypatch):
     # The null is the mean of as many independent noise spectra as the record's spread
-    # allows. Record-level alarms at alpha = 0.3 (measured): Gaussian noise 0.13,
-    # aperiodic impacts 0.08 (conservative; the kurtogram method: 0.09). With the null of
-    # every carrier regardless of the spread, the impacts alarm far more often.
-    def rate(xs, draws=500):  # another draws count: another compilation
+    # allows. Record-level alarms at alpha = 0.3 of the comb's own p-value (measured):
+    # Gaussian noise 0.13, aperiodic impacts 0.08 (conservative; the kurtogram method:
+    # 0.09); with the null of every carrier regardless of the spread, the impacts alarm
+    # far more often (0.41). The decision's p-value (the intersection-union test) is
+    # more conservative still, and stays within alpha either way.
+    def rates(xs, draws=500):  # another draws count: another compilation
         settings = jb.DiagnosisSettings(methods=("ies",), null_draws=draws, alpha=0.3)
         res = jb.diagnose_batch(xs, FS, FR, CWRU, settings)
-        return np.mean([min(r.p_values.values()) < 0.1 for r in res])
+        comb = np.mean([min(r.evidence[f]["p_value_comb"] for f in r.p_values) < 0.1
+                        for r in res])
+        return comb, np.mean([min(r.p_values.values()) < 0.1 for r in res])
 
     noise = np.random.default_rng(6).normal(size=(100, 12_000))
     impacts = _aperiodic_impacts()
-    assert rate(noise) <= 0.3
-    assert rate(impacts) <= 0.3
+    for xs in (noise, impacts):
+        comb, decision = rates(xs)
+        assert comb <= 0.3 and decision <= comb
     monkeypatch.setattr(_methods, "_ies_dof_index", lambda power, counts: len(counts) - 1)
-    assert rate(impacts, draws=501) > 0.3
+    assert rates(impacts, draws=501)[0] > 0.3
