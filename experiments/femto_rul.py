@@ -26,7 +26,12 @@
 #    leave-one-bearing-out on the learning bearings, each truncated at 50, 70 and 90 % of
 #    its life (their RULs are known); only then are the 11 test bearings run, once. The
 #    actual RULs only score.
-# 5. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
+# 5. One more row, not chosen by the protocol: the same model with the challenge's
+#    truncation as part of the likelihood, assumed a cut at a uniformly random point of
+#    each test bearing's life (`now_fraction=(0, 1)`: the factor 1 / T_f; an assumption
+#    about the benchmark, fixed before this row was scored; a bearing monitored in the
+#    field is censored, not cut).
+# 6. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
 #    elapsed time (0 when past); a one-stage exponential fit of the same indicator; the
 #    previous method (Paris law from t = 0 through the physics-linked indicator, `--previous`);
 #    PHM 2012 score and mean absolute percentage error, with 95 % bootstrap intervals over
@@ -177,8 +182,9 @@ def fit_population(learning: dict, propagation, key, cfg):
     return pop, [str(w.message) for w in caught]
 
 
-def predict(pop, cols, key, cfg, *, keep=False):
-    """RUL distribution (s) of one bearing from its rows `cols` (up to "now")."""
+def predict(pop, cols, key, cfg, *, keep=False, now_fraction=None):
+    """RUL distribution (s) of one bearing from its rows `cols` (up to "now");
+    `now_fraction`: the record was cut at that fraction of its life (`run_two_stage`)."""
     t, h = indicator(cols)
     k1, k2 = jax.random.split(key)
     prior = pop.prior_for(condition_of(cols), key=k1)
@@ -187,7 +193,7 @@ def predict(pop, cols, key, cfg, *, keep=False):
         post = jb.run_two_stage(t, h, prior=prior, key=k2, propagation=pop.propagation,
                                 now=float(cols["t_elapsed_nominal_s"][-1]),
                                 num_samples=cfg["draws"], num_warmup=cfg["draws"],
-                                num_chains=cfg["chains"])
+                                num_chains=cfg["chains"], now_fraction=now_fraction)
     pct = jb.percentiles(post.rul)
     row = {"rul_s": jb.phm2012_point_estimate(post.rul), "rul_5_s": pct["5"],
            "rul_median_s": pct["50"], "rul_95_s": pct["95"],
@@ -287,7 +293,7 @@ def spectral_ranking(features, learning):
 def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json"),
          seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
-         candidates=CANDIDATES, protocol_run: bool = True) -> dict:
+         candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
@@ -355,6 +361,12 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     table[f"two-stage population ({chosen})"] = {b: r["rul_s"] for b, r in results.items()}
     table[f"two-stage population ({chosen}), median"] = {b: d["rul_median_s"]
                                                          for b, d in details.items()}
+    cut_rows = {}
+    if cut_row:  # the benchmark's truncation as part of the likelihood (an assumption)
+        for name, cols in test.items():
+            cut_rows[name] = predict(pop, cols, next(keys), cfg, now_fraction=(0.0, 1.0))
+        table[f"two-stage population ({chosen}), cut uniform over the life"] = {
+            b: r["rul_s"] for b, r in cut_rows.items()}
     scores = {m: bootstrap(actual, p, next(keys)) for m, p in table.items()}
     score = jb.phm2012_score(actual, {b: r["rul_s"] for b, r in results.items()})
     write_text(out, json.dumps(results, indent=2))
@@ -370,6 +382,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
                                  for i, u in enumerate(pop.units)}},
         "indicator_ranking": ranking, "spectral_ranking": spectral,
         "previous_method": previous_info, "bearings": details, "settings": cfg,
+        "cut_uniform_over_the_life": cut_rows,
     }
     write_text(folder / "summary.json", json.dumps(summary, indent=2, default=float))
     _table(folder / "summary.md", results, details, scores, protocol, chosen, ranking,
@@ -480,6 +493,9 @@ if __name__ == "__main__":
                         "the first candidate is used and the report says so")
     p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
                    help="propagation shapes the protocol chooses from (default: both)")
+    p.add_argument("--no-cut-row", action="store_true",
+                   help="skip the row that treats each test bearing's truncation as a cut "
+                        "at a uniformly random point of its life (now_fraction=(0, 1))")
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 test bearings, 1 truncation point, few samples "
                         "(also SMOKE_TEST=1)")
@@ -487,7 +503,7 @@ if __name__ == "__main__":
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
-             protocol_run=not a.no_protocol)
+             protocol_run=not a.no_protocol, cut_row=not a.no_cut_row)
     print(json.dumps({"score": r["score"], "methods": r["methods"],
                       "chosen_propagation": r["chosen_propagation"],
                       "results": r["results"]}, indent=2))
