@@ -20,8 +20,9 @@ threshold -10 log10(alpha/3)).
 
 variable speed: an Ottawa-layout file (Channel_1 accelerometer, Channel_2 encoder at 1024
 pulses per revolution) or an .npz with a tacho entry is order-tracked from it; any other
-record is order-tracked from --speed-profile, a CSV with a header and columns t_s,rpm (seconds from the record's
-first sample, shaft speed in rpm, linearly interpolated; it must cover the record).
+record is order-tracked from --speed-profile, a CSV with a header and columns t_s,rpm
+(seconds from the record's first sample, shaft speed in rpm, linearly interpolated; it
+must cover the record).
 
 records: at least 0.4 s (8 / floor half-width of 20 Hz); a 0.1 s FEMTO snapshot is too
 short. Speeds whose lines fall above fs/2 are refused. Files: CWRU, Paderborn, Ottawa .mat;
@@ -117,7 +118,9 @@ def run(args) -> int:
     bearing = args.bearing or rec.bearing or "cwru-6205-de"
     geometry = jb.get_bearing(bearing)
     settings = jb.DiagnosisSettings(alpha=args.alpha, methods=_methods(args.methods))
-    need = 8 / settings.floor_halfwidth_hz  # diagnose's own limit, before asking for a speed
+    from ..diagnosis._diagnose import min_duration
+
+    need = min_duration(settings)  # diagnose's own limit, checked before asking for a speed
     if rec.signal.shape[0] / fs < need:
         raise ValueError(f"{args.file.name}: record too short: {rec.signal.shape[0] / fs:.3g} s; "
                          f"diagnosis needs at least {need:.3g} s (a FEMTO snapshot is 0.1 s)")

@@ -349,6 +349,12 @@ def _warn_speed(shaft_hz):
         warnings.warn(note + " (rpm, not Hz?)", ImplausibleInputWarning, stacklevel=3)
 
 
+def min_duration(settings) -> float:
+    """The shortest record `diagnose` takes, in seconds: 8 bins in the noise floor's
+    half-width (0.4 s at the default 20 Hz)."""
+    return 8 / settings.floor_halfwidth_hz
+
+
 def _validate(x, fs, shaft_hz, settings):
     if x.ndim != 1:
         raise ValueError(f"signal must be 1-D, got shape {x.shape}")
@@ -364,10 +370,10 @@ def _validate(x, fs, shaft_hz, settings):
     if np.std(x) == 0:
         raise ValueError("signal is constant: nothing to diagnose")
     df = fs / x.shape[0]
-    if df > settings.floor_halfwidth_hz / 8:
+    if x.shape[0] / fs < min_duration(settings):
         raise ValueError(
             f"record too short: {x.shape[0] / fs:.3g} s gives {df:.3g} Hz resolution; "
-            f"need at least {8 / settings.floor_halfwidth_hz:.3g} s"
+            f"need at least {min_duration(settings):.3g} s"
         )
     if settings.fmax_fraction * fs - settings.fmin_hz < settings.min_bandwidth_hz:
         raise ValueError(
