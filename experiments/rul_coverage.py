@@ -99,6 +99,7 @@ def run_design(design, prior, keys, histories, draws, chains):
                 h["t"], h["h"], prior=prior, key=h["key"], now=h["now"], num_samples=draws,
                 num_warmup=draws, num_chains=chains, smoothing=STEP / 2,
                 now_fraction=FRACTION if design == "fraction" else None)
+        jax.clear_caches()  # each history's length compiles anew: free the old programs
         r = post.rul
         rows.append({"true_rul": h["true_rul"], "now": h["now"],
                      "pit": float(np.mean(r < h["true_rul"])),
