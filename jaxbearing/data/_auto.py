@@ -9,7 +9,7 @@ from ._cwru import load_cwru
 from ._femto import load_femto_snapshot
 from ._ottawa import load_ottawa
 from ._paderborn import load_paderborn
-from ._recording import Recording, as_signal, read_mat
+from ._recording import Recording, as_signal, read_mat, read_text
 
 
 def _load_npz(path: pathlib.Path, fs_given: float | None = None) -> Recording:
@@ -77,8 +77,6 @@ def _signal_key(path, data) -> str:
 
 def _load_plain_csv(path: pathlib.Path, fs: float | None) -> Recording:
     """One column of samples, an optional header line; the rate from the user."""
-    from ._recording import read_text
-
     lines = [ln for ln in read_text(path).splitlines() if ln.strip()]
     try:
         float(lines[0].split(",")[0])

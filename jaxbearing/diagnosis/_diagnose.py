@@ -63,7 +63,7 @@ from ._families import (
     _test_families,
     family_orders,
 )
-from ._methods import band_search, ies_inputs, ies_test
+from ._methods import band_search, fitting_bands, ies_inputs, ies_test
 from ._metrics import frequency_accuracy
 
 
@@ -328,8 +328,7 @@ def _check_lines(fs, n, shaft_hz, geometry, settings):
             f"{settings.fmin_hz:g} Hz: record at a higher rate, or check the shaft speed")
     fmin, fmax = settings.fmin_hz, settings.fmax_fraction * fs
     snapped = snap_min_band(min_band, fs, settings.max_level)
-    if not any(w >= snapped - 1e-9 and a >= fmin - 1e-9 and a + w <= fmax + 1e-9
-               for _, w, starts in kurtogram_layout(fs, settings.max_level) for a in starts):
+    if not fitting_bands(fs, settings.max_level, snapped, fmin, fmax):
         raise ValueError(
             f"at {shaft_hz * 60:g} rpm the fault lines reach {top:.4g} Hz: their envelope "
             f"band must be at least {min_band:.4g} Hz wide, and no band of the kurtogram "
@@ -445,7 +444,11 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
     for fam in FAMILIES:
         best = min(settings.methods, key=lambda m: float(out[m][fam]["log_p"]))
         r = out[best][fam]
-        lp = min(0.0, float(r["log_p"]) + math.log(n_methods))  # Bonferroni over methods
+
+        def adjusted(key):  # Bonferroni over methods
+            return min(0.0, float(r[key]) + math.log(n_methods))
+
+        lp = adjusted("log_p")
         log_p[fam] = lp
         scale = float(r["scale"])
         # A line left out (on a shaft harmonic) has no power over the floor: None.
@@ -457,11 +460,9 @@ def _assemble(out, fs, shaft_hz, geometry, settings) -> Diagnosis:
             "first_line_hz": float(orders[fam][0] * shaft_hz * scale),
             "theoretical_hz": float(orders[fam][0] * shaft_hz),
             "harmonics_db": lines_db[:h],
-            "p_value_comb": math.exp(min(0.0, float(r["log_p_comb"]) + math.log(n_methods))),
-            "p_value_without_largest_line": math.exp(
-                min(0.0, float(r["log_p_without_largest"]) + math.log(n_methods))),
-            "p_value_first_line": math.exp(
-                min(0.0, float(r["log_p_first"]) + math.log(n_methods))),
+            "p_value_comb": math.exp(adjusted("log_p_comb")),
+            "p_value_without_largest_line": math.exp(adjusted("log_p_without_largest")),
+            "p_value_first_line": math.exp(adjusted("log_p_first")),
         }
         if best == "band_search":
             evidence[fam]["band_hz"] = [float(v) for v in out["band"][best][fam]]

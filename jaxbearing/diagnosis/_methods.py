@@ -98,13 +98,18 @@ def ies_inputs(fs, n, speeds, geometry, settings):
     return alpha_max, nw, carriers, windows, counts
 
 
+def fitting_bands(fs, level, min_band, fmin, fmax) -> list:
+    """`[(lo, hi), ...]` Hz: the bands of the kurtogram's tree down to `level` that are
+    at least `min_band` wide and lie inside [`fmin`, `fmax`]."""
+    return [(a, a + w) for _, w, starts in kurtogram_layout(fs, level) for a in starts
+            if w >= min_band - 1e-9 and a >= fmin - 1e-9 and a + w <= fmax + 1e-9]
+
+
 def search_bands(fs, min_band, settings) -> np.ndarray:
     """`(B, 2)` Hz: the bands of the kurtogram's tree down to `settings.band_search_level`
     that are at least `min_band` wide and lie inside [`fmin_hz`, `fmax_fraction` fs]."""
     fmax = settings.fmax_fraction * fs
-    rows = [(a, a + w) for _, w, starts in kurtogram_layout(fs, settings.band_search_level)
-            for a in starts
-            if w >= min_band - 1e-9 and a >= settings.fmin_hz - 1e-9 and a + w <= fmax + 1e-9]
+    rows = fitting_bands(fs, settings.band_search_level, min_band, settings.fmin_hz, fmax)
     if not rows:
         raise ValueError(f"no band of the tree to level {settings.band_search_level} is "
                          f"{min_band:.4g} Hz wide inside [{settings.fmin_hz:g}, {fmax:.4g}] Hz")
