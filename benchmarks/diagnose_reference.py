@@ -4,9 +4,10 @@ Same steps and settings, written again with loops and SciPy: cepstrum pre-whiten
 kurtogram of the Tukey-tapered record (FFT form, same band tree and eligibility), squared
 envelope spectrum of the selected band with raised-cosine edges (`scipy.signal.hilbert` on
 the FFT band-passed signal), and the comb test of each family: a loop over speed factors,
-the median floor of every second bin, shaft harmonics left out, and the same Monte Carlo
-null (the same seeded NumPy draws). `tests/dynamics/test_reference_model.py` checks that
-it gives the same p-values as jaxbearing.
+the median floor of every second bin, shaft harmonics left out, the same Monte Carlo
+null (the same seeded NumPy draws) and the same intersection-union p-value per family.
+`tests/dynamics/test_reference_model.py` checks that it gives the same p-values as
+jaxbearing.
 """
 
 import math
@@ -110,18 +111,21 @@ def keep_mask(df, shaft_hz, orders, scales, shaft_scale, present, guard_bins=2.0
 
 
 def comb(power, centres, scales, hw, keep):
-    """max over scales of the sum over the kept lines of ln2 * max3(P) / median(P[::2])."""
-    best, best_s = -np.inf, None
+    """max over scales of the sum over the kept lines of ln2 * max3(P) / median(P[::2]);
+    the same without each scale's largest line; the first line alone."""
+    best, best_s, drop, first = -np.inf, None, -np.inf, -np.inf
     size = 2 * hw + 1
     u, cidx = _windows(power, centres, hw)
     for a, s in enumerate(scales):
-        total = 0.0
+        vals = []
         for b, (ui, ci, c) in enumerate(zip(u, cidx, centres)):
             j = min(max(ci + int(round(c * s)) - int(round(c)), 1), size - 2)
-            total += keep[a, b] * max(ui[j - 1], ui[j], ui[j + 1])
+            vals.append(keep[a, b] * max(ui[j - 1], ui[j], ui[j + 1]))
+        total = sum(vals)
+        drop, first = max(drop, total - max(vals)), max(first, vals[0])
         if total > best:
             best, best_s = total, s
-    return best, best_s
+    return best, best_s, drop, first
 
 
 def log_p(t, null):
@@ -157,18 +161,25 @@ def diagnose(x, fs, shaft_hz, family_orders, alpha=0.01, search=0.03, steps=401,
     for name, orders in family_orders.items():
         centres = np.asarray(orders) * shaft_hz / df
         keep = keep_mask(df, shaft_hz, orders, scales, shaft_scale, present)
-        t, _ = comb(power, centres, scales, hw, keep)
-        null = []
+        t, _, t_drop, t_first = comb(power, centres, scales, hw, keep)
+        null, null_drop, null_first = [], [], []
         # Each line in a window of its own, centred at bin hw; vectorised over scales.
         idx = [np.clip(hw + np.round(c * scales).astype(int) - int(round(c)), 1, 2 * hw - 1)
                for c in centres]
         for d in range(draws):
             u = [math.log(2) * null_win[d, i] / np.median(null_win[d, i, ::2])
                  for i in range(len(orders))]
-            total = sum(keep[:, b] * np.maximum.reduce([ui[j - 1], ui[j], ui[j + 1]])
-                        for b, (ui, j) in enumerate(zip(u, idx)))
+            vals = np.stack([keep[:, b] * np.maximum.reduce([ui[j - 1], ui[j], ui[j + 1]])
+                             for b, (ui, j) in enumerate(zip(u, idx))], axis=1)
+            total = vals.sum(axis=1)
             null.append(float(np.max(total)))
-        p[name] = math.exp(log_p(t, np.asarray(null)))
+            null_drop.append(float(np.max(total - vals.max(axis=1))))
+            null_first.append(float(np.max(vals[:, 0])))
+        # Intersection-union: the comb's p, or twice the smaller of the comb without its
+        # largest line and of the first line alone, whichever is larger.
+        second = min(log_p(t_drop, np.asarray(null_drop)),
+                     log_p(t_first, np.asarray(null_first))) + math.log(2)
+        p[name] = math.exp(max(log_p(t, np.asarray(null)), min(second, 0.0)))
     level = alpha / 3
     significant = [k for k in p if p[k] < level]
     fault = min(significant, key=p.get) if significant else "normal"  # (no edge case here)
