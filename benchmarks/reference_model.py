@@ -15,14 +15,15 @@ import numpy as np
 
 
 def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
-    """All constants of the vector field in one float64 vector (numba-friendly)."""
+    """All constants of the vector field in one float64 vector (numba-friendly); `xi` a
+    `SlipTable`'s knot values, `(n_balls, knots)`."""
     p = model.params
     g = model.geometry
     (fault,) = model.faults
     import jax
 
     import jaxbearing as jb
-    from jaxbearing.dynamics._switches import CONTACT_LENGTH, EDGE_LENGTH
+    from jaxbearing.dynamics._switches import CONTACT_LENGTH, EDGE_HALF_WIDTH, EDGE_LENGTH
 
     sharp = float(model.smoothing.sharpness)
     operating = jb.OperatingConditions.constant(speed_hz, load_n)
@@ -34,7 +35,7 @@ def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
         float(p.kb), float(p.cs), float(p.cp), float(p.cr), float(p.c), float(p.slip),
         float(g.n_balls), float(g.cage_order), float(model.phase), speed_hz, load_n,
         float(fault.position), float(fault.width), float(fault.effective_depth(g)),
-        CONTACT_LENGTH / sharp, EDGE_LENGTH / (sharp * race_radius), float(xi.shape[1]),
+        CONTACT_LENGTH / sharp, EDGE_HALF_WIDTH * EDGE_LENGTH / (sharp * race_radius), float(xi.shape[1]),
         float(q0[0]), float(q0[1]),  # the shaft support's rest position (xs0, ys0)
     ]
     return np.concatenate([np.asarray(head), np.asarray(xi, dtype=float).ravel()])
@@ -55,8 +56,9 @@ def _smooth_positive(x):
     return (xc + 1.0) ** 3 * (3.0 - xc) / 16.0
 
 
-def _sigmoid(x):
-    return 0.5 * (1.0 + math.tanh(0.5 * x))
+def _smoothstep(x):
+    x = min(max(x, -1.0), 1.0)
+    return 0.5 + x * (0.9375 + x * x * (-0.625 + 0.1875 * x * x))
 
 def rhs(t, y, k, out):
     """Write dy/dt into `out` (10,) for state `y` (10,) and constants `k` from `pack`."""
@@ -81,7 +83,7 @@ def rhs(t, y, k, out):
         phi = 2.0 * math.pi * j / n + cage + phase + slip * (2.0 * math.pi / n) * xi
         rel = phi - position
         rel = rel - 2.0 * math.pi * round(rel / (2.0 * math.pi))
-        over = _sigmoid((rel + width / 2) / edge) * _sigmoid((width / 2 - rel) / edge)
+        over = _smoothstep((rel + width / 2) / edge) * _smoothstep((width / 2 - rel) / edge)
         cphi = math.cos(phi)
         sphi = math.sin(phi)
         delta = (xs - xp) * cphi + (ys - yp) * sphi - c - over * depth
@@ -145,6 +147,11 @@ def tsit5_tableau():
     return a[:keep, :keep], b[:keep], c[:keep]
 
 
+def _smoothstep_np(x):
+    x = np.clip(x, -1.0, 1.0)
+    return 0.5 + x * (0.9375 + x * x * (-0.625 + 0.1875 * x * x))
+
+
 def rhs_numpy(t, y, k):
     """The same vector field vectorised over balls with NumPy: the SciPy user's version."""
     ms, mp, mr, ks, kp, kr, kb, cs, cp, cr, c, slip = k[0:12]
@@ -162,11 +169,11 @@ def rhs_numpy(t, y, k):
     xi = xi_table[:, k0 % knots] * (1 - frac) + xi_table[:, (k0 + 1) % knots] * frac
     phi = 2 * np.pi * np.arange(n) / n + cage + phase + slip * (2 * np.pi / n) * xi
     rel = np.mod(phi - position + np.pi, 2 * np.pi) - np.pi
-    over = 0.5 * (1 + np.tanh((rel + width / 2) / (2 * edge)))
-    over *= 0.5 * (1 + np.tanh((width / 2 - rel) / (2 * edge)))
+    over = _smoothstep_np((rel + width / 2) / edge) * _smoothstep_np((width / 2 - rel) / edge)
     cphi, sphi = np.cos(phi), np.sin(phi)
     delta = (xs - xp) * cphi + (ys - yp) * sphi - c - over * depth
-    f = kb * (length * np.logaddexp(0.0, delta / length)) ** 1.5
+    x = np.clip(delta / length, -1.0, 1.0)
+    f = kb * np.where(delta >= length, delta, length * (x + 1) ** 3 * (3 - x) / 16) ** 1.5
     fx, fy = f @ cphi, f @ sphi
     v = y[5:]
     return np.array([

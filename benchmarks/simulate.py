@@ -138,7 +138,7 @@ def main(argv=None):
         numba = None
         print("numba not installed: skipping its reference")
     if numba is not None:
-        ref._sigmoid = numba.njit(ref._sigmoid)  # globals resolved when rhs compiles
+        ref._smoothstep = numba.njit(ref._smoothstep)  # globals resolved when rhs compiles
         ref._smooth_positive = numba.njit(ref._smooth_positive)
         rhs_nb = numba.njit(ref.rhs)
         rk_nb = numba.njit(cache=False)(ref.rk_fixed)

@@ -15,14 +15,20 @@ each switch has a smooth surrogate whose `sharpness` sets how close it is to the
   an exp and a log1p per ball cost 28 ns per element on XLA:CPU in float64, this
   polynomial about 1 ns, issue 15. A square-root smoothing, as cheap, has a tail
   $\ell^2/4|\delta|$ that moved the static equilibrium by 1e-13 m.)
-- Spall edges: products of sigmoids whose length along the surface is fixed,
+- Spall edges: products of two smooth steps whose length along the surface is fixed,
   `EDGE_LENGTH / sharpness` (the angle is that length over the race or ball radius),
-  whatever the spall's size. An edge that grew with the spall (0.5 % of its width, as
+  whatever the spall's size. Each step is the C2 quintic smoothstep
+  $S(x) = 1/2 + x (15/16 - 5 x^2/8 + 3 x^4/16)$ on $|x| < 1$ (0 below, 1 above) of the
+  distance to the edge over $w = 3.75\,e$, $e$ = `EDGE_LENGTH / sharpness`: the slope at
+  the edge of the sigmoid $\sigma(x/e)$ it replaced, a 10-90 % rise over $3.80\,e$
+  against the sigmoid's $4.39\,e$, and exactly 0 or 1 beyond $\pm w$. (Two tanh per
+  ball cost a sixth of an evaluation on XLA:CPU, issue 15; the polynomial a third of
+  that.) An edge that grew with the spall (0.5 % of its width, as
   before) blunted the impacts of the large spalls of a degradation sweep: RMS 6-9 %
   below the hard switch at 2.5-3 mm. `experiments/smoothing_sweep.py` chose the length
   on one group of a 0-3 mm sweep and measures it on others (see its header): at 1797 rpm
   the chosen edge passes in well under the 1 us step, so the smoothed impacts are as
-  sharp as the step resolves, and gradients still flow through the sigmoid.
+  sharp as the step resolves, and gradients still flow through the smooth step.
 """
 
 import equinox as eqx
@@ -33,6 +39,7 @@ from .._checks import check_positive
 
 CONTACT_LENGTH = 1e-8  # m, at sharpness 1
 EDGE_LENGTH = 0.5e-6  # m along the race (or ball) surface, at sharpness 1
+EDGE_HALF_WIDTH = 3.75  # the edge step's half-width in EDGE_LENGTH: the sigmoid's slope
 
 
 class Smoothing(eqx.Module):
@@ -61,9 +68,10 @@ class Smoothing(eqx.Module):
         return jnp.where(delta >= length, delta, inside)  # >=: the clip halves the slope at l
 
     def edge_scale(self, radius):
-        """Inverse of twice the edge angle (1/rad) on a surface of `radius` (m): the
-        factor of `smooth_window`."""
-        return self.sharpness * radius / (2.0 * EDGE_LENGTH)
+        """Inverse (1/rad) of the edge's half-width $w$ = `EDGE_HALF_WIDTH` $e$ as an angle
+        on a surface of `radius` (m), $e$ = `EDGE_LENGTH / sharpness`: the factor of
+        `smooth_window`."""
+        return self.sharpness * radius / (EDGE_HALF_WIDTH * EDGE_LENGTH)
 
     def window(self, angle, width, radius):
         """Smoothed indicator of $|\\text{angle}| < \\text{width}/2$ (angle wrapped), on a
@@ -71,16 +79,22 @@ class Smoothing(eqx.Module):
         return smooth_window(angle, width / 2, self.edge_scale(radius), self.hard)
 
 
+def smoothstep(x):
+    """The C2 quintic step: 0 for `x <= -1`, 1 for `x >= 1`,
+    $1/2 + x (15/16 - 5 x^2/8 + 3 x^4/16)$ between (its first two derivatives vanish
+    at $\\pm 1$)."""
+    x = jnp.clip(x, -1.0, 1.0)
+    x2 = x * x
+    return 0.5 + x * (0.9375 + x2 * (-0.625 + 0.1875 * x2))
+
+
 def smooth_window(angle, half_width, scale, hard: bool = False):
-    """$\\sigma((r + h)/e)\\,\\sigma((h - r)/e)$ with $r$ the wrapped `angle`, $h$ the
-    `half_width` and `scale` $= 1/2e$, written with tanh ($\\sigma(x) = (1 + \\tanh(x/2))/2$:
-    one tanh costs 2 ns per element on XLA:CPU, a sigmoid 7 ns); `hard`: the step itself."""
+    """$S((r + h)/w)\\,S((h - r)/w)$ (`smoothstep` $S$) with $r$ the wrapped `angle`, $h$
+    the `half_width` and `scale` $= 1/w$; `hard`: the step itself."""
     rel = wrap_angle(angle)
     if hard:
         return (jnp.abs(rel) < half_width).astype(rel.dtype)
-    rising = jnp.tanh((rel + half_width) * scale)
-    falling = jnp.tanh((half_width - rel) * scale)
-    return 0.25 * (1.0 + rising) * (1.0 + falling)
+    return smoothstep((rel + half_width) * scale) * smoothstep((half_width - rel) * scale)
 
 
 def wrap_angle(angle):

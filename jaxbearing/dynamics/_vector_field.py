@@ -16,7 +16,7 @@ tanh or a square root 2 ns, a multiply 0.5 ns. So
   $(\cos\beta_j, \sin\beta_j)$ by $a$ and then by the small $\Delta_j$, whose sine and
   cosine are Taylor polynomials (`sincos_small`, exact to rounding for $|\Delta| \le 2$
   rad; the slip offsets are a few hundredths of a radian);
-- the contact's smooth positive part is a polynomial and the spall edges are tanh
+- the contact's smooth positive part and the spall edges are polynomials
   (`_switches.py`), $\delta_+^{3/2}$ is $\delta_+\sqrt{\delta_+}$ (`x**1.5` costs 10-17
   ns);
 - XLA fuses a cheap-looking producer into each of its consumers and evaluates it per
@@ -122,7 +122,10 @@ class VectorField(eqx.Module):
         if self.slip is None:
             offsets = jnp.zeros((self.n_balls, *a.shape), dtype=a.dtype)
         else:
-            offsets = self.slip.offsets(cage, self.params.slip)
+            # the knot lookup and interpolation once, not in each of the three kernels
+            # that read it (the offsets, their sine, their cosine): 149 -> 139 ns per
+            # evaluation and member, batch 64
+            offsets = computed_once(self.slip.offsets(cage, self.params.slip), t)
         sin_d, cos_d = sincos_small(offsets)
         shaft, a, cos_a, sin_a, offsets, sin_d, cos_d = computed_once(
             (shaft, a, jnp.cos(a), jnp.sin(a), offsets, sin_d, cos_d), t)
