@@ -246,7 +246,7 @@ def simulate_batch(
     """`simulate` for a batch of members at once, the fast way to a sweep or a swarm.
 
     The same records as `jax.vmap(simulate)` (to rounding: `tests/dynamics/
-    test_simulate_batch.py`), 1.6-3 times faster on a CPU core (batch 64-256,
+    test_simulate_batch.py`), 1.4-3 times faster on a CPU core (batch 64-256,
     `BENCHMARKS.md`): the batch is integrated as one ODE whose states are `(10, batch)`,
     each member a column, so every per-ball quantity is an `(n_balls, batch)` array and
     XLA's loops run along the batch, where under `vmap` they run along the few balls of
