@@ -262,7 +262,7 @@ def test_pso_bounds_anywhere(lower, upper, log):
        cycles=num(-100, 1e6))
 def test_paris_crack_anywhere(m, log_c, dsigma, a0, cycles):
     valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
-                 and np.isfinite(a0) and a0 > 0 and np.isfinite(cycles) and cycles >= 0)
+                 and np.isfinite(a0) and a0 >= 1e-12 and np.isfinite(cycles) and cycles >= 0)
     try:
         a = float(jb.paris_crack(cycles, m, np.exp(log_c), dsigma, a0))
     except CLEAR:
@@ -274,11 +274,14 @@ def test_paris_crack_anywhere(m, log_c, dsigma, a0, cycles):
 
 @FAST
 @example(m=3.8, log_c=-22.33, dsigma=75.0, a0=0.01, threshold=0.05)
+# a subnormal a0, flushed to zero by XLA:CPU: refused (it gave a crack of 0 m)
+@example(m=1.0, log_c=-15.0, dsigma=1.0, a0=1.1125369292536007e-308, threshold=0.125)
 @given(m=num(1, 6), log_c=num(-30, -15), dsigma=num(-10, 200), a0=num(-0.01, 0.1),
        threshold=num(-0.01, 0.2))
 def test_paris_cycles_to_anywhere(m, log_c, dsigma, a0, threshold):
     valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
-                 and np.isfinite(a0) and a0 > 0 and np.isfinite(threshold) and threshold > 0)
+                 and np.isfinite(a0) and a0 >= 1e-12 and np.isfinite(threshold)
+                 and threshold >= 1e-12)
     try:
         n = float(jb.paris_cycles_to(threshold, m, np.exp(log_c), dsigma, a0))
     except CLEAR:

@@ -18,16 +18,22 @@ integrated with diffrax instead.
 import diffrax
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float
 
-from .._checks import check_finite, check_nonnegative, check_positive
+from .._checks import check_finite, check_nonnegative, check_positive, is_concrete, show
 from ..dynamics._operating import PiecewiseLinear
 
 
+MIN_CRACK_M = 1e-12  # a picometre: smaller than an atom, not a crack
+
+
 def _check(**values):
-    """Concrete Paris inputs: m finite, C, dsigma, a0 and the threshold > 0, cycles >= 0
-    (traced values, as inside NUTS, are not checked)."""
+    """Concrete Paris inputs: m finite, C and dsigma > 0, a0 and the threshold at least
+    `MIN_CRACK_M` (a float64 subnormal such as 1e-308 m would be flushed to zero by
+    XLA:CPU, and the crack would come out 0), cycles >= 0 (traced values, as inside NUTS,
+    are not checked)."""
     for name, value in values.items():
         if name == "m":
             check_finite(name, value)
@@ -35,6 +41,10 @@ def _check(**values):
             check_nonnegative(name, value)
         else:
             check_positive(name, value)
+        if name in ("a0", "threshold") and is_concrete(value) and np.any(
+                np.asarray(value, dtype=float) < MIN_CRACK_M):
+            raise ValueError(f"{name} must be at least {MIN_CRACK_M:g} m (smaller than an "
+                             f"atom is not a crack size), got {show(value)}")
 
 
 def _rate_constant(m, c, dsigma):
