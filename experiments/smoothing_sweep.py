@@ -12,8 +12,11 @@
 # (issue 10): within 1 % RMS and 5 % kurtosis at every size. Rule: the longest candidate
 # edge (the smoothest, best for gradients) whose worst error on the tuning group is within
 # 75 % of both tolerances, leaving a margin for the groups it has not seen. The library's
-# `EDGE_LENGTH` is the edge this rule picked (candidates 2, 1 and 0.5 um: 2 um gave
-# 0.74 % / 8.7 %, 1 um 0.36 % / 4.1 %, so 0.5 um).
+# `EDGE_LENGTH` is the edge this rule picked with the sigmoid edges of before 2026-12-23
+# (candidates 2, 1 and 0.5 um: 2 um gave 0.74 % / 8.7 %, 1 um 0.36 % / 4.1 %, so
+# 0.5 um). With the polynomial edges (2026-12-23) the rule picks 1 um (2 um: 0.49 % /
+# 6.7 %, 1 um: 0.27 % / 3.1 %); the library keeps 0.5 um for now (README), so this
+# script prints "NOT the same".
 #
 #     python experiments/smoothing_sweep.py --out out/smoothing_sweep [--quick]
 

@@ -254,6 +254,8 @@ def test_pso_bounds_anywhere(lower, upper, log):
 
 # --- Paris inputs ----------------------------------------------------------------------------
 
+TINY = float(np.finfo(np.float64).tiny)  # sizes below are refused (XLA flushes subnormals)
+
 
 @FAST
 @example(m=3.8, log_c=-22.33, dsigma=75.0, a0=0.01, cycles=1500.0)
@@ -262,7 +264,7 @@ def test_pso_bounds_anywhere(lower, upper, log):
        cycles=num(-100, 1e6))
 def test_paris_crack_anywhere(m, log_c, dsigma, a0, cycles):
     valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
-                 and np.isfinite(a0) and a0 >= 1e-12 and np.isfinite(cycles) and cycles >= 0)
+                 and np.isfinite(a0) and a0 >= TINY and np.isfinite(cycles) and cycles >= 0)
     try:
         a = float(jb.paris_crack(cycles, m, np.exp(log_c), dsigma, a0))
     except CLEAR:
@@ -280,8 +282,8 @@ def test_paris_crack_anywhere(m, log_c, dsigma, a0, cycles):
        threshold=num(-0.01, 0.2))
 def test_paris_cycles_to_anywhere(m, log_c, dsigma, a0, threshold):
     valid = bool(np.isfinite(m) and np.isfinite(log_c) and np.isfinite(dsigma) and dsigma > 0
-                 and np.isfinite(a0) and a0 >= 1e-12 and np.isfinite(threshold)
-                 and threshold >= 1e-12)
+                 and np.isfinite(a0) and a0 >= TINY and np.isfinite(threshold)
+                 and threshold >= TINY)
     try:
         n = float(jb.paris_cycles_to(threshold, m, np.exp(log_c), dsigma, a0))
     except CLEAR:

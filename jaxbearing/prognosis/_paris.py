@@ -26,14 +26,14 @@ from .._checks import check_finite, check_nonnegative, check_positive, is_concre
 from ..dynamics._operating import PiecewiseLinear
 
 
-MIN_CRACK_M = 1e-12  # a picometre: smaller than an atom, not a crack
+SMALLEST_SIZE = float(np.finfo(np.float64).tiny)  # 2.2e-308, in any unit
 
 
 def _check(**values):
     """Concrete Paris inputs: m finite, C and dsigma > 0, a0 and the threshold at least
-    `MIN_CRACK_M` (a float64 subnormal such as 1e-308 m would be flushed to zero by
-    XLA:CPU, and the crack would come out 0), cycles >= 0 (traced values, as inside NUTS,
-    are not checked)."""
+    float64's smallest normal number `SMALLEST_SIZE` (a subnormal such as 1.1e-308 is
+    flushed to zero by XLA:CPU, and the crack came out 0), cycles >= 0 (traced values, as
+    inside NUTS, are not checked)."""
     for name, value in values.items():
         if name == "m":
             check_finite(name, value)
@@ -42,9 +42,10 @@ def _check(**values):
         else:
             check_positive(name, value)
         if name in ("a0", "threshold") and is_concrete(value) and np.any(
-                np.asarray(value, dtype=float) < MIN_CRACK_M):
-            raise ValueError(f"{name} must be at least {MIN_CRACK_M:g} m (smaller than an "
-                             f"atom is not a crack size), got {show(value)}")
+                np.asarray(value, dtype=float) < SMALLEST_SIZE):
+            raise ValueError(f"{name} must be at least {SMALLEST_SIZE:.3g}, float64's "
+                             "smallest normal number (XLA:CPU flushes smaller ones to "
+                             f"zero), got {show(value)}")
 
 
 def _rate_constant(m, c, dsigma):

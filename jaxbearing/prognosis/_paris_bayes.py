@@ -23,7 +23,7 @@ from numpyro.infer import MCMC, NUTS, init_to_value
 
 from .._checks import check_chain_method
 from .._custom_types import Key
-from ._paris import paris_crack
+from ._paris import SMALLEST_SIZE, paris_crack
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,8 +224,10 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
         raise ValueError(f"dsigma must be > 0, got {dsigma}")
     if not isinstance(priors, ParisPriors):
         raise ValueError(f"priors must be ParisPriors, got {type(priors).__name__}")
-    if a0 is not None and not (a0 > 0 and (observe is not None or a0 < crack.max() * 10)):
-        raise ValueError(f"a0 must be a positive crack size, got {a0}")
+    if a0 is not None and not (a0 >= SMALLEST_SIZE
+                               and (observe is not None or a0 < crack.max() * 10)):
+        raise ValueError(f"a0 must be a positive crack size (at least {SMALLEST_SIZE:.3g}), "
+                         f"got {a0}")
     centre = _initial_point(priors, cycles, float(dsigma), a0)
     kernel = NUTS(paris_model, target_accept_prob=target_accept,
                   init_strategy=init_to_value(values=centre))

@@ -438,7 +438,7 @@ def test_library_static_equilibrium_matches_reference(spall_under_ball):
 
 def test_library_converges_to_reference():
     # Measured relative RMS error of yb'' (5 ms, 240 samples; full table in the slow test
-    # below):
+    # below), with the sigmoid spall edges of before 2026-12-23:
     #
     #   sharpness \ dt_max   1e-6     5e-7     2.5e-7   1.25e-7
     #   1                    1.57e-3  1.61e-3  1.61e-3  1.61e-3
@@ -449,23 +449,27 @@ def test_library_converges_to_reference():
     #
     # - Smoothing error (dt resolving the edge): first order in 1/sharpness, 1.61e-3,
     #   3.70e-4, 9.0e-5 (16 at 6.25e-8): ratios 4.3 and 4.1 per factor 4. First order,
-    #   not second: the sigmoid edge is symmetric but the Hertz force is convex in the
+    #   not second: the smoothed edge is symmetric but the Hertz force is convex in the
     #   depth, so the smoothed edge's impulse differs from the step's by O(edge time).
     # - Discretisation of the smoothed model: fast once the step resolves the edge
     #   (EDGE_LENGTH / sharpness = 31 nm at 16, an 18 ns passage: dt <= 1.25e-7 needed):
     #   at 16, x3.2, x5.5, x5.6 per halving.
     # - Hard switch: first order in dt with an erratic constant (the error depends on
     #   where the edge falls among the Tsit5 stages), not monotone.
+    # With the polynomial edges (2026-12-23) the four values this test computes are
+    # 1.26e-3, 2.99e-4, 3.85e-5 (sharpness 1, 4, 16 at 1.25e-7) and 5.72e-4 (16 at
+    # 2.5e-7): the same first order, a smaller constant.
     # Here (two compilations, ~12 s): sharpness 1, 4, 16 at the finest step, and 16 at
     # twice that step; the slow test below runs the whole table.
     finest = [_library_error(s, 1.25e-7) for s in (1.0, 4.0, 16.0)]
-    # observed 1.61e-3, 3.70e-4, 9.93e-5: each ratio <= 0.35 (first order is 0.25 per
-    # factor 4; half order, 0.5, fails)
+    # observed 1.26e-3, 2.99e-4, 3.85e-5 (sigmoid edges: 1.61e-3, 3.70e-4, 9.93e-5): each
+    # ratio <= 0.35 (first order is 0.25 per factor 4; half order, 0.5, fails)
     assert finest[1] / finest[0] < 0.35 and finest[2] / finest[1] < 0.35, finest
-    # The finest: 9.9e-5 observed, the smoothing floor of sharpness 16 (9.0e-5 at 6.25e-8,
-    # the 1/sharpness rate from 3.70e-4); the reference contributes 5e-9. Tolerance 2e-4.
+    # The finest: 3.9e-5 observed (9.9e-5 with sigmoid edges), the smoothing floor of
+    # sharpness 16; the reference contributes 5e-9. Tolerance 2e-4.
     assert finest[2] < 2e-4, finest
-    # Halving the step at sharpness 16: 5.54e-4 -> 9.93e-5 observed (x5.6); at least x2.
+    # Halving the step at sharpness 16: 5.72e-4 -> 3.85e-5 observed (x15; x5.6 with
+    # sigmoid edges); at least x2.
     coarser = _library_error(16.0, 2.5e-7)
     assert finest[2] < 0.5 * coarser, (coarser, finest)
 

@@ -33,6 +33,22 @@ def test_reference_vector_field_equals_jax_vector_field():
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
 
 
+def test_numpy_peer_equals_numba_peer():
+    # The SciPy peer's vectorised field (`rhs_numpy`) is the loop (`rhs`) that the test
+    # above checks against jaxbearing, at times when a ball crosses the spall too.
+    model = jb.BearingModel.default(CWRU, faults=(jb.OuterRaceFault(0.05, 5e-6),))
+    slip = jb.SlipTable.draw(CWRU.n_balls, key=jax.random.key(2))
+    k = ref.pack(model, FR, 1000.0, np.asarray(slip.xi))
+    rng = np.random.default_rng(1)
+    y0 = ref.static_state(k)
+    got = np.zeros(10)
+    for t in np.concatenate([rng.uniform(0, 0.05, 50), np.linspace(0.0, 0.01, 2001)]):
+        y = y0 + np.concatenate([rng.normal(0, 1e-6, 5), rng.normal(0, 1e-3, 5)])
+        ref.rhs(t, y, k, got)
+        expected = ref.rhs_numpy(t, y, k)
+        np.testing.assert_allclose(expected, got, rtol=1e-9, atol=1e-9 * np.abs(got).max())
+
+
 def test_reference_integrator_matches_simulate():
     model = jb.BearingModel.default(CWRU, faults=(jb.OuterRaceFault(0.05, 5e-6),))
     operating = jb.OperatingConditions.constant(FR, 1000.0)

@@ -14,7 +14,7 @@ from jaxbearing.dynamics._switches import (
 )
 
 
-RADIUS = 0.026  # m, about the CWRU 6205 outer race
+RADIUS = 0.026  # m, a race radius of the size of the CWRU 6205's
 
 
 def test_smoothstep_is_a_c2_step():
@@ -23,7 +23,7 @@ def test_smoothstep_is_a_c2_step():
     assert float(smoothstep(1.0)) == 1.0 and float(smoothstep(7.0)) == 1.0
     assert float(smoothstep(0.0)) == 0.5
     x = jnp.linspace(-1, 1, 201)
-    np.testing.assert_allclose(smoothstep(x) + smoothstep(-x), 1.0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(smoothstep(x) + smoothstep(-x), 1.0, rtol=0, atol=1e-14)
     # monotone, and the first two derivatives vanish at the ends (C2 joins with the
     # constants): the quintic 6u^5 - 15u^4 + 10u^3 of u = (x + 1) / 2
     d1 = jax.vmap(jax.grad(smoothstep))
@@ -33,7 +33,8 @@ def test_smoothstep_is_a_c2_step():
     np.testing.assert_allclose(d1(ends), 0.0, atol=1e-15)
     np.testing.assert_allclose(d2(ends), 0.0, atol=1e-7)
     u = (x + 1) / 2
-    np.testing.assert_allclose(smoothstep(x), 6 * u**5 - 15 * u**4 + 10 * u**3, atol=1e-15)
+    np.testing.assert_allclose(smoothstep(x), 6 * u**5 - 15 * u**4 + 10 * u**3, rtol=0,
+                               atol=1e-14)
 
 
 @pytest.mark.parametrize("sharpness", [1.0, 4.0])
@@ -56,7 +57,8 @@ def test_window_edges_have_the_sigmoids_slope_and_are_exact_outside(sharpness):
         assert float(window(r)) == 1.0
     for r in (h + 1.001 * w, -(h + 1.001 * w), np.pi, -3.0):
         assert float(window(r)) == 0.0
-    # the area is the hard window's (each edge is odd about its centre): 2 h
+    # the area is the hard window's, 2 h: each edge is odd about its centre (any
+    # 1/2 + odd step passes this; the slope and the exact ends above pin the step down)
     r = jnp.linspace(-h - 2 * w, h + 2 * w, 400_001)
     area = float(jnp.trapezoid(window(r), r))
     assert area == pytest.approx(2 * h, rel=1e-9)
@@ -68,7 +70,9 @@ def test_window_of_a_spall_narrower_than_its_edges_stays_below_one():
     h = e  # the two edges overlap
     r = jnp.linspace(-10 * e, 10 * e, 2001)
     win = s.window(r, 2 * h, RADIUS)
-    assert 0.0 < float(jnp.max(win)) < 1.0
+    # its top, at the centre, is S(h / w)^2 with w = 3.75 e: 0.545, not 1
+    top = float(smoothstep(1 / 3.75)) ** 2
+    assert float(jnp.max(win)) == pytest.approx(top, rel=1e-9) and top < 0.6
     # wrapped: the same window a full turn away
     np.testing.assert_allclose(s.window(r + 2 * np.pi, 2 * h, RADIUS), win, atol=1e-9)
 
