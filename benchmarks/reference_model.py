@@ -35,7 +35,8 @@ def pack(model, speed_hz: float, load_n: float, xi: np.ndarray) -> np.ndarray:
         float(p.kb), float(p.cs), float(p.cp), float(p.cr), float(p.c), float(p.slip),
         float(g.n_balls), float(g.cage_order), float(model.phase), speed_hz, load_n,
         float(fault.position), float(fault.width), float(fault.effective_depth(g)),
-        CONTACT_LENGTH / sharp, EDGE_HALF_WIDTH * EDGE_LENGTH / (sharp * race_radius), float(xi.shape[1]),
+        CONTACT_LENGTH / sharp, EDGE_HALF_WIDTH * EDGE_LENGTH / (sharp * race_radius),
+        float(xi.shape[1]),
         float(q0[0]), float(q0[1]),  # the shaft support's rest position (xs0, ys0)
     ]
     return np.concatenate([np.asarray(head), np.asarray(xi, dtype=float).ravel()])

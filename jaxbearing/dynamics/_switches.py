@@ -17,22 +17,22 @@ each switch has a smooth surrogate whose `sharpness` sets how close it is to the
   $\ell^2/4|\delta|$ that moved the static equilibrium by 1e-13 m.)
 - Spall edges: products of two smooth steps whose length along the surface is fixed
   (slope-equivalent to a sigmoid of length `EDGE_LENGTH / sharpness`; the angle is that
-  length over the race or ball radius), whatever the spall's size. Each step is the C2 quintic smoothstep
-  $S(x) = 1/2 + x (15/16 - 5 x^2/8 + 3 x^4/16)$ on $|x| < 1$ (0 below, 1 above) of the
-  distance to the edge over $w = 3.75\,e$, $e$ = `EDGE_LENGTH / sharpness`: the slope at
-  the edge of the sigmoid $\sigma(x/e)$ it replaced, a 10-90 % rise over $3.80\,e$
-  against the sigmoid's $4.39\,e$, and exactly 0 or 1 beyond $\pm w$. (Two tanh per
-  ball cost a sixth of an evaluation on XLA:CPU, issue 15; the polynomial a third of
-  that.) The window's derivatives with respect to the spall's width and place are
-  nonzero only while a ball is within $\pm w$ of an edge (with tanh, to about
-  $\pm 37\,e$ before float64 saturated): at sharpness 16 the edge, 234 nm, passes in
-  0.13 us at 1797 rpm, and a 1 us step can step over it. An edge that grew with the
-  spall (0.5 % of its width, as before) blunted the impacts of the large spalls of a
-  degradation sweep: RMS 6-9 % below the hard switch at 2.5-3 mm.
+  length over the race or ball radius), whatever the spall's size. Each step is the C2
+  quintic smoothstep $S(x) = 1/2 + x (15/16 - 5 x^2/8 + 3 x^4/16)$ on $|x| < 1$ (0
+  below, 1 above) of the distance to the edge over $w = 3.75\,e$, $e$ =
+  `EDGE_LENGTH / sharpness`: the slope at the edge of the sigmoid $\sigma(x/e)$ it
+  replaced, a 10-90 % rise over $3.80\,e$ against the sigmoid's $4.39\,e$, and exactly
+  0 or 1 beyond $\pm w$. (Two tanh per ball cost a sixth of an evaluation on XLA:CPU, issue 15; the
+  polynomial a third of that.) The window's derivatives with respect to the spall's
+  width and place are nonzero only while a ball is within $\pm w$ of an edge (with tanh,
+  to about $\pm 37\,e$ before float64 saturated): at sharpness 16 the edge, 234 nm,
+  passes in 0.13 us at 1797 rpm, and a 1 us step can step over it. An edge that grew
+  with the spall (0.5 % of its width, as before) blunted the impacts of the large spalls
+  of a degradation sweep: RMS 6-9 % below the hard switch at 2.5-3 mm.
   `experiments/smoothing_sweep.py` chose the length (with the sigmoid edges) on one
   group of a 0-3 mm sweep and measures it on others (see its header): at 1797 rpm the
-  chosen edge passes in well under the 1 us step, so the smoothed impacts are as sharp as
-  the step resolves, and gradients still flow through the smooth step. Rerun with the
+  chosen edge passes in well under the 1 us step, so the smoothed impacts are as sharp
+  as the step resolves, and gradients still flow through the smooth step. Rerun with the
   polynomial edges (2026-12-23) its rule picks 1 um; the default stays 0.5 um (README).
 """
 
