@@ -120,8 +120,15 @@ class MonotoneInterpolant(eqx.Module):
         above = y[-1] + m[-1] * (xq - x[-1])
         return jnp.where(xq < x[0], below, jnp.where(xq > x[-1], above, inside))
 
-    def inverse(self, level, *, rtol: float = 1e-12, atol: float = 1e-15):
-        """The $x$ in the knot range where the curve equals `level` (bisection)."""
+    def inverse(self, level, *, rtol: float | None = None, atol: float | None = None):
+        """The $x$ in the knot range where the curve equals `level`.
+
+        The knot interval holding `level` is found exactly (the knots' `y` increase);
+        inside it an `optimistix.Bisection` solves the cubic in the interval's own units:
+        the position $u \\in [0, 1]$, the residual over the interval's rise. `rtol`,
+        `atol` apply there (default 64 machine epsilons of the knots' dtype, so float32
+        converges too); PCHIP's slopes keep the residual's derivative in $u$ at most 3, so
+        the error in $x$ is at most `atol` times the interval's width."""
         lo, hi = float(self.y[0]), float(self.y[-1])
         levels = np.asarray(level, dtype=float)
         if not np.all(np.isfinite(levels)):
@@ -129,13 +136,24 @@ class MonotoneInterpolant(eqx.Module):
         if np.any(levels < lo) or np.any(levels > hi):
             raise ValueError(f"level {level!r} lies outside the fitted range "
                              f"[{lo:g}, {hi:g}]")
+        eps = float(jnp.finfo(self.y.dtype).eps)
+        rtol = 64 * eps if rtol is None else rtol
+        atol = 64 * eps if atol is None else atol
+        x, y, m = self.x, self.y, self.slope
 
         def solve(target):
-            sol = optx.root_find(lambda xq, _: self(xq) - target,
-                                 optx.Bisection(rtol=rtol, atol=atol),
-                                 jnp.asarray(float(self.x[0])),
-                                 options={"lower": self.x[0], "upper": self.x[-1]},
-                                 max_steps=256)
-            return sol.value
+            i = jnp.clip(jnp.searchsorted(y, target, side="right") - 1, 0, x.size - 2)
+            h, rise = x[i + 1] - x[i], y[i + 1] - y[i]
 
-        return jnp.vectorize(solve)(jnp.asarray(levels))
+            def residual(u, _):
+                u2, u3 = u * u, u * u * u
+                value = ((2 * u3 - 3 * u2 + 1) * y[i] + (u3 - 2 * u2 + u) * h * m[i]
+                         + (-2 * u3 + 3 * u2) * y[i + 1] + (u3 - u2) * h * m[i + 1])
+                return (value - target) / rise
+
+            sol = optx.root_find(residual, optx.Bisection(rtol=rtol, atol=atol, flip=False),
+                                 jnp.asarray(0.5, dtype=y.dtype),
+                                 options={"lower": 0.0, "upper": 1.0}, max_steps=256)
+            return x[i] + h * sol.value
+
+        return jnp.vectorize(solve)(jnp.asarray(levels, dtype=y.dtype))

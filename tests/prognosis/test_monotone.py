@@ -2,6 +2,7 @@
 physics-linked indicator built on it."""
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from scipy.interpolate import PchipInterpolator
@@ -88,3 +89,23 @@ def test_physics_linked_indicator_calibration_inverse_and_extrapolation():
                             failed.features, None, np.array([1, 1, 0, 1, 1, 1, 1], bool))
     with pytest.raises(ValueError, match="failed"):
         jb.PhysicsLinkedIndicator.from_degradation(failed)
+
+
+def test_inverse_converges_on_every_level_in_float64_and_float32():
+    # Spall sizes in metres (1e-3) against an RMS ratio of order 10: the bisection's
+    # old stopping rule (|residual| < 1e-15 in the indicator's units) was never met
+    # there. Every level of a fine grid and every knot (a root at an interval's end)
+    # must come back; measured residuals 1.1e-14 (float64) and 4e-6 (float32, whose
+    # sizes differ from float64's by 5e-10 m).
+    x = np.linspace(0.0, 3e-3, 50)
+    f = jb.MonotoneInterpolant.fit(x, 1.0 + 3.0 * (x / 1e-3) ** 1.5)
+    levels = np.concatenate([np.linspace(float(f.y[0]), float(f.y[-1]), 2001),
+                             np.asarray(f.y)])
+    xs = np.asarray(f.inverse(levels))
+    assert np.max(np.abs(np.asarray(f(xs)) - levels)) < 1e-13
+    np.testing.assert_allclose(xs[-50:], np.asarray(f.x), rtol=0, atol=1e-15)
+    f32 = jb.MonotoneInterpolant(*(jnp.asarray(a, jnp.float32) for a in (f.x, f.y, f.slope)))
+    inside = levels[(levels >= float(f32.y[0])) & (levels <= float(f32.y[-1]))]
+    x32 = np.asarray(f32.inverse(inside))
+    assert x32.dtype == np.float32
+    assert np.max(np.abs(x32 - np.asarray(f.inverse(inside)))) < 3e-9  # 1e-6 of the range
