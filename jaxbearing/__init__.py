@@ -110,6 +110,7 @@ from .prognosis import (
     TwoStagePosterior as TwoStagePosterior,
     TwoStagePrior as TwoStagePrior,
     alpha_lambda as alpha_lambda,
+    baseline_distance as baseline_distance,
     block_average as block_average,
     fit_paris as fit_paris,
     fit_population as fit_population,

@@ -11,6 +11,7 @@ from ._degradation import (
     spall_angle as spall_angle,
 )
 from ._health import (
+    baseline_distance as baseline_distance,
     block_average as block_average,
     monotonicity as monotonicity,
     moving_average as moving_average,

@@ -170,6 +170,31 @@ def normalise_to_healthy(x, healthy_fraction: float = 0.5):
     return x / level, level
 
 
+def baseline_distance(spectra, healthy_fraction: float = 0.5) -> np.ndarray:
+    r"""Distance of each snapshot's spectrum from the unit's own healthy baseline.
+
+    `spectra` `(K, B)`: positive band energies (or powers) of `K` snapshots in time
+    order. The baseline is the per-band median of the first `healthy_fraction` of the
+    snapshots, $b_j$; the distance of snapshot $k$ is the RMS log ratio
+    $d_k = \sqrt{rac1B \sum_j (\ln x_{kj} - \ln b_j)^2}$: $|\ln r|$ for a spectrum $r$
+    times the baseline in every band, and near the bands' scatter while healthy. A fault
+    that raises a few bands moves it before it moves the overall RMS, where the broad
+    bands dominate. Returns `(K,)`."""
+    x = np.asarray(spectra, dtype=float)
+    if x.ndim != 2 or x.shape[0] < 3 or x.shape[1] < 1:
+        raise ValueError(f"spectra must be (snapshots >= 3, bands >= 1), got shape "
+                         f"{x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("spectra contain NaN or inf")
+    if not np.all(x > 0):
+        raise ValueError("spectra must be > 0 (band energies): their log is compared")
+    if not 0 < healthy_fraction <= 1:
+        raise ValueError(f"healthy_fraction must lie in (0, 1], got {healthy_fraction}")
+    log = np.log(x)
+    base = np.median(log[: max(int(x.shape[0] * healthy_fraction), 1)], axis=0)
+    return np.sqrt(np.mean((log - base) ** 2, axis=1))
+
+
 def shifted_to_one(x) -> np.ndarray:
     """`x - min(x) + 1`: a signed indicator (skewness crosses 0) made positive, as
     robustness divides by the indicator; trendability and monotonicity are unchanged."""

@@ -93,3 +93,25 @@ def test_ranking_table_and_shift():
     table = jb.ranking_table(rows).splitlines()
     assert table[0].count("|") == 7 and table[2].startswith("| a | 1.000 |")
     assert np.array_equal(jb.shifted_to_one([-0.5, 0.0, 1.5]), [1.0, 1.5, 3.0])
+
+
+def test_baseline_distance_is_the_rms_log_ratio_to_the_healthy_median_spectrum():
+    # Eight healthy snapshots scattered about a 16-band spectrum, then two with every
+    # band x 2 and one with a single band x 16: the distances are |ln 2| (all bands) and
+    # ln 16 / 4 (one band of 16, RMS over bands), to the healthy scatter's size.
+    rng = np.random.default_rng(0)
+    base = np.exp(rng.normal(size=16))
+    healthy = base * np.exp(0.01 * rng.normal(size=(8, 16)))
+    one_band = base.copy()
+    one_band[5] *= 16.0
+    x = np.vstack([healthy, 2 * base, 2 * base, one_band])
+    d = jb.baseline_distance(x, healthy_fraction=8 / 11)
+    assert np.all(d[:8] < 0.02)
+    np.testing.assert_allclose(d[8:10], np.log(2.0), atol=0.01)
+    np.testing.assert_allclose(d[10], np.log(16.0) / 4, atol=0.01)
+    # The baseline is the first half by default: a late rise does not move it.
+    np.testing.assert_allclose(jb.baseline_distance(np.vstack([healthy, 2 * base]))[-1],
+                               np.log(2.0), atol=0.01)
+    for bad, phrase in ((x[:2], "snapshots >= 3"), (-x, "> 0"), (x * np.nan, "NaN")):
+        with pytest.raises(ValueError, match=phrase):
+            jb.baseline_distance(bad)
