@@ -11,8 +11,11 @@
 #    snapshot, not the last complete block), normalised by the bearing's healthy level
 #    (the median of the first half of the blocks it has). The time and spectral features
 #    are ranked by monotonicity, robustness, trendability and prognosability on the
-#    learning bearings only (reported; the RMS is used, as the physics links it to the
-#    spall).
+#    learning bearings only, with the distance of each snapshot's 16-band spectrum from
+#    the bearing's own healthy baseline (`jb.baseline_distance`) among them (reported;
+#    the RMS is used, as the physics links it to the spall and the challenge's failure
+#    is an amplitude). A table says what each test bearing shows at its truncation (the
+#    last block against its healthy range; no labels).
 # 2. Population: one hierarchical NumPyro model over the six learning bearings
 #    (`jb.fit_population`): each has a healthy stage, an onset and a propagation stage
 #    that ends at its recorded failure; onset and propagation times, the rise to failure,
@@ -22,15 +25,16 @@
 #    predictive for its condition as prior (`jb.run_two_stage`); RUL per draw = onset +
 #    propagation - now. A bearing that is still flat gets the time to onset plus the
 #    propagation time. `rul_s` is the Bayes action of the challenge's score.
-# 4. Protocol: the propagation shape (exponential or Paris) is chosen by
+# 4. Protocol: the propagation shape (exponential or Paris) and the truncation model
+#    (censored, or a cut at a uniformly random point of the life) are chosen together by
 #    leave-one-bearing-out on the learning bearings, each truncated at 50, 70 and 90 % of
 #    its life (their RULs are known); only then are the 11 test bearings run, once. The
 #    actual RULs only score.
-# 5. One more row, not chosen by the protocol: the same model with the challenge's
-#    truncation as part of the likelihood, assumed a cut at a uniformly random point of
-#    each test bearing's life (`now_fraction=(0, 1)`: the factor 1 / T_f; an assumption
-#    about the benchmark, fixed before this row was scored; a bearing monitored in the
-#    field is censored, not cut).
+#    A cut (`now_fraction=(0, 1)`: the factor 1 / T_f) is an assumption about how a
+#    benchmark truncates run-to-failure records; a bearing monitored in the field is
+#    censored, not cut. Since 2026-12-24 the protocol chooses between the two (before,
+#    the cut was a row fixed beforehand). One more row: the model the protocol did not
+#    choose, for comparison.
 # 6. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
 #    elapsed time (0 when past); a one-stage exponential fit of the same indicator; the
 #    previous method (Paris law from t = 0 through the physics-linked indicator, `--previous`);
@@ -72,6 +76,10 @@ SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entr
 SPECTRAL_CSV = "femto_snapshot_spectral_features.csv"
 FRACTIONS = (0.5, 0.7, 0.9)  # truncation points of the leave-one-bearing-out protocol
 CANDIDATES = ("exponential", "paris")
+# How the model reads "now": right censoring (a unit monitored at a time independent of
+# its life), or a cut at a uniformly random point of its life (now_fraction=(0, 1)).
+TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
+BANDS = 16  # 8 kHz bands of the spectral table, per channel
 DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data"))
 DEFAULT_CSV = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 
@@ -213,10 +221,12 @@ def truncated(cols, fraction):
     return {k: v[keep] for k, v in cols.items()}
 
 
-def leave_one_out(learning, propagation, keys, cfg):
+def leave_one_out(learning, propagation, keys, cfg, truncations=tuple(TRUNCATIONS)):
     """Leave-one-bearing-out on the learning bearings: each is predicted at the
-    truncation points `cfg["fractions"]` from a population of the other five."""
-    cases = []
+    truncation points `cfg["fractions"]` from a population of the other five, under each
+    truncation model (one population serves them all). Returns one result per
+    `"<propagation>, <truncation>"` candidate."""
+    cases = {tr: [] for tr in truncations}
     for held in cfg.get("held_out") or learning:
         others = {b: c for b, c in learning.items() if b != held}
         pop, _ = fit_population(others, propagation, next(keys), cfg)
@@ -224,9 +234,14 @@ def leave_one_out(learning, propagation, keys, cfg):
         for frac in cfg["fractions"]:
             cols = truncated(learning[held], frac)
             now = float(cols["t_elapsed_nominal_s"][-1])
-            row = predict(pop, cols, next(keys), cfg)
-            row.update(bearing=held, fraction=frac, now_s=now, actual_rul_s=life - now)
-            cases.append(row)
+            for tr in truncations:
+                row = predict(pop, cols, next(keys), cfg, now_fraction=TRUNCATIONS[tr])
+                row.update(bearing=held, fraction=frac, now_s=now, actual_rul_s=life - now)
+                cases[tr].append(row)
+    return {f"{propagation}, {tr}": _protocol_scores(c) for tr, c in cases.items()}
+
+
+def _protocol_scores(cases):
     actual = np.array([c["actual_rul_s"] for c in cases])
     point = np.array([c["rul_s"] for c in cases])
     score = jb.phm2012_score(actual, point)
@@ -263,31 +278,78 @@ def bootstrap(actual: dict, predicted: dict, key, n=2000):
                                                    float(np.percentile(m, 97.5))]}
 
 
-def spectral_ranking(features, learning):
-    """The four criteria of the spectral features on the learning bearings."""
+DISTANCES = ("h_baseline_distance", "v_baseline_distance")
+
+
+def read_spectral(features, bearings):
+    """Rows of the spectral table (beside `features`) of `bearings`: name -> snapshot ->
+    row; {} when the table is absent."""
     path = pathlib.Path(features).parent / SPECTRAL_CSV
     if not path.is_file():
-        return []
+        return {}
     import csv
 
     rows = {}
     with path.open(newline="") as fh:
         for r in csv.DictReader(fh):
-            if r["bearing"] in learning:
+            if r["bearing"] in bearings:
                 rows.setdefault(r["bearing"], {})[int(float(r["snapshot"]))] = r
+    return rows
+
+
+def spectral_columns(rows, cols):
+    """The spectral indicators of one bearing, aligned on its rows `cols` (up to now):
+    the table's columns `SPECTRAL` (envelope dB as power ratios, positive as robustness
+    needs) and the distance of each snapshot's 16-band spectrum from the bearing's own
+    healthy baseline (`jb.baseline_distance`, per channel; the baseline is the first half
+    of the snapshots it has)."""
+    snaps = [int(s) for s in cols["snapshot"]]
+    part = {"t_elapsed_nominal_s": cols["t_elapsed_nominal_s"]}
+    for f in SPECTRAL:
+        part[f] = np.array([float(rows[s][f]) for s in snaps])
+        if f.endswith("_db"):
+            part[f] = 10 ** (part[f] / 10)
+    for ch in "hv":
+        names = [k for k in rows[snaps[0]] if k.startswith(f"{ch}_band_")]
+        if len(names) != BANDS:
+            raise ValueError(f"the spectral table has {len(names)} {ch}_band_ columns, "
+                             f"expected {BANDS}")
+        bands = np.array([[float(rows[s][k]) for k in names] for s in snaps])
+        part[f"{ch}_baseline_distance"] = jb.baseline_distance(bands)
+    return part
+
+
+def spectral_ranking(features, learning):
+    """The four criteria of the spectral features on the learning bearings."""
+    rows = read_spectral(features, learning)
+    if not rows:
+        return []
     series, fractions = {}, []
     for name, cols in learning.items():
-        snaps = [int(s) for s in cols["snapshot"]]
-        part = {"t_elapsed_nominal_s": cols["t_elapsed_nominal_s"]}
-        for f in SPECTRAL:
-            part[f] = np.array([float(rows[name][s][f]) for s in snaps])
-            if f.endswith("_db"):
-                part[f] = 10 ** (part[f] / 10)  # power ratio: positive, as robustness needs
-        for f in SPECTRAL:
+        part = spectral_columns(rows[name], cols)
+        for f in SPECTRAL + DISTANCES:
             series.setdefault(f, []).append(indicator(part, f)[1])
         t, _ = indicator(part, SPECTRAL[0])
         fractions.append(t / t[-1])
     return jb.rank_indicators(series, fractions)
+
+
+def at_truncation(features, test, ranking, spectral, top=3):
+    """What each test bearing's data show at its truncation (no labels): for the RMS and
+    the `top` best-ranked rising indicators of each table, the last block over the largest
+    block of the healthy half (> 1: it has left its healthy range)."""
+    rows = read_spectral(features, test)
+    rising = [r["indicator"] for r in ranking if r["trendability"] > 0]
+    names = (["h_rms_g"] + [n for n in rising if n != "h_rms_g"])[: top + 1]
+    spec = [r["indicator"] for r in spectral if r["trendability"] > 0][:top] if rows else []
+    out = {}
+    for b, cols in test.items():
+        part = {**cols, **(spectral_columns(rows[b], cols) if b in rows else {})}
+        out[b] = {}
+        for f in names + spec:
+            t, h = indicator(part, f)
+            out[b][f] = float(h[-1] / np.max(h[: max(h.size // 2, 1)]))
+    return out
 
 
 def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json"),
@@ -323,17 +385,20 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     protocol = {}
     if protocol_run:
         for c in candidates:
-            protocol[c] = leave_one_out(learning, c, keys, cfg)
+            protocol.update(leave_one_out(learning, c, keys, cfg))
             write_text(folder / "protocol.json", json.dumps(protocol, indent=2, default=float))
-        chosen = max(protocol, key=lambda c: protocol[c]["score"])
-    else:  # the shape fixed beforehand, not chosen: the first candidate
-        chosen = candidates[0]
+        chosen_pair = max(protocol, key=lambda c: protocol[c]["score"])
+        chosen, truncation = chosen_pair.split(", ")
+    else:  # fixed beforehand, not chosen: the first shape, censored
+        chosen, truncation = candidates[0], "censored"
+    other = next(tr for tr in TRUNCATIONS if tr != truncation)
 
-    # 3. The test bearings, once, with the chosen shape.
+    # 3. The test bearings, once, with the chosen shape and truncation model.
     pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg)
     results, details = {}, {}
     for name, cols in test.items():
-        row, post, (t, h) = predict(pop, cols, next(keys), cfg, keep=True)
+        row, post, (t, h) = predict(pop, cols, next(keys), cfg, keep=True,
+                                    now_fraction=TRUNCATIONS[truncation])
         results[name] = {k: row[k] for k in ("rul_s", "rul_5_s", "rul_95_s")}
         details[name] = {**row, "current_time_s": float(cols["t_elapsed_nominal_s"][-1]),
                          "actual_rul_s": jb.FEMTO_TEST_RUL_S[name],
@@ -358,22 +423,24 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         prev, previous_info = previous_method(learning, test, keys, draws=cfg["draws"],
                                               chains=cfg["chains"], smoke=quick)
         table["previous (Paris from t = 0)"] = {b: prev[b]["rul_s"] for b in results}
-    table[f"two-stage population ({chosen})"] = {b: r["rul_s"] for b, r in results.items()}
-    table[f"two-stage population ({chosen}), median"] = {b: d["rul_median_s"]
-                                                         for b, d in details.items()}
-    cut_rows = {}
-    if cut_row:  # the benchmark's truncation as part of the likelihood (an assumption)
+    label = f"two-stage population ({chosen}, {truncation})"
+    table[label] = {b: r["rul_s"] for b, r in results.items()}
+    table[f"{label}, median"] = {b: d["rul_median_s"] for b, d in details.items()}
+    other_rows = {}
+    if cut_row:  # the other reading of the truncation, not chosen: for comparison
         for name, cols in test.items():
-            cut_rows[name] = predict(pop, cols, next(keys), cfg, now_fraction=(0.0, 1.0))
-        table[f"two-stage population ({chosen}), cut uniform over the life"] = {
-            b: r["rul_s"] for b, r in cut_rows.items()}
+            other_rows[name] = predict(pop, cols, next(keys), cfg,
+                                       now_fraction=TRUNCATIONS[other])
+        table[f"two-stage population ({chosen}, {other}; not chosen)"] = {
+            b: r["rul_s"] for b, r in other_rows.items()}
+    shown = at_truncation(features, test, ranking, spectral)
     scores = {m: bootstrap(actual, p, next(keys)) for m, p in table.items()}
     score = jb.phm2012_score(actual, {b: r["rul_s"] for b, r in results.items()})
     write_text(out, json.dumps(results, indent=2))
     summary = {
         "score": score["score"], "percent_error": score["percent_error"],
         "accuracy": score["accuracy"], "methods": scores, "predictions": table,
-        "chosen_propagation": chosen,
+        "chosen_propagation": chosen, "chosen_truncation": truncation,
         "protocol": {c: {k: v for k, v in p.items()} for c, p in protocol.items()},
         "population": {"summary": pop.summary, "divergences": pop.divergences,
                        "warnings": pop_warnings,
@@ -382,19 +449,19 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
                                  for i, u in enumerate(pop.units)}},
         "indicator_ranking": ranking, "spectral_ranking": spectral,
         "previous_method": previous_info, "bearings": details, "settings": cfg,
-        "cut_uniform_over_the_life": cut_rows,
+        f"not_chosen_{other}": other_rows, "at_truncation": shown,
     }
     write_text(folder / "summary.json", json.dumps(summary, indent=2, default=float))
-    _table(folder / "summary.md", results, details, scores, protocol, chosen, ranking,
-           spectral)
+    _table(folder / "summary.md", results, details, scores, protocol, f"{chosen}, {truncation}",
+           ranking, spectral, shown)
     if plot:
         _plot_population(folder / "learning_population.png", learning, pop)
     return {"results": results, **summary}
 
 
-def _table(path, results, details, scores, protocol, chosen, ranking, spectral):
+def _table(path, results, details, scores, protocol, chosen, ranking, spectral, shown):
     lines = ["## Test bearings (two-stage population model, "
-             f"{chosen} propagation)\n",
+             f"{chosen})\n",
              "| bearing | t at truncation (s) | RUL 5 % | median | RUL 95 % | point `rul_s` |"
              " actual | P(onset passed) |", "|---|---|---|---|---|---|---|---|"]
     for b, r in results.items():
@@ -409,14 +476,22 @@ def _table(path, results, details, scores, protocol, chosen, ranking, spectral):
                      f"{s['score_95'][1]:.3f}] | {s['mape']:.0f} [{s['mape_95'][0]:.0f}, "
                      f"{s['mape_95'][1]:.0f}] |")
     if not protocol:
-        lines.append(f"\nNo leave-one-bearing-out run (`--no-protocol`): the shape "
-                     f"({chosen}) was fixed beforehand, not chosen.")
-    lines += ["\n## Leave-one-bearing-out on the learning bearings (chooses the shape)\n",
-              "| propagation | cases | PHM score | MAPE (%) | 5-95 % coverage |",
+        lines.append(f"\nNo leave-one-bearing-out run (`--no-protocol`): the shape and "
+                     f"truncation model ({chosen}) were fixed beforehand, not chosen.")
+    lines += ["\n## Leave-one-bearing-out on the learning bearings (chooses the shape and "
+              "the truncation model)\n",
+              "| propagation, truncation | cases | PHM score | MAPE (%) | 5-95 % coverage |",
               "|---|---|---|---|---|"]
     for c, p in protocol.items():
         lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3f} | {p['mape']:.0f} | "
                      f"{p['coverage_5_95']:.2f} |")
+    names = list(next(iter(shown.values()))) if shown else []
+    lines += ["\n## What the test bearings show at truncation (no labels)\n",
+              "Last block over the largest block of the bearing's healthy half (> 1: out of "
+              "its healthy range), for the RMS and the best-ranked indicators.\n",
+              "| bearing | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
+    for b, v in shown.items():
+        lines.append(f"| {b} | " + " | ".join(f"{v[n]:.2f}" for n in names) + " |")
     lines.append("\n## Indicators ranked on the learning bearings\n")
     lines.append(jb.ranking_table(ranking))
     if spectral:
@@ -494,8 +569,8 @@ if __name__ == "__main__":
     p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
                    help="propagation shapes the protocol chooses from (default: both)")
     p.add_argument("--no-cut-row", action="store_true",
-                   help="skip the row that treats each test bearing's truncation as a cut "
-                        "at a uniformly random point of its life (now_fraction=(0, 1))")
+                   help="skip the row of the truncation model the protocol did not choose "
+                        "(censored, or a cut at a uniformly random point of the life)")
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 test bearings, 1 truncation point, few samples "
                         "(also SMOKE_TEST=1)")
@@ -504,6 +579,4 @@ if __name__ == "__main__":
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
              protocol_run=not a.no_protocol, cut_row=not a.no_cut_row)
-    print(json.dumps({"score": r["score"], "methods": r["methods"],
-                      "chosen_propagation": r["chosen_propagation"],
-                      "results": r["results"]}, indent=2))
+    print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them

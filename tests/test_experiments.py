@@ -241,8 +241,17 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
     assert {"RUL = 0", "mean learning life - elapsed", "one-stage exponential"} <= set(
         result["methods"])
     assert result["methods"]["RUL = 0"]["score"] == 0.5**5  # any early miss: 100 % error
-    cases = result["protocol"][result["chosen_propagation"]]["cases"]
+    # The protocol chooses the shape and the truncation model together.
+    assert set(result["protocol"]) == {"exponential, censored", "exponential, cut"}
+    chosen = f"{result['chosen_propagation']}, {result['chosen_truncation']}"
+    assert result["protocol"][chosen]["score"] == max(p["score"] for p in
+                                                      result["protocol"].values())
+    cases = result["protocol"][chosen]["cases"]
     assert all(c["actual_rul_s"] > 0 and c["bearing"] == "Bearing3_1" for c in cases)
+    # What the data show at truncation: the RUL's and the ranked indicators' last block
+    # over their healthy maximum, for each test bearing (Bearing1_4's RMS has risen 6x).
+    assert set(result["at_truncation"]) == {"Bearing1_4", "Bearing3_3"}
+    assert result["at_truncation"]["Bearing1_4"]["h_rms_g"] > 2
     assert (tmp_path / "summary.md").exists() and (tmp_path / "Bearing1_4.png").exists()
 
 
