@@ -136,6 +136,7 @@ from .prognosis import (
     rul_samples as rul_samples,
     run_nuts as run_nuts,
     run_two_stage as run_two_stage,
+    run_two_stage_batch as run_two_stage_batch,
     shifted_to_one as shifted_to_one,
     simulate_degradation as simulate_degradation,
     spall_angle as spall_angle,

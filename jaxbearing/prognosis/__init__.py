@@ -60,3 +60,4 @@ from ._two_stage import (
     run_two_stage as run_two_stage,
     two_stage_model as two_stage_model,
 )
+from ._two_stage_batch import run_two_stage_batch as run_two_stage_batch

@@ -174,10 +174,20 @@ def two_stage_model(t, y=None, *, prior: TwoStagePrior, propagation: Propagation
     the life, at a fraction of it uniform on `[lo, hi]` (an evaluation that truncates
     run-to-failure records): the factor $p(t_a \\mid T_f) = 1 / (T_f (hi - lo))$ on
     $lo \\le t_a / T_f \\le hi$, with the same smooth edges, replaces the censoring."""
-    z = numpyro.sample("z", dist.MultivariateNormal(
-        jnp.asarray(prior.mean), scale_tril=jnp.asarray(np.linalg.cholesky(prior.cov))))
-    beta = numpyro.sample("beta", dist.Normal(*prior.beta))
-    p = unpack(z, prior.names)
+    unit_model(t, y, None, jnp.asarray(prior.mean),
+               jnp.asarray(np.linalg.cholesky(prior.cov)), *prior.beta, names=prior.names,
+               propagation=propagation, smoothing=smoothing, alive_at=alive_at,
+               now_fraction=now_fraction)
+
+
+def unit_model(t, y, mask, mean, scale_tril, beta_loc, beta_scale, *, names, propagation,
+               smoothing, alive_at=None, now_fraction=None):
+    """`two_stage_model` on arrays, so that a batch of units can be traced as one: the
+    prior's `mean` and `scale_tril`, `beta`'s Normal, and `mask` (None: every
+    observation counts) over padded observations."""
+    z = numpyro.sample("z", dist.MultivariateNormal(mean, scale_tril=scale_tril))
+    beta = numpyro.sample("beta", dist.Normal(beta_loc, beta_scale))
+    p = unpack(z, names)
     failure = numpyro.deterministic("failure_time", p["onset"] + p["duration"])
     if now_fraction is not None:
         lo, hi = now_fraction
@@ -187,11 +197,12 @@ def two_stage_model(t, y=None, *, prior: TwoStagePrior, propagation: Propagation
         numpyro.factor("cut", edges - jnp.log(failure * (hi - lo)))
     elif alive_at is not None:  # -10 nats per smoothing width of failure before alive_at
         numpyro.factor("alive", jax.nn.log_sigmoid(10.0 * (failure - alive_at) / smoothing))
-    mean, u = latent_path(t, onset=p["onset"], duration=p["duration"], rise=p["rise"],
-                          beta=beta, m=p["m"], propagation=propagation,
-                          smoothing=smoothing)
+    mean_y, u = latent_path(t, onset=p["onset"], duration=p["duration"], rise=p["rise"],
+                            beta=beta, m=p["m"], propagation=propagation,
+                            smoothing=smoothing)
     scale = p["noise"] * (1.0 + p["kappa"] * u)
-    numpyro.sample("obs", dist.StudentT(NU, mean, scale), obs=y)
+    noise = dist.StudentT(NU, mean_y, scale)
+    numpyro.sample("obs", noise if mask is None else noise.mask(mask), obs=y)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -277,23 +288,32 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
 
 def _posterior(mcmc, names, now):
     grouped = mcmc.get_samples(group_by_chain=True)
-    z = np.asarray(grouped["z"])
+    extra = mcmc.get_extra_fields(group_by_chain=True)
+    post = summarise(grouped["z"], grouped["beta"], extra["diverging"],
+                     extra["potential_energy"], names, now)
+    for note in post.warnings:
+        warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=3)
+    return post
+
+
+def summarise(z, beta, diverging, potential_energy, names, now) -> TwoStagePosterior:
+    """A `TwoStagePosterior` from draws grouped by chain: `z` `(chains, draws, k)`,
+    `beta`, `diverging`, `potential_energy` `(chains, draws)`; its `warnings` list the
+    NUTS diagnostics (none are issued here)."""
+    z = np.asarray(z)
     p = {k: np.asarray(v) * np.ones(z.shape[:2]) for k, v in unpack(z, names).items()}
     if "m" not in names:  # the exponential shape: m = 2 is not a parameter
         del p["m"]
-    p["beta"] = np.asarray(grouped["beta"])
-    p["failure_time"] = np.asarray(grouped["failure_time"])
+    p["beta"] = np.asarray(beta)
+    p["failure_time"] = p["onset"] + p["duration"]
     stats = summary(p, group_by_chain=True)
     stats = {n: {k: float(v) for k, v in stats[n].items()} for n in p}
-    extra = mcmc.get_extra_fields(group_by_chain=True)
-    divergences = int(np.sum(np.asarray(extra["diverging"])))
-    chain_lp = (-np.asarray(extra["potential_energy"]).mean(axis=1)).tolist()
+    divergences = int(np.sum(np.asarray(diverging)))
+    chain_lp = (-np.asarray(potential_energy).mean(axis=1)).tolist()
     notes = nuts_notes(stats, divergences)
     if len(chain_lp) > 1 and max(chain_lp) - min(chain_lp) > 2.0:
         notes.append(f"chains' mean log densities differ by {max(chain_lp) - min(chain_lp):.1f}"
                      " nats: a chain sits in another mode")
-    for note in notes:
-        warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=3)
     flat = {k: v.reshape(-1) for k, v in p.items()}
     rul = np.maximum(flat["failure_time"] - now, 0.0)
     return TwoStagePosterior(flat, rul, now, stats, divergences, notes, chain_lp)

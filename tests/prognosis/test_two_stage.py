@@ -180,6 +180,80 @@ def test_a_cut_at_a_fraction_of_the_life_is_the_posterior_importance_sampling_gi
         jb.run_two_stage(t, h, prior=prior, key=getkey(), now_fraction=(0, 1), alive=False)
 
 
+def test_a_batch_of_units_padded_to_one_length_is_each_units_own_posterior(getkey):
+    # Three flat units of different lengths (the shorter two padded), cut at a fraction
+    # of their lives uniform on [0.3, 0.95], in one vectorised program: each unit's
+    # failure-time quantiles against importance sampling of its own model, as for
+    # run_two_stage above, with 1e6 importance draws (effective size about 1e4): 3 %
+    # allowed, up to 1.9 % measured (4000 correlated NUTS draws: about 1 % s.e.).
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    units = [_history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=stop)
+             for stop in (3000.0, 2000.0, 3500.0)]
+    levels = np.array([0.1, 0.5, 0.9])
+    posts = jb.run_two_stage_batch([t for t, _ in units], [h for _, h in units],
+                                   prior=prior, key=getkey(), num_samples=1000,
+                                   num_warmup=500, num_chains=4, smoothing=50.0,
+                                   now_fraction=(0.3, 0.95))
+    assert len(posts) == 3
+    for (t, h), post in zip(units, posts):
+        expected, ess = _importance_quantiles(t, h, prior, t[-1], (0.3, 0.95), levels,
+                                              n=1_000_000)
+        assert ess > 5000
+        assert post.now == t[-1] and post.samples["failure_time"].shape == (4000,)
+        np.testing.assert_allclose(np.quantile(post.samples["failure_time"], levels),
+                                   expected, rtol=0.03)
+        assert post.summary["failure_time"]["r_hat"] < 1.05
+        np.testing.assert_allclose(post.rul, np.maximum(post.samples["failure_time"]
+                                                        - t[-1], 0.0))
+
+
+def test_padding_is_masked_out_of_the_batch_density_exactly():
+    # The log density (and its gradient) of a unit padded with 40 dummy observations
+    # equals the unpadded one: the batch samples each unit's own posterior.
+    from numpyro.infer.util import log_density
+
+    from jaxbearing.prognosis._two_stage import unit_model
+
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    t, h = _history(jax.random.key(0), 3000.0, 1000.0, 1.4, 0.06, stop=3500.0)
+    tp, yp = np.concatenate([t, np.full(40, t[-1])]), np.concatenate([np.log(h),
+                                                                     np.zeros(40)])
+    mask = np.arange(tp.size) < t.size
+    kw = {"names": prior.names, "propagation": jb.Propagation(), "smoothing": 50.0,
+          "alive_at": float(t[-1])}
+    tril = np.linalg.cholesky(prior.cov)
+
+    def density(params, data):
+        return log_density(unit_model, (*data, prior.mean, tril, *prior.beta), kw,
+                           params)[0]
+
+    params = {"z": prior.mean + 0.1, "beta": 0.02}
+    full = (t, np.log(h), None)
+    padded = (tp, yp, mask)
+    assert float(density(params, padded)) == pytest.approx(float(density(params, full)),
+                                                           rel=1e-13)
+    g_full = jax.grad(density)(params, full)
+    g_pad = jax.grad(density)(params, padded)
+    np.testing.assert_allclose(g_pad["z"], g_full["z"], rtol=1e-12)
+    # Unmasked, the dummy observations would count: the test can fail.
+    assert abs(float(density(params, (tp, yp, None))) - float(density(params, full))) > 1
+
+
+def test_batch_input_is_checked_before_sampling(getkey):
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    t, h = _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=2000.0)
+    for kwargs, phrase in (({"nows": [1.0]}, "before its last observation"),
+                           ({"nows": [3000.0, 1.0]}, "one value per unit"),
+                           ({"prior": [prior, prior]}, "one per unit"),
+                           ({"now_fraction": (0.9, 0.3)}, "now_fraction"),
+                           ({"num_chains": 0}, "num_chains")):
+        args = {"prior": prior, **kwargs}
+        with pytest.raises(ValueError, match=phrase):
+            jb.run_two_stage_batch([t], [h], key=getkey(), **args)
+    with pytest.raises(ValueError, match="NaN"):
+        jb.run_two_stage_batch([t], [h * np.nan], prior=prior, key=getkey())
+
+
 def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
     truth = [(4000.0, 800.0), (6000.0, 600.0), (8000.0, 1200.0), (5000.0, 900.0)]
     times, inds = [], []

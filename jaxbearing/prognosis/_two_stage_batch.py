@@ -1,0 +1,151 @@
+r"""The two-stage posterior of many units in one program: NUTS chains of every unit
+vectorised together.
+
+`run_two_stage` compiles a sampler per unit (each data length is a new program) and
+runs its chains; a fleet of bearings, or a coverage study over hundreds of synthetic
+histories, pays that compilation once per unit. Here the units' histories are padded to
+one length with a mask, each unit's prior, "now" and smoothing become arrays, and
+NumPyro's functional NUTS (`numpyro.infer.hmc.hmc` with a `potential_fn_gen`) runs
+`units x chains` independent chains under one `jax.vmap`, as NumPyro's own
+`chain_method="vectorized"` does for the chains of one unit. Each chain adapts its own
+step size and dense mass matrix; the chains are independent, so a unit's posterior is
+the one `run_two_stage` samples (the padding is masked out exactly).
+
+NumPyro's `MCMC` runs one model on one data set; vmapping it over data sets is what it
+lacks, and this file adds that (about 60 lines around NumPyro's own kernel).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from numpyro.infer.hmc import hmc
+from numpyro.infer.util import log_density
+
+from .._checks import check_key
+from ._two_stage import (
+    Propagation,
+    TwoStagePosterior,
+    TwoStagePrior,
+    _check_series,
+    summarise,
+    unit_model,
+)
+
+
+def _pad(series, length):
+    t = np.stack([np.concatenate([s, np.full(length - s.size, s[-1])]) for s, _ in series])
+    y = np.stack([np.concatenate([np.log(h), np.zeros(length - h.size)]) for _, h in series])
+    mask = np.stack([np.arange(length) < s.size for s, _ in series])
+    return t, y, mask
+
+
+def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propagation(),
+                        nows=None, alive: bool = True, num_samples: int = 1000,
+                        num_warmup: int = 1000, num_chains: int = 4, smoothing=None,
+                        target_accept: float = 0.9, max_tree_depth: int = 10,
+                        now_fraction: tuple[float, float] | None = None,
+                        chunk: int | None = None) -> list[TwoStagePosterior]:
+    """`run_two_stage` for many units at once: `ts`, `hs` sequences of each unit's times
+    and indicator (lengths may differ); `prior` one `TwoStagePrior` for all or one per
+    unit (same coordinates); `nows` each unit's "now" (default its last time);
+    `smoothing` a number or one per unit (default half each unit's median step).
+    `now_fraction` and `alive` apply to every unit. `chunk`: units per program (default
+    all; a smaller chunk bounds memory, and chunks of one length share one program).
+    Chains start from independent prior draws. Returns one `TwoStagePosterior` per unit,
+    its `warnings` listing the NUTS diagnostics (not issued as warnings: a study over
+    hundreds of units reads them from the results)."""
+    ts, hs = list(ts), list(hs)
+    if len(ts) != len(hs) or not ts:
+        raise ValueError(f"ts and hs must be non-empty and of one length, got {len(ts)} "
+                         f"and {len(hs)}")
+    series = [_check_series(t, h) for t, h in zip(ts, hs)]
+    n = len(series)
+    check_key("key", key)
+    priors = [prior] * n if isinstance(prior, TwoStagePrior) else list(prior)
+    if len(priors) != n or not all(isinstance(p, TwoStagePrior) and
+                                   p.names == propagation.names for p in priors):
+        raise ValueError(f"prior must be a TwoStagePrior over {propagation.names}, or one "
+                         f"per unit ({n})")
+    nows = [float(t[-1]) for t, _ in series] if nows is None else [float(v) for v in nows]
+    if len(nows) != n:
+        raise ValueError(f"nows must have one value per unit ({n}), got {len(nows)}")
+    for i, ((t, _), now) in enumerate(zip(series, nows)):
+        if not now >= t[-1]:
+            raise ValueError(f"unit {i}: now = {now:g} lies before its last observation "
+                             f"({t[-1]:g})")
+    if smoothing is None:
+        w = [float(np.median(np.diff(t))) / 2 for t, _ in series]
+    else:
+        w = list(np.broadcast_to(np.asarray(smoothing, dtype=float), (n,)))
+    if not all(v > 0 for v in w):
+        raise ValueError(f"smoothing must be > 0, got {w}")
+    if now_fraction is not None:
+        lo, hi = (float(v) for v in now_fraction)
+        if not 0 <= lo < hi <= 1:
+            raise ValueError(f"now_fraction must be (lo, hi) with 0 <= lo < hi <= 1, got "
+                             f"{now_fraction!r}")
+        if not alive:
+            raise ValueError("now_fraction describes a unit cut while alive: alive=False "
+                             "contradicts it")
+        now_fraction = (lo, hi)
+    for name, v in (("num_samples", num_samples), ("num_warmup", num_warmup),
+                    ("num_chains", num_chains)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    chunk = n if chunk is None else int(chunk)
+    if chunk < 1:
+        raise ValueError(f"chunk must be >= 1, got {chunk}")
+
+    names = propagation.names
+    statics = {"names": names, "propagation": propagation, "now_fraction": now_fraction}
+    alive_flag = alive or now_fraction is not None
+
+    def potential_fn_gen(t, y, mask, mean, tril, beta, w, now):
+        def potential(params):
+            logp, _ = log_density(unit_model, (t, y, mask, mean, tril, beta[0], beta[1]),
+                                  {**statics, "smoothing": w,
+                                   "alive_at": now if alive_flag else None}, params)
+            return -logp
+        return potential
+
+    init_kernel, sample_kernel = hmc(potential_fn_gen=potential_fn_gen, algo="NUTS")
+
+    def chain(key, init, args):
+        k_init, k_run = jax.random.split(key)
+        state = init_kernel(init, num_warmup, dense_mass=True,
+                            target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
+                            model_args=args, rng_key=k_init)
+
+        def step(state, _):
+            state = sample_kernel(state, model_args=args)
+            return state, (state.z, state.diverging, state.potential_energy)
+
+        _, draws = jax.lax.scan(step, state, None, length=num_warmup + num_samples)
+        return jax.tree.map(lambda a: a[num_warmup:], draws)
+
+    run = jax.jit(jax.vmap(chain))
+    keys = jax.random.split(key, n * num_chains).reshape(n, num_chains)
+    out = []
+    for start in range(0, n, chunk):
+        part = slice(start, min(start + chunk, n))
+        units = series[part]
+        t, y, mask = _pad(units, max(s.size for s, _ in units))
+        means = np.stack([p.mean for p in priors[part]])
+        trils = np.stack([np.linalg.cholesky(p.cov) for p in priors[part]])
+        betas = np.array([p.beta for p in priors[part]], dtype=float)
+        k = len(units)
+        # Chains start from independent prior draws (z from its Normal, beta from its).
+        k_z, k_b = jax.random.split(jax.random.fold_in(key, start))
+        eps = jax.random.normal(k_z, (k, num_chains, len(names)))
+        z0 = means[:, None, :] + jnp.einsum("uij,ucj->uci", trils, eps)
+        b0 = betas[:, None, 0] + betas[:, None, 1] * jax.random.normal(k_b, (k, num_chains))
+        args = tuple(np.repeat(a, num_chains, axis=0) for a in
+                     (t, y, mask, means, trils, betas, np.asarray(w[part]),
+                      np.asarray(nows[part])))
+        init = {"z": z0.reshape(k * num_chains, -1), "beta": b0.reshape(-1)}
+        z, diverging, pe = run(keys[part].reshape(-1), init, args)
+        for i in range(k):
+            c = slice(i * num_chains, (i + 1) * num_chains)
+            out.append(summarise(z["z"][c], z["beta"][c], diverging[c], pe[c], names,
+                                 nows[start + i]))
+    return out
