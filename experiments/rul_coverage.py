@@ -31,7 +31,6 @@ import json
 import os
 import pathlib
 import time
-import warnings
 
 import jax
 import matplotlib
@@ -87,24 +86,25 @@ def history(key, prior, design):
 
 
 def run_design(design, prior, keys, histories, draws, chains):
-    rows = []
-    while len(rows) < histories:
+    units = []
+    while len(units) < histories:
         h = history(next(keys), prior, "independent" if design == "independent"
                     else "fraction")
-        if h is None:
-            continue
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", RuntimeWarning)
-            post = jb.run_two_stage(
-                h["t"], h["h"], prior=prior, key=h["key"], now=h["now"], num_samples=draws,
-                num_warmup=draws, num_chains=chains, smoothing=STEP / 2,
-                now_fraction=FRACTION if design == "fraction" else None)
-        jax.clear_caches()  # each history's length compiles anew: free the old programs
+        if h is not None:
+            units.append(h)
+    # Every history in one compiled program (jb.run_two_stage_batch), one NUTS run each.
+    posts = jb.run_two_stage_batch(
+        [h["t"] for h in units], [h["h"] for h in units], prior=prior,
+        key=next(keys), nows=[h["now"] for h in units],
+        num_samples=draws, num_warmup=draws, num_chains=chains, smoothing=STEP / 2,
+        now_fraction=FRACTION if design == "fraction" else None)
+    rows = []
+    for h, post in zip(units, posts):
         r = post.rul
         rows.append({"true_rul": h["true_rul"], "now": h["now"],
                      "pit": float(np.mean(r < h["true_rul"])),
                      "q": {str(q): float(np.quantile(r, q)) for q in (0.05, 0.25, 0.75, 0.95)},
-                     "divergences": post.divergences, "warnings": len(caught)})
+                     "divergences": post.divergences, "warnings": len(post.warnings)})
     pit = np.array([r["pit"] for r in rows])
     n = pit.size
 

@@ -49,8 +49,13 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     and indicator (lengths may differ); `prior` one `TwoStagePrior` for all or one per
     unit (same coordinates); `nows` each unit's "now" (default its last time);
     `smoothing` a number or one per unit (default half each unit's median step).
-    `now_fraction` and `alive` apply to every unit. `chunk`: units per program (default
-    all; a smaller chunk bounds memory, and chunks of one length share one program).
+    `now_fraction` and `alive` apply to every unit. `chunk`: units per call of the
+    program (every chunk is padded to the longest history, so all share one compiled
+    program). The chains of a chunk advance in lockstep, each NUTS step as long as its
+    longest tree: on one CPU core (32 histories, 300 + 300 draws, 4 chains) a chunk of 1
+    took 2.3 s per unit, of 4 3.2 s, of 32 5.2 s, against about 10 s per unit for
+    `run_two_stage`, which compiles for each; so the default is 1 on CPU and every unit
+    at once on an accelerator.
     Chains start from independent prior draws. Returns one `TwoStagePosterior` per unit,
     its `warnings` listing the NUTS diagnostics (not issued as warnings: a study over
     hundreds of units reads them from the results)."""
@@ -92,7 +97,9 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
                     ("num_chains", num_chains)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
-    chunk = n if chunk is None else int(chunk)
+    if chunk is None:  # measured on CPU: one unit per chunk is fastest (see above)
+        chunk = 1 if jax.default_backend() == "cpu" else n
+    chunk = int(chunk)
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
 
@@ -125,11 +132,12 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
 
     run = jax.jit(jax.vmap(chain))
     keys = jax.random.split(key, n * num_chains).reshape(n, num_chains)
+    length = max(s.size for s, _ in series)  # one length: every chunk shares a program
     out = []
     for start in range(0, n, chunk):
         part = slice(start, min(start + chunk, n))
         units = series[part]
-        t, y, mask = _pad(units, max(s.size for s, _ in units))
+        t, y, mask = _pad(units, length)
         means = np.stack([p.mean for p in priors[part]])
         trils = np.stack([np.linalg.cholesky(p.cov) for p in priors[part]])
         betas = np.array([p.beta for p in priors[part]], dtype=float)
