@@ -99,25 +99,27 @@ def operating(cols):
     return rpm, load / 1000.0  # revolutions per minute; dsigma: the load in kN
 
 
-def physics_indicator(key, smoke):
-    """Simulated RMS of the FEMTO bearing against outer-race spall length."""
+def physics_indicator(key, smoke, rpm=1800.0, load_n=4000.0):
+    """Simulated RMS of the FEMTO bearing against outer-race spall length, at one
+    operating condition (speed `rpm`, radial load `load_n`)."""
     geometry = jb.get_bearing("femto-pronostia")
     # The default 15 kHz resonator lies above FEMTO's 12.8 kHz Nyquist frequency.
     params = jb.ModelParameters.for_bearing(geometry).with_resonance(6000.0)
     model = jb.BearingModel(geometry, params)
-    op = jb.OperatingConditions.from_rpm(1800.0, load_n=4000.0)
+    op = jb.OperatingConditions.from_rpm(rpm, load_n=load_n)
     lengths = np.linspace(0.0, 3e-3, 9 if smoke else 50)
     deg = jb.simulate_degradation(model, op, lengths, lengths / 30, kind="outer",
                                   duration=0.02 if smoke else 0.1, fs=jb.FEMTO_FS, key=key)
     return deg, jb.PhysicsLinkedIndicator.from_degradation(deg, "rms")
 
 
-def fit_learning(learning, series, ind):
+def fit_learning(learning, series, maps):
     """Least-squares Paris fit (m, ln C) of each learning bearing's indicator `(t, h)`
-    in `series` (same order as `learning`) through `ind`."""
+    in `series` (same order as `learning`) through its condition's map in `maps`."""
     fits = {}
     for (name, cols), (t, h) in zip(learning.items(), series):
         rpm, dsigma = operating(cols)
+        ind = maps[condition_of(cols)]
         cycles = t * rpm / 60.0
         best = None
         for m0 in (2.5, 4.0, 6.0):
@@ -145,13 +147,19 @@ def condition_of(cols):
 
 def previous_method(learning, test, keys, *, draws, chains, smoke):
     """The method before issue 16 (a baseline): the Paris law from a 10 um spall at t = 0
-    through the physics-linked indicator, priors from least-squares fits of the learning
-    bearings, NUTS per test bearing from one starting point."""
+    through the physics-linked indicator (one map per operating condition, since
+    2026-12-24; condition 1's for all before), priors from least-squares fits of the
+    learning bearings, NUTS per test bearing from one starting point."""
     series = [indicator(c) for c in learning.values()]
-    deg, ind = physics_indicator(next(keys), smoke)
     level_at_failure = float(np.median([h[-1] for _, h in series]))
-    ind = ind.calibrated(level_at_failure)
-    fits = fit_learning(learning, series, ind)
+    # One physics map per operating condition (FEMTO's three speeds and loads).
+    conditions = {condition_of(c): c for c in {**learning, **test}.values()}
+    maps = {}
+    for cond, cols in sorted(conditions.items()):
+        rpm, kn = operating(cols)
+        _, ind = physics_indicator(next(keys), smoke, rpm, 1000.0 * kn)
+        maps[cond] = ind.calibrated(level_at_failure)
+    fits = fit_learning(learning, series, maps)
     rate = jb.ParisPriors(rate_at=A0)
     for f in fits.values():
         f["log_rate"] = float(rate.log_rate_of(f["m"], f["log_c"], f["dsigma"]))
@@ -163,6 +171,7 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
     for name, cols in test.items():
         t, h = indicator(cols)
         rpm, dsigma = operating(cols)
+        ind = maps[condition_of(cols)]
         cycles = t * rpm / 60.0
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -174,7 +183,8 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
         rul_s = np.clip(rul_cycles, 0.0, HORIZON_S * rpm / 60.0) * 60.0 / rpm
         out[name] = {"rul_s": jb.phm2012_point_estimate(rul_s, horizon=HORIZON_S),
                      "rul_median_s": jb.percentiles(rul_s)["50"]}
-    return out, {"level_at_failure": level_at_failure, "failure_spall_m": ind.failure_size,
+    return out, {"level_at_failure": level_at_failure,
+                 "failure_spall_m": {c: m.failure_size for c, m in maps.items()},
                  "learning_fits": fits}
 
 
