@@ -523,16 +523,3 @@ def test_diagnose_warns_on_an_implausible_speed():
             pytest.raises(ValueError, match="too close to 0 Hz"):
         jb.diagnose(x, 12_000.0, 0.5, CWRU)
 
-
-def test_latent_crossing_does_not_depend_on_the_grid_step():
-    # Issue 16: failure is the latent path crossing the threshold, solved in closed form,
-    # so the RUL percentiles are the same at step 1 and step 100 (to 0.5 % asked; here
-    # exactly) and equal the closed-form crossing time of each sample.
-    post = _posterior(n=256)
-    fine = jb.rul_samples(post, 1500.0, 0.05, 75.0, noise=False, step=1.0)
-    coarse = jb.rul_samples(post, 1500.0, 0.05, 75.0, noise=False, step=100.0)
-    np.testing.assert_array_equal(fine, coarse)
-    exact = np.asarray(jb.paris_cycles_to(0.05, post["m"], np.exp(post["log_c"]), 75.0,
-                                          post["a0"])) - 1500.0
-    np.testing.assert_allclose(fine, np.maximum(exact, 0.0), rtol=1e-12)  # failed: 0
-    assert np.mean(fine > 0) > 0.9

@@ -127,8 +127,9 @@ class MonotoneInterpolant(eqx.Module):
         inside it an `optimistix.Bisection` solves the cubic in the interval's own units:
         the position $u \\in [0, 1]$, the residual over the interval's rise. `rtol`,
         `atol` apply there (default 64 machine epsilons of the knots' dtype, so float32
-        converges too); PCHIP's slopes keep the residual's derivative in $u$ at most 3, so
-        the error in $x$ is at most `atol` times the interval's width."""
+        converges too). The bisection stops when its bracket is below `atol + rtol u`
+        and the residual below `atol`, so the error in $x$ is at most `(atol + rtol)`
+        times the interval's width."""
         lo, hi = float(self.y[0]), float(self.y[-1])
         levels = np.asarray(level, dtype=float)
         if not np.all(np.isfinite(levels)):
@@ -145,11 +146,13 @@ class MonotoneInterpolant(eqx.Module):
             i = jnp.clip(jnp.searchsorted(y, target, side="right") - 1, 0, x.size - 2)
             h, rise = x[i + 1] - x[i], y[i + 1] - y[i]
 
+            # The Hermite cubic relative to y[i], over the rise: every term is O(1), so
+            # the residual's rounding stays near eps however large y is.
+            gap, a, b = (y[i] - target) / rise, h * m[i] / rise, h * m[i + 1] / rise
+
             def residual(u, _):
                 u2, u3 = u * u, u * u * u
-                value = ((2 * u3 - 3 * u2 + 1) * y[i] + (u3 - 2 * u2 + u) * h * m[i]
-                         + (-2 * u3 + 3 * u2) * y[i + 1] + (u3 - u2) * h * m[i + 1])
-                return (value - target) / rise
+                return gap + (3 * u2 - 2 * u3) + a * (u3 - 2 * u2 + u) + b * (u3 - u2)
 
             sol = optx.root_find(residual, optx.Bisection(rtol=rtol, atol=atol, flip=False),
                                  jnp.asarray(0.5, dtype=y.dtype),

@@ -50,13 +50,14 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     unit (same coordinates); `nows` each unit's "now" (default its last time);
     `smoothing` a number or one per unit (default half each unit's median step).
     `now_fraction` and `alive` apply to every unit. `chunk`: units per call of the
-    program (every chunk is padded to the longest history, so all share one compiled
-    program). The chains of a chunk advance in lockstep, each NUTS step as long as its
-    longest tree: on one CPU core (32 histories, 300 + 300 draws, 4 chains) a chunk of 1
-    took 2.3 s per unit, of 4 3.2 s, of 32 5.2 s, against about 10 s per unit for
-    `run_two_stage`, which compiles for each; so the default is 1 on CPU and every unit
-    at once on an accelerator.
-    Chains start from independent prior draws. Returns one `TwoStagePosterior` per unit,
+    program (every chunk is padded to the longest history and to `chunk` units, so
+    all share the program this call compiles). The chains of a chunk advance in
+    lockstep, each NUTS step as long as its longest tree: on one CPU core (32
+    histories, 300 + 300 draws, 4 chains) a chunk of 1 took 2.3 s per unit, of 4 3.2 s,
+    of 32 5.2 s, against about 10 s per unit for `run_two_stage`, which compiles for
+    each; so the default is 1 on CPU and every unit at once on an accelerator. Chains
+    start from independent prior draws, and every unit's keys are its own whatever the
+    chunk. Returns one `TwoStagePosterior` per unit,
     its `warnings` listing the NUTS diagnostics (not issued as warnings: a study over
     hundreds of units reads them from the results)."""
     ts, hs = list(ts), list(hs)
@@ -66,6 +67,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     series = [_check_series(t, h) for t, h in zip(ts, hs)]
     n = len(series)
     check_key("key", key)
+    if not jnp.issubdtype(key.dtype, jax.dtypes.prng_key):  # a legacy uint32 key
+        key = jax.random.wrap_key_data(key)
     priors = [prior] * n if isinstance(prior, TwoStagePrior) else list(prior)
     if len(priors) != n or not all(isinstance(p, TwoStagePrior) and
                                    p.names == propagation.names for p in priors):
@@ -99,29 +102,27 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     if chunk is None:  # measured on CPU: one unit per chunk is fastest (see above)
         chunk = 1 if jax.default_backend() == "cpu" else n
-    chunk = int(chunk)
+    chunk = min(int(chunk), n)
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
 
     names = propagation.names
     statics = {"names": names, "propagation": propagation, "now_fraction": now_fraction}
-    alive_flag = alive or now_fraction is not None
 
     def potential_fn_gen(t, y, mask, mean, tril, beta, w, now):
         def potential(params):
             logp, _ = log_density(unit_model, (t, y, mask, mean, tril, beta[0], beta[1]),
                                   {**statics, "smoothing": w,
-                                   "alive_at": now if alive_flag else None}, params)
+                                   "alive_at": now if alive else None}, params)
             return -logp
         return potential
 
     init_kernel, sample_kernel = hmc(potential_fn_gen=potential_fn_gen, algo="NUTS")
 
     def chain(key, init, args):
-        k_init, k_run = jax.random.split(key)
         state = init_kernel(init, num_warmup, dense_mass=True,
                             target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
-                            model_args=args, rng_key=k_init)
+                            model_args=args, rng_key=key)
 
         def step(state, _):
             state = sample_kernel(state, model_args=args)
@@ -131,27 +132,35 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
         return jax.tree.map(lambda a: a[num_warmup:], draws)
 
     run = jax.jit(jax.vmap(chain))
-    keys = jax.random.split(key, n * num_chains).reshape(n, num_chains)
+    k_chains, k_starts = jax.random.split(key)
+    # Unit i's keys derive from i alone (fold_in), so its draws do not depend on the
+    # other units. Chains start from independent prior draws (z from its Normal, beta
+    # from its), with keys apart from the chains' own.
+    units_i = jnp.arange(n)
+    keys = jax.vmap(lambda i: jax.random.split(jax.random.fold_in(k_chains, i),
+                                               num_chains))(units_i)
+    eps = jax.vmap(lambda i: jax.random.normal(jax.random.fold_in(k_starts, i),
+                                               (num_chains, len(names) + 1)))(units_i)
+    eps_z, eps_b = np.asarray(eps[..., :-1]), np.asarray(eps[..., -1])
     length = max(s.size for s, _ in series)  # one length: every chunk shares a program
     out = []
     for start in range(0, n, chunk):
-        part = slice(start, min(start + chunk, n))
-        units = series[part]
+        # A ragged last chunk is filled with copies of its last unit (discarded), so that
+        # it runs the same program.
+        part = [min(i, n - 1) for i in range(start, start + chunk)]
+        k = min(start + chunk, n) - start
+        units = [series[i] for i in part]
         t, y, mask = _pad(units, length)
-        means = np.stack([p.mean for p in priors[part]])
-        trils = np.stack([np.linalg.cholesky(p.cov) for p in priors[part]])
-        betas = np.array([p.beta for p in priors[part]], dtype=float)
-        k = len(units)
-        # Chains start from independent prior draws (z from its Normal, beta from its).
-        k_z, k_b = jax.random.split(jax.random.fold_in(key, start))
-        eps = jax.random.normal(k_z, (k, num_chains, len(names)))
-        z0 = means[:, None, :] + jnp.einsum("uij,ucj->uci", trils, eps)
-        b0 = betas[:, None, 0] + betas[:, None, 1] * jax.random.normal(k_b, (k, num_chains))
+        means = np.stack([priors[i].mean for i in part])
+        trils = np.stack([np.linalg.cholesky(priors[i].cov) for i in part])
+        betas = np.array([priors[i].beta for i in part], dtype=float)
+        z0 = means[:, None, :] + np.einsum("uij,ucj->uci", trils, eps_z[part])
+        b0 = betas[:, None, 0] + betas[:, None, 1] * eps_b[part]
         args = tuple(np.repeat(a, num_chains, axis=0) for a in
-                     (t, y, mask, means, trils, betas, np.asarray(w[part]),
-                      np.asarray(nows[part])))
-        init = {"z": z0.reshape(k * num_chains, -1), "beta": b0.reshape(-1)}
-        z, diverging, pe = run(keys[part].reshape(-1), init, args)
+                     (t, y, mask, means, trils, betas, np.asarray(w)[part],
+                      np.asarray(nows)[part]))
+        init = {"z": z0.reshape(chunk * num_chains, -1), "beta": b0.reshape(-1)}
+        z, diverging, pe = run(keys[np.array(part)].reshape(-1), init, args)
         for i in range(k):
             c = slice(i * num_chains, (i + 1) * num_chains)
             out.append(summarise(z["z"][c], z["beta"][c], diverging[c], pe[c], names,

@@ -96,22 +96,30 @@ def test_ranking_table_and_shift():
 
 
 def test_baseline_distance_is_the_rms_log_ratio_to_the_healthy_median_spectrum():
-    # Eight healthy snapshots scattered about a 16-band spectrum, then two with every
-    # band x 2 and one with a single band x 16: the distances are |ln 2| (all bands) and
-    # ln 16 / 4 (one band of 16, RMS over bands), to the healthy scatter's size.
+    # Five healthy snapshots scattered about a 16-band spectrum (one with a band x 100,
+    # an outlier the median ignores and a mean would not), then five with every band
+    # x 2 and one with a single band x 16. The baseline is the first half (5 of 11):
+    # the distances are |ln 2| (all bands) and ln 16 / 4 (one band of 16, RMS over
+    # bands), to the healthy scatter's size. A mean, or a baseline over more snapshots,
+    # would fail.
     rng = np.random.default_rng(0)
     base = np.exp(rng.normal(size=16))
-    healthy = base * np.exp(0.01 * rng.normal(size=(8, 16)))
+    healthy = base * np.exp(0.01 * rng.normal(size=(5, 16)))
+    healthy[2, 3] *= 100.0
     one_band = base.copy()
     one_band[5] *= 16.0
-    x = np.vstack([healthy, 2 * base, 2 * base, one_band])
-    d = jb.baseline_distance(x, healthy_fraction=8 / 11)
-    assert np.all(d[:8] < 0.02)
-    np.testing.assert_allclose(d[8:10], np.log(2.0), atol=0.01)
+    x = np.vstack([healthy, np.tile(2 * base, (5, 1)), one_band])
+    d = jb.baseline_distance(x)
+    assert np.all(np.delete(d[:5], 2) < 0.02)
+    np.testing.assert_allclose(d[2], np.log(100.0) / 4, atol=0.01)
+    np.testing.assert_allclose(d[5:10], np.log(2.0), atol=0.01)
     np.testing.assert_allclose(d[10], np.log(16.0) / 4, atol=0.01)
-    # The baseline is the first half by default: a late rise does not move it.
-    np.testing.assert_allclose(jb.baseline_distance(np.vstack([healthy, 2 * base]))[-1],
-                               np.log(2.0), atol=0.01)
+    # healthy_fraction moves the baseline: over the first 10 (five healthy, five
+    # raised), the median sits half-way in log, ln 2 / 2 from the raised spectra, in
+    # all bands but the outlier's (there the median is the raised level): sqrt(15/16)
+    # ln 2 / 2.
+    np.testing.assert_allclose(jb.baseline_distance(x, healthy_fraction=10 / 11)[5:10],
+                               np.sqrt(15 / 16) * np.log(2.0) / 2, atol=0.01)
     for bad, phrase in ((x[:2], "snapshots >= 3"), (-x, "> 0"), (x * np.nan, "NaN")):
         with pytest.raises(ValueError, match=phrase):
             jb.baseline_distance(bad)

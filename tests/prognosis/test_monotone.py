@@ -91,21 +91,25 @@ def test_physics_linked_indicator_calibration_inverse_and_extrapolation():
         jb.PhysicsLinkedIndicator.from_degradation(failed)
 
 
-def test_inverse_converges_on_every_level_in_float64_and_float32():
-    # Spall sizes in metres (1e-3) against an RMS ratio of order 10: the bisection's
-    # old stopping rule (|residual| < 1e-15 in the indicator's units) was never met
-    # there. Every level of a fine grid and every knot (a root at an interval's end)
-    # must come back; measured residuals 1.1e-14 (float64) and 4e-6 (float32, whose
-    # sizes differ from float64's by 5e-10 m).
+@pytest.mark.parametrize("offset, tol32", [(1.0, 3e-9), (30.0, 1e-8), (3000.0, 1e-6)])
+def test_inverse_converges_on_every_level_in_float64_and_float32(offset, tol32):
+    # Spall sizes in metres (1e-3) against an indicator of order 1-3000: the bisection's
+    # old stopping rule (|residual| < 1e-15 in the indicator's units) was never met,
+    # nor one over the interval's rise from the knots' absolute values once y / rise
+    # passed about 64 (offset 30). Every level of a fine grid and every knot (a root at
+    # an interval's end) must come back: float64 residuals within 16 eps of the largest
+    # y (measured 7e-15, 1.4e-14, 9e-13); float32 sizes against float64's within
+    # `tol32` m (measured 4.6e-10, 2.0e-9, 1.5e-7: float32's resolution of the level).
     x = np.linspace(0.0, 3e-3, 50)
-    f = jb.MonotoneInterpolant.fit(x, 1.0 + 3.0 * (x / 1e-3) ** 1.5)
-    levels = np.concatenate([np.linspace(float(f.y[0]), float(f.y[-1]), 2001),
+    f = jb.MonotoneInterpolant.fit(x, offset + 3.0 * (x / 1e-3) ** 1.5)
+    levels = np.concatenate([np.linspace(float(f.y[0]), float(f.y[-1]), 4001),
                              np.asarray(f.y)])
     xs = np.asarray(f.inverse(levels))
-    assert np.max(np.abs(np.asarray(f(xs)) - levels)) < 1e-13
+    eps = np.finfo(float).eps
+    assert np.max(np.abs(np.asarray(f(xs)) - levels)) < 16 * eps * float(f.y[-1])
     np.testing.assert_allclose(xs[-50:], np.asarray(f.x), rtol=0, atol=1e-15)
     f32 = jb.MonotoneInterpolant(*(jnp.asarray(a, jnp.float32) for a in (f.x, f.y, f.slope)))
     inside = levels[(levels >= float(f32.y[0])) & (levels <= float(f32.y[-1]))]
     x32 = np.asarray(f32.inverse(inside))
     assert x32.dtype == np.float32
-    assert np.max(np.abs(x32 - np.asarray(f.inverse(inside)))) < 3e-9  # 1e-6 of the range
+    assert np.max(np.abs(x32 - np.asarray(f.inverse(inside)))) < tol32

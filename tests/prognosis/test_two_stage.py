@@ -181,30 +181,63 @@ def test_a_cut_at_a_fraction_of_the_life_is_the_posterior_importance_sampling_gi
 
 
 def test_a_batch_of_units_padded_to_one_length_is_each_units_own_posterior(getkey):
-    # Three flat units of different lengths (the shorter two padded), cut at a fraction
-    # of their lives uniform on [0.3, 0.95], in one vectorised program: each unit's
-    # failure-time quantiles against importance sampling of its own model, as for
-    # run_two_stage above, with 1e6 importance draws (effective size about 1e4): 3 %
-    # allowed, up to 1.9 % measured (4000 correlated NUTS draws: about 1 % s.e.).
+    # Three units of different lengths, cut at a fraction of their lives uniform on
+    # [0.3, 0.95], two per call (the last call ragged): A flat at a healthy log level of
+    # 0.3 (padded: padding that leaked in would pull it to 0), B rising (the longest),
+    # C flat and shortest (padded). A's and C's failure-time quantiles against
+    # importance sampling of their own model (1e6 draws, effective size about 1e4; 3 %
+    # allowed, up to 1.6 % measured from 4000 correlated NUTS draws); B, where
+    # importance sampling has too few effective draws, brackets its truth.
     prior = _prior(5000.0, 1500.0, 1.3, 0.06)
-    units = [_history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=stop)
-             for stop in (3000.0, 2000.0, 3500.0)]
+    t_a, h_a = _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=3000.0)
+    units = [(t_a, h_a * np.exp(0.3)),
+             _history(getkey(), 2500.0, 1500.0, 1.3, 0.06, stop=3500.0),
+             _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=2000.0)]
     levels = np.array([0.1, 0.5, 0.9])
     posts = jb.run_two_stage_batch([t for t, _ in units], [h for _, h in units],
                                    prior=prior, key=getkey(), num_samples=1000,
                                    num_warmup=500, num_chains=4, smoothing=50.0,
-                                   now_fraction=(0.3, 0.95))
+                                   now_fraction=(0.3, 0.95), chunk=2)
     assert len(posts) == 3
-    for (t, h), post in zip(units, posts):
-        expected, ess = _importance_quantiles(t, h, prior, t[-1], (0.3, 0.95), levels,
-                                              n=1_000_000)
-        assert ess > 5000
+    for name, (t, h), post in zip("ABC", units, posts):
         assert post.now == t[-1] and post.samples["failure_time"].shape == (4000,)
-        np.testing.assert_allclose(np.quantile(post.samples["failure_time"], levels),
-                                   expected, rtol=0.03)
         assert post.summary["failure_time"]["r_hat"] < 1.05
         np.testing.assert_allclose(post.rul, np.maximum(post.samples["failure_time"]
                                                         - t[-1], 0.0))
+        if name == "B":
+            lo, hi = np.percentile(post.samples["failure_time"], [5, 95])
+            assert lo < 4000.0 < hi
+            assert abs(np.median(post.samples["onset"]) - 2500.0) < 300.0
+            continue
+        expected, ess = _importance_quantiles(t, h, prior, t[-1], (0.3, 0.95), levels,
+                                              n=1_000_000)
+        assert ess > 5000
+        np.testing.assert_allclose(np.quantile(post.samples["failure_time"], levels),
+                                   expected, rtol=0.03)
+    assert abs(np.median(posts[0].samples["beta"]) - 0.3) < 0.05
+
+
+def test_a_units_draws_do_not_depend_on_the_other_units_and_legacy_keys_work(getkey):
+    # Unit i's chain keys and starting draws derive from i alone: the longest unit run
+    # alone and first in a batch of three (one unit per call, the same program) gives
+    # the same draws, bit for bit; the other units' draws differ from it.
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    units = [_history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=stop)
+             for stop in (3000.0, 2000.0, 2500.0)]
+    key = getkey()
+    run = {"num_samples": 50, "num_warmup": 50, "num_chains": 2, "chunk": 1}
+    alone = jb.run_two_stage_batch([units[0][0]], [units[0][1]], prior=prior, key=key,
+                                   **run)
+    batch = jb.run_two_stage_batch([t for t, _ in units], [h for _, h in units],
+                                   prior=prior, key=key, **run)
+    np.testing.assert_array_equal(alone[0].samples["failure_time"],
+                                  batch[0].samples["failure_time"])
+    assert not np.array_equal(batch[0].samples["failure_time"],
+                              batch[1].samples["failure_time"])
+    legacy = jb.run_two_stage_batch([units[0][0]], [units[0][1]], prior=prior,
+                                    key=jax.random.PRNGKey(0), num_samples=20,
+                                    num_warmup=20, num_chains=2)
+    assert legacy[0].rul.shape == (40,)
 
 
 def test_padding_is_masked_out_of_the_batch_density_exactly():
