@@ -79,7 +79,7 @@ CANDIDATES = ("exponential", "paris")
 # How the model reads "now": right censoring (a unit monitored at a time independent of
 # its life), or a cut at a uniformly random point of its life (now_fraction=(0, 1)).
 TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
-BANDS = 16  # 8 kHz bands of the spectral table, per channel
+BANDS = 16  # 0.8 kHz bands of the spectral table (0-12.8 kHz), per channel
 DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data"))
 DEFAULT_CSV = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 
@@ -356,7 +356,7 @@ def at_truncation(features, test, ranking, spectral, top=3):
     for b, cols in test.items():
         part = {**cols, **(spectral_columns(rows[b], cols) if b in rows else {})}
         out[b] = {}
-        for f in names + spec:
+        for f in [f for f in names + spec if f in part]:  # a bearing without spectra
             t, h = indicator(part, f)
             out[b][f] = float(h[-1] / np.max(h[: max(h.size // 2, 1)]))
     return out
