@@ -19,7 +19,8 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 from numpyro.diagnostics import summary
-from numpyro.infer import MCMC, NUTS, init_to_value
+from numpyro.infer import MCMC, NUTS
+from numpyro.infer.util import unconstrain_fn
 
 from .._checks import check_chain_method
 from .._custom_types import Key
@@ -100,8 +101,8 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
     s = numpyro.sample("s", dist.TruncatedNormal(*priors.noise, low=0.0))
     if a0 is None:
         a0 = numpyro.sample("a0", dist.LogNormal(*priors.a0))
-    a = numpyro.deterministic("a", paris_crack(cycles, m, jnp.exp(log_c), dsigma, a0))
-    a_safe = jnp.where(jnp.isfinite(a) & (a > 0), a, 1e3)  # past blow-up: a huge crack
+    numpyro.deterministic("a", paris_crack(cycles, m, jnp.exp(log_c), dsigma, a0))
+    a_safe = continued_crack(cycles, m, jnp.exp(log_c), dsigma, a0)
     if priors.background is not None:
         if observe is None or not hasattr(observe, "with_background"):
             raise ValueError("a background prior needs an observe map with a background "
@@ -112,6 +113,33 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
     h = jnp.maximum(h, 1e-300)
     eta, zeta = lognormal_params(h, s)
     numpyro.sample("obs", dist.LogNormal(eta, zeta), obs=crack_obs)
+
+
+A_MAX = 1e3  # m: beyond this the model's crack follows a smooth continuation
+
+
+def continued_crack(cycles, m, c, dsigma, a0, a_max: float = A_MAX):
+    r"""`paris_crack` where it is below `a_max`, and beyond, where it blows up (m > 2),
+    a continuation that keeps growing with $N$ and with the parameters, so that a path
+    past its blow-up keeps a gradient that leads back (a constant stand-in would make
+    that region a plateau where chains stay).
+
+    With $x = p K N a_0^{-p}$ ($p = 1 - m/2 < 0$), $\ln a = \ln a_0 + \mathrm{log1p}(x)/p$
+    reaches $\ln a_{max}$ at $x_0 = \mathrm{expm1}(p \ln(a_{max}/a_0))$; below $x_0$
+    (on to the blow-up at $x = -1$ and past it) $\ln a = \ln a_{max} + (x_0 - x)/|p|$:
+    continuous, increasing, finite, with the slope of $\mathrm{log1p}(x)/p$ far from the
+    singularity rather than at it (so that it does not overflow within a step of the
+    sampler). The log size is capped at 700 (exp overflows at 709)."""
+    p = 1.0 - m / 2.0
+    k = c * (dsigma * jnp.sqrt(jnp.pi)) ** m
+    x = p * k * cycles * a0 ** (-p)
+    exact = paris_crack(cycles, m, c, dsigma, a0)
+    blows = p < -1e-8
+    safe_p = jnp.where(blows, p, -1.0)
+    x0 = jnp.expm1(safe_p * jnp.log(a_max / a0))
+    log_a = jnp.log(a_max) + (x0 - x) / jnp.abs(safe_p)
+    beyond = blows & (x < x0)
+    return jnp.where(beyond, jnp.exp(jnp.minimum(log_a, 700.0)), exact)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -179,30 +207,51 @@ def validate_measurements(cycles, crack, *, growing: bool = False,
     return cycles, crack
 
 
-def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0) -> dict:
-    """Where the chains start: the prior centre, with ln C lowered if needed so that the
-    path has not blown up before twice the last measured cycle.
+def _initial_points(priors: ParisPriors, cycles, dsigma: float, a0, key, n: int) -> list:
+    """Where the `n` chains start: each at its own draw from the prior (dispersed, so
+    that r-hat can see a chain in another mode), with ln C lowered where needed so that
+    its path has not blown up before twice the last measured cycle.
 
     NumPyro's default start (uniform in (-2, 2) of the unconstrained space) puts ln C
     (prior mean -23) absurdly far from any mode. And a start whose path blows up among
-    the measurements sits on a plateau (every later prediction "infinite") where only a
-    huge noise s explains the data; chains started there run off to it."""
-    m = priors.m[0]
-    a_init = float(np.exp(priors.a0[0])) if a0 is None else float(a0)
-    log_c = priors.log_c[0] if priors.rate_at is None else float(
-        priors.log_c_of(m, priors.log_c[0], dsigma))
+    the measurements is far out on the continuation past the blow-up
+    (`continued_crack`), where the likelihood is astronomically small."""
+    z = np.asarray(jax.random.normal(key, (n, 5)))
+    points = []
+    for i in range(n):
+        draw = {"m": priors.m[0] + priors.m[1] * z[i, 0],
+                "log_c": priors.log_c[0] + priors.log_c[1] * z[i, 1],
+                "s": max(priors.noise[0] + priors.noise[1] * z[i, 2], priors.noise[0] / 10),
+                "a0": float(np.exp(priors.a0[0] + priors.a0[1] * z[i, 3]))}
+        if priors.background is not None:
+            draw["background"] = float(np.exp(priors.background[0]
+                                              + priors.background[1] * z[i, 4]))
+        points.append(_initial_point(priors, cycles, dsigma, a0, draw))
+    return points
+
+
+def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0, draw=None) -> dict:
+    """One start: the prior centre, or `draw` (`m`, `log_c` as the prior's coordinate:
+    ln C, or the log rate with `rate_at`; `s`, `a0`, `background`), with ln C lowered if
+    needed so that the path has not blown up before twice the last measured cycle."""
+    draw = draw or {"m": priors.m[0], "log_c": priors.log_c[0], "s": priors.noise[0],
+                    "a0": float(np.exp(priors.a0[0]))}
+    m = draw["m"]
+    a_init = draw["a0"] if a0 is None else float(a0)
+    log_c = draw["log_c"] if priors.rate_at is None else float(
+        priors.log_c_of(m, draw["log_c"], dsigma))
     p = 1.0 - m / 2.0
     if p < 0:  # finite blow-up at N_b = a0^p / (-p K), K = C (dsigma sqrt(pi))^m
         log_c_max = (p * np.log(a_init) - np.log(-p * 2.0 * float(cycles[-1]))
                      - m * np.log(dsigma * np.sqrt(np.pi)))
         log_c = min(log_c, log_c_max)
-    centre = {"m": m, "s": priors.noise[0], "a0": a_init}
+    centre = {"m": m, "s": draw["s"], "a0": a_init}
     if priors.rate_at is None:
         centre["log_c"] = log_c
     else:
         centre["log_rate"] = float(priors.log_rate_of(m, log_c, dsigma))
     if priors.background is not None:
-        centre["background"] = float(np.exp(priors.background[0]))
+        centre["background"] = draw.get("background", float(np.exp(priors.background[0])))
     return centre
 
 
@@ -212,7 +261,9 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
              time_compiled: bool = False, target_accept: float = 0.9,
              chain_method: str = "vectorized") -> Posterior:
     """NUTS posterior of the Paris-law model (`paris_model`) given measurements `crack`
-    at `cycles`; warns when r-hat > 1.01, effective samples < 100 per parameter, or any
+    at `cycles`. Each chain starts at its own prior draw (ln C lowered where the path
+    would blow up before twice the last cycle), so that r-hat can see a chain in another
+    mode; warns when r-hat > 1.01, effective samples < 100 per parameter, or any
     divergence. `time_compiled` samples a second time, once compiled, to measure the
     sampling alone (for benchmarks; it doubles the cost). `chain_method`: NumPyro's
     `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`
@@ -228,22 +279,30 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
                                and (observe is not None or a0 < crack.max() * 10)):
         raise ValueError(f"a0 must be a positive crack size (at least {SMALLEST_SIZE:.3g}), "
                          f"got {a0}")
-    centre = _initial_point(priors, cycles, float(dsigma), a0)
-    kernel = NUTS(paris_model, target_accept_prob=target_accept,
-                  init_strategy=init_to_value(values=centre))
+    k_start, key = jax.random.split(key)
+    kernel = NUTS(paris_model, target_accept_prob=target_accept)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
                 num_chains=num_chains, chain_method=check_chain_method(chain_method),
                 progress_bar=progress)
     args = (jnp.asarray(cycles), float(dsigma))
     kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "priors": priors, "observe": observe}
+    starts = []
+    for point in _initial_points(priors, cycles, float(dsigma), a0, k_start, num_chains):
+        if a0 is not None:
+            del point["a0"]
+        starts.append(unconstrain_fn(paris_model, args, kw, point))
+    init = jax.tree.map(lambda *v: jnp.stack(v), *starts)
+    if num_chains == 1:
+        init = starts[0]
     t0 = time.perf_counter()
-    mcmc.run(key, *args, extra_fields=("diverging",), **kw)
+    mcmc.run(key, *args, extra_fields=("diverging",), init_params=init, **kw)
     jax.block_until_ready(mcmc.get_samples())
     with_compile = time.perf_counter() - t0
     seconds = None
     if time_compiled:
         t0 = time.perf_counter()
-        mcmc.run(key, *args, extra_fields=("diverging",), **kw)  # same key: same draws
+        mcmc.run(key, *args, extra_fields=("diverging",), init_params=init,
+                 **kw)  # same key and starts: same draws
         jax.block_until_ready(mcmc.get_samples())
         seconds = time.perf_counter() - t0
     grouped = mcmc.get_samples(group_by_chain=True)

@@ -285,3 +285,47 @@ def test_rul_cli_latent_crossing_matches_a_grid_posterior(data_dir, capsys):
     assert out["noise_in_prediction"] is False
     for q, v in grid.items():
         assert out["rul_percentiles"][str(q)] == pytest.approx(v, rel=0.02)
+
+
+def test_the_models_crack_past_its_blow_up_is_finite_increasing_and_has_a_gradient():
+    # m = 4 blows up at N_b = a0^p / (-p K); the model's crack is paris_crack below
+    # A_MAX (1e3 m), continuous there, then finite and increasing through N_b and past
+    # it, with a non-zero derivative in m and ln C (a constant stand-in had none).
+    from jaxbearing.prognosis._paris_bayes import A_MAX, continued_crack
+
+    m, c, a0 = 4.0, np.exp(-22.6), 0.01
+    p, k = 1 - m / 2, c * (DSIGMA * np.sqrt(np.pi)) ** m
+    n_b = a0**p / (-p * k)
+    n = np.linspace(0.0, 3.0 * n_b, 3001)
+    exact = np.asarray(jb.paris_crack(n, m, c, DSIGMA, a0))
+    model = np.asarray(continued_crack(n, m, c, DSIGMA, a0))
+    below = exact < A_MAX
+    np.testing.assert_array_equal(model[below], exact[below])
+    assert np.all(np.isfinite(model)) and np.all(np.diff(model) > 0)
+    assert not np.all(np.isfinite(exact))  # the closed form is infinite past N_b
+    i = int(np.argmax(~below))  # the first point past A_MAX: continuous at the switch
+    assert model[i] == pytest.approx(A_MAX, rel=0.05)
+
+    def log_size(m_, log_c):
+        return jnp.sum(jnp.log(continued_crack(n[n > n_b], m_, jnp.exp(log_c), DSIGMA,
+                                               a0)))
+
+    g = jax.grad(log_size, argnums=(0, 1))(m, np.log(c))
+    assert all(np.isfinite(float(v)) and float(v) > 0 for v in g)
+
+
+def test_nuts_chains_start_at_dispersed_points_whose_paths_have_not_blown_up(data_dir):
+    # Each chain its own prior draw (r-hat can then see a missed mode), with ln C
+    # lowered where the path would blow up before twice the last measured cycle.
+    from jaxbearing.prognosis._paris_bayes import _initial_points
+
+    n, _ = _tutorial(data_dir)
+    starts = _initial_points(jb.ParisPriors(), n, DSIGMA, None, jax.random.key(0), 8)
+    assert len({round(s["m"], 12) for s in starts}) == 8
+    assert len({round(s["log_c"], 12) for s in starts}) == 8
+    for s in starts:
+        a = jb.paris_crack(np.array([2 * n[-1] * 0.999]), s["m"], np.exp(s["log_c"]),
+                           DSIGMA, s["a0"])
+        assert np.all(np.isfinite(np.asarray(a)))
+    # The prior's spread of m (0.2) shows in the starts.
+    assert np.std([s["m"] for s in starts]) > 0.05
