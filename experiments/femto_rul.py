@@ -35,7 +35,7 @@
 #    censored, not cut. Since 2026-12-24 the protocol chooses between the two (before,
 #    the cut was a row fixed beforehand). One more row: the model the protocol did not
 #    choose, for comparison.
-# 6. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
+# 5. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
 #    elapsed time (0 when past); a one-stage exponential fit of the same indicator; the
 #    previous method (Paris law from t = 0 through the physics-linked indicator, `--previous`);
 #    PHM 2012 score and mean absolute percentage error, with 95 % bootstrap intervals over
@@ -463,50 +463,75 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     }
     write_text(folder / "summary.json", json.dumps(summary, indent=2, default=float))
     _table(folder / "summary.md", results, details, scores, protocol, f"{chosen}, {truncation}",
-           ranking, spectral, shown)
+           ranking, spectral, shown, cfg, quick)
+    _warn_sampler(pop_warnings, protocol, details)
     if plot:
         _plot_population(folder / "learning_population.png", learning, pop)
     return {"results": results, **summary}
 
 
-def _table(path, results, details, scores, protocol, chosen, ranking, spectral, shown):
-    lines = ["## Test bearings (two-stage population model, "
-             f"{chosen})\n",
-             "| bearing | t at truncation (s) | RUL 5 % | median | RUL 95 % | point `rul_s` |"
-             " actual | P(onset passed) |", "|---|---|---|---|---|---|---|---|"]
+def _table(path, results, details, scores, protocol, chosen, ranking, spectral, shown,
+           cfg, quick):
+    lines = []
+    if quick:
+        lines += ["**Smoke run (`--quick`)**: 2 test bearings, one held-out learning bearing "
+                  f"at one cut, {cfg['draws']} draws x {cfg['chains']} chains: no result.\n"]
+    lines += ["## 1. Leave-one-bearing-out on the learning bearings (chooses the shape and "
+              "the truncation model)\n"]
+    if not protocol:
+        lines.append(f"No leave-one-bearing-out run (`--no-protocol`): the shape and "
+                     f"truncation model ({chosen}) were fixed beforehand, not chosen.\n")
+    else:
+        lines += ["| propagation, truncation | cases | PHM score | MAPE (%) | "
+                  "5-95 % coverage |", "|---|---|---|---|---|"]
+        for c, p in protocol.items():
+            lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3g} | {p['mape']:.0f} "
+                         f"| {p['coverage_5_95']:.2f} |")
+        lines.append(f"\nChosen: {chosen} (the highest leave-one-out score).")
+    lines += ["\n## 2. Test bearings (two-stage population model, "
+              f"{chosen})\n",
+              "| bearing | t at truncation (s) | RUL 5 % | median | RUL 95 % | point `rul_s` |"
+              " actual | P(onset passed) |", "|---|---|---|---|---|---|---|---|"]
     for b, r in results.items():
         d = details[b]
         lines.append(f"| {b} | {d['current_time_s']:.0f} | {r['rul_5_s']:.0f} | "
                      f"{d['rul_median_s']:.0f} | {r['rul_95_s']:.0f} | {r['rul_s']:.0f} | "
                      f"{d['actual_rul_s']:.0f} | {d['p_onset_passed']:.2f} |")
-    lines += ["\n## Methods on the same bearings (95 % bootstrap intervals over bearings)\n",
-              "| method | PHM 2012 score | MAPE (%) |", "|---|---|---|"]
+    lines += ["\n## 3. Methods on the same bearings (95 % bootstrap intervals over "
+              "bearings)\n", "| method | PHM 2012 score | MAPE (%) |", "|---|---|---|"]
     for m, s in scores.items():
         lines.append(f"| {m} | {s['score']:.3f} [{s['score_95'][0]:.3f}, "
                      f"{s['score_95'][1]:.3f}] | {s['mape']:.0f} [{s['mape_95'][0]:.0f}, "
                      f"{s['mape_95'][1]:.0f}] |")
-    if not protocol:
-        lines.append(f"\nNo leave-one-bearing-out run (`--no-protocol`): the shape and "
-                     f"truncation model ({chosen}) were fixed beforehand, not chosen.")
-    lines += ["\n## Leave-one-bearing-out on the learning bearings (chooses the shape and "
-              "the truncation model)\n",
-              "| propagation, truncation | cases | PHM score | MAPE (%) | 5-95 % coverage |",
-              "|---|---|---|---|---|"]
-    for c, p in protocol.items():
-        lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3f} | {p['mape']:.0f} | "
-                     f"{p['coverage_5_95']:.2f} |")
     names = list(next(iter(shown.values()))) if shown else []
-    lines += ["\n## What the test bearings show at truncation (no labels)\n",
+    lines += ["\n## 4. What the test bearings show at truncation (no labels)\n",
               "Last block over the largest block of the bearing's healthy half (> 1: out of "
               "its healthy range), for the RMS and the best-ranked indicators.\n",
               "| bearing | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
     for b, v in shown.items():
-        lines.append(f"| {b} | " + " | ".join(f"{v[n]:.2f}" for n in names) + " |")
-    lines.append("\n## Indicators ranked on the learning bearings\n")
+        lines.append(f"| {b} | " + " | ".join(f"{v[n]:.2f}" if n in v else "-"
+                                              for n in names) + " |")
+    lines.append("\n## 5. Indicators ranked on the learning bearings\n")
+    lines.append("Time-domain features:\n")
     lines.append(jb.ranking_table(ranking))
     if spectral:
-        lines.append("\n" + jb.ranking_table(spectral))
+        lines.append("\nSpectral features (with the distance from the healthy baseline):\n")
+        lines.append(jb.ranking_table(spectral))
     write_text(path, "\n".join(lines) + "\n")
+
+
+def _warn_sampler(pop_warnings, protocol, details):
+    """The samplers' diagnostics, counted on stderr (each is in summary.json)."""
+    import sys
+
+    cases = [c for p in protocol.values() for c in p["cases"]]
+    counts = {"population fit": len(pop_warnings),
+              "leave-one-out cases": sum(bool(c["sampler_warnings"]) for c in cases),
+              "test bearings": sum(bool(d["sampler_warnings"]) for d in details.values())}
+    if any(counts.values()):
+        print("femto_rul: NUTS diagnostics (r-hat, effective samples, divergences; see "
+              "summary.json and protocol.json): " + ", ".join(
+                  f"{k} {v}" for k, v in counts.items()), file=sys.stderr)
 
 
 def _paths(post, propagation, grid, n=300):

@@ -173,9 +173,10 @@ def normalise_to_healthy(x, healthy_fraction: float = 0.5):
 def baseline_distance(spectra, healthy_fraction: float = 0.5) -> np.ndarray:
     r"""Distance of each snapshot's spectrum from the unit's own healthy baseline.
 
-    `spectra` `(K, B)`: positive band energies (or powers) of `K` snapshots in time
-    order. The baseline is the per-band median of the first `healthy_fraction` of the
-    snapshots, $b_j$; the distance of snapshot $k$ is the RMS log ratio
+    `spectra` `(K, B)`: positive band values of `K` snapshots in time order, energies
+    or RMS (the distance of energies is twice that of their RMS: say which). The
+    baseline is the per-band median of the first `healthy_fraction` of the snapshots,
+    $b_j$; the distance of snapshot $k$ is the RMS log ratio
     $d_k = \sqrt{\frac1B \sum_j (\ln x_{kj} - \ln b_j)^2}$: $|\ln r|$ for a spectrum $r$
     times the baseline in every band, and near the bands' scatter while healthy. A fault
     that raises a few bands moves it before it moves the overall RMS, where the broad

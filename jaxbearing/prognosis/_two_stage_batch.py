@@ -47,7 +47,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
                         chunk: int | None = None) -> list[TwoStagePosterior]:
     """`run_two_stage` for many units at once: `ts`, `hs` sequences of each unit's times
     and indicator (lengths may differ); `prior` one `TwoStagePrior` for all or one per
-    unit (same coordinates); `nows` each unit's "now" (default its last time);
+    unit (same coordinates); `nows` each unit's "now", or one for all (default each
+    unit's last time);
     `smoothing` a number or one per unit (default half each unit's median step).
     `now_fraction` and `alive` apply to every unit. `chunk`: units per call of the
     program (every chunk is padded to the longest history and to `chunk` units, so
@@ -64,7 +65,15 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     if len(ts) != len(hs) or not ts:
         raise ValueError(f"ts and hs must be non-empty and of one length, got {len(ts)} "
                          f"and {len(hs)}")
-    series = [_check_series(t, h) for t, h in zip(ts, hs)]
+    if any(np.ndim(v) != 1 for v in ts + hs):
+        raise ValueError("ts and hs must be sequences of 1-D arrays, one per unit (for one "
+                         "unit: [t], [h]; or use run_two_stage)")
+    series = []
+    for i, (t, h) in enumerate(zip(ts, hs)):
+        try:
+            series.append(_check_series(t, h))
+        except ValueError as e:
+            raise ValueError(f"unit {i}: {e}") from None
     n = len(series)
     check_key("key", key)
     if not jnp.issubdtype(key.dtype, jax.dtypes.prng_key):  # a legacy uint32 key
@@ -74,9 +83,15 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
                                    p.names == propagation.names for p in priors):
         raise ValueError(f"prior must be a TwoStagePrior over {propagation.names}, or one "
                          f"per unit ({n})")
-    nows = [float(t[-1]) for t, _ in series] if nows is None else [float(v) for v in nows]
+    if nows is None:
+        nows = [float(t[-1]) for t, _ in series]
+    else:
+        nows = [float(v) for v in np.atleast_1d(np.asarray(nows, dtype=float))]
+        if len(nows) == 1 and n > 1:
+            nows = nows * n  # one now for every unit
     if len(nows) != n:
-        raise ValueError(f"nows must have one value per unit ({n}), got {len(nows)}")
+        raise ValueError(f"nows must have one value per unit ({n}), or one for all, got "
+                         f"{len(nows)}")
     for i, ((t, _), now) in enumerate(zip(series, nows)):
         if not now >= t[-1]:
             raise ValueError(f"unit {i}: now = {now:g} lies before its last observation "
@@ -84,7 +99,11 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     if smoothing is None:
         w = [float(np.median(np.diff(t))) / 2 for t, _ in series]
     else:
-        w = list(np.broadcast_to(np.asarray(smoothing, dtype=float), (n,)))
+        w = np.atleast_1d(np.asarray(smoothing, dtype=float))
+        if w.shape not in ((1,), (n,)):
+            raise ValueError(f"smoothing must be one number or one per unit ({n}), got "
+                             f"{w.size} values")
+        w = list(np.broadcast_to(w, (n,)))
     if not all(v > 0 for v in w):
         raise ValueError(f"smoothing must be > 0, got {w}")
     if now_fraction is not None:

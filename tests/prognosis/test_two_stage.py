@@ -276,15 +276,21 @@ def test_batch_input_is_checked_before_sampling(getkey):
     prior = _prior(5000.0, 1500.0, 1.3, 0.06)
     t, h = _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=2000.0)
     for kwargs, phrase in (({"nows": [1.0]}, "before its last observation"),
-                           ({"nows": [3000.0, 1.0]}, "one value per unit"),
+                           ({"nows": 1.0}, "before its last observation"),
+                           ({"nows": [3000.0, 4000.0]}, "one value per unit"),
                            ({"prior": [prior, prior]}, "one per unit"),
                            ({"now_fraction": (0.9, 0.3)}, "now_fraction"),
                            ({"num_chains": 0}, "num_chains")):
         args = {"prior": prior, **kwargs}
         with pytest.raises(ValueError, match=phrase):
             jb.run_two_stage_batch([t], [h], key=getkey(), **args)
-    with pytest.raises(ValueError, match="NaN"):
-        jb.run_two_stage_batch([t], [h * np.nan], prior=prior, key=getkey())
+    with pytest.raises(ValueError, match="unit 1: .*NaN"):
+        jb.run_two_stage_batch([t, t], [h, h * np.nan], prior=prior, key=getkey())
+    with pytest.raises(ValueError, match="sequences of 1-D arrays"):
+        jb.run_two_stage_batch(t, h, prior=prior, key=getkey())
+    with pytest.raises(ValueError, match="smoothing must be one number or one per unit"):
+        jb.run_two_stage_batch([t, t, t], [h, h, h], prior=prior, key=getkey(),
+                               smoothing=[50.0, 50.0])
 
 
 def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
