@@ -33,11 +33,13 @@
 #    A cut (`now_fraction=(0, 1)`: the factor 1 / T_f) is an assumption about how a
 #    benchmark truncates run-to-failure records; a bearing monitored in the field is
 #    censored, not cut. Since 2026-12-24 the protocol chooses between the two (before,
-#    the cut was a row fixed beforehand). One more row: the model the protocol did not
+#    the cut was a row fixed beforehand); its cases are cut at fractions of their lives,
+#    so it favours the cut by construction. One more row: the model the protocol did not
 #    choose, for comparison.
 # 5. Baselines in the same table: RUL = 0; the learning bearings' mean life minus the
 #    elapsed time (0 when past); a one-stage exponential fit of the same indicator; the
-#    previous method (Paris law from t = 0 through the physics-linked indicator, `--previous`);
+#    previous method (Paris law from t = 0 through the physics-linked indicator; skipped
+#    with `--no-previous`);
 #    PHM 2012 score and mean absolute percentage error, with 95 % bootstrap intervals over
 #    bearings.
 #

@@ -230,12 +230,10 @@ def _initial_points(priors: ParisPriors, cycles, dsigma: float, a0, key, n: int)
     return points
 
 
-def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0, draw=None) -> dict:
-    """One start: the prior centre, or `draw` (`m`, `log_c` as the prior's coordinate:
-    ln C, or the log rate with `rate_at`; `s`, `a0`, `background`), with ln C lowered if
-    needed so that the path has not blown up before twice the last measured cycle."""
-    draw = draw or {"m": priors.m[0], "log_c": priors.log_c[0], "s": priors.noise[0],
-                    "a0": float(np.exp(priors.a0[0]))}
+def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0, draw) -> dict:
+    """One start from a prior `draw` (`m`, `log_c` as the prior's coordinate: ln C, or
+    the log rate with `rate_at`; `s`, `a0`, `background`), with ln C lowered if needed so
+    that the path has not blown up before twice the last measured cycle."""
     m = draw["m"]
     a_init = draw["a0"] if a0 is None else float(a0)
     log_c = draw["log_c"] if priors.rate_at is None else float(
@@ -245,14 +243,14 @@ def _initial_point(priors: ParisPriors, cycles, dsigma: float, a0, draw=None) ->
         log_c_max = (p * np.log(a_init) - np.log(-p * 2.0 * float(cycles[-1]))
                      - m * np.log(dsigma * np.sqrt(np.pi)))
         log_c = min(log_c, log_c_max)
-    centre = {"m": m, "s": draw["s"], "a0": a_init}
+    point = {"m": m, "s": draw["s"], "a0": a_init}
     if priors.rate_at is None:
-        centre["log_c"] = log_c
+        point["log_c"] = log_c
     else:
-        centre["log_rate"] = float(priors.log_rate_of(m, log_c, dsigma))
+        point["log_rate"] = float(priors.log_rate_of(m, log_c, dsigma))
     if priors.background is not None:
-        centre["background"] = draw.get("background", float(np.exp(priors.background[0])))
-    return centre
+        point["background"] = draw["background"]
+    return point
 
 
 def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
@@ -291,9 +289,7 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
         if a0 is not None:
             del point["a0"]
         starts.append(unconstrain_fn(paris_model, args, kw, point))
-    init = jax.tree.map(lambda *v: jnp.stack(v), *starts)
-    if num_chains == 1:
-        init = starts[0]
+    init = starts[0] if num_chains == 1 else jax.tree.map(lambda *v: jnp.stack(v), *starts)
     t0 = time.perf_counter()
     mcmc.run(key, *args, extra_fields=("diverging",), init_params=init, **kw)
     jax.block_until_ready(mcmc.get_samples())

@@ -233,6 +233,20 @@ def _check_series(t, h):
                                                        "observed)"))
 
 
+def check_now_fraction(now_fraction, alive: bool):
+    """`(lo, hi)` as floats with 0 <= lo < hi <= 1 (or None); a cut needs `alive`."""
+    if now_fraction is None:
+        return None
+    lo, hi = (float(v) for v in now_fraction)
+    if not 0 <= lo < hi <= 1:
+        raise ValueError(f"now_fraction must be (lo, hi) with 0 <= lo < hi <= 1, got "
+                         f"{now_fraction!r}")
+    if not alive:
+        raise ValueError("now_fraction describes a unit cut while alive: alive=False "
+                         "contradicts it")
+    return lo, hi
+
+
 def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                   propagation: Propagation = Propagation(), now: float | None = None,
                   alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
@@ -266,15 +280,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     w = float(np.median(np.diff(t))) / 2 if smoothing is None else float(smoothing)
     if not w > 0:
         raise ValueError(f"smoothing must be > 0, got {w}")
-    if now_fraction is not None:
-        lo, hi = (float(v) for v in now_fraction)
-        if not 0 <= lo < hi <= 1:
-            raise ValueError(f"now_fraction must be (lo, hi) with 0 <= lo < hi <= 1, got "
-                             f"{now_fraction!r}")
-        if not alive:
-            raise ValueError("now_fraction describes a unit cut while alive: alive=False "
-                             "contradicts it")
-        now_fraction = (lo, hi)
+    now_fraction = check_now_fraction(now_fraction, alive)
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,

@@ -27,6 +27,7 @@ from ._two_stage import (
     TwoStagePosterior,
     TwoStagePrior,
     _check_series,
+    check_now_fraction,
     summarise,
     unit_model,
 )
@@ -53,10 +54,11 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     `now_fraction` and `alive` apply to every unit. `chunk`: units per call of the
     program (every chunk is padded to the longest history and to `chunk` units, so
     all share the program this call compiles). The chains of a chunk advance in
-    lockstep, each NUTS step as long as its longest tree: on one CPU core (32
-    histories, 300 + 300 draws, 4 chains) a chunk of 1 took 2.3 s per unit, of 4 3.2 s,
-    of 32 5.2 s, against about 10 s per unit for `run_two_stage`, which compiles for
-    each; so the default is 1 on CPU and every unit at once on an accelerator. Chains
+    lockstep, each NUTS step as long as its longest tree: on one CPU core (16
+    histories, 300 + 300 draws, 4 chains; `benchmarks/two_stage_batch.py`) a chunk of 1
+    took 1.1 s per unit, of 4 1.4 s, of 16 2.1 s, against 9.9 s per unit for
+    `run_two_stage`, which compiles for each; so the default is 1 on CPU and every unit
+    at once on an accelerator. Chains
     start from independent prior draws, and every unit's keys are its own whatever the
     chunk. Returns one `TwoStagePosterior` per unit,
     its `warnings` listing the NUTS diagnostics (not issued as warnings: a study over
@@ -106,15 +108,7 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
         w = list(np.broadcast_to(w, (n,)))
     if not all(v > 0 for v in w):
         raise ValueError(f"smoothing must be > 0, got {w}")
-    if now_fraction is not None:
-        lo, hi = (float(v) for v in now_fraction)
-        if not 0 <= lo < hi <= 1:
-            raise ValueError(f"now_fraction must be (lo, hi) with 0 <= lo < hi <= 1, got "
-                             f"{now_fraction!r}")
-        if not alive:
-            raise ValueError("now_fraction describes a unit cut while alive: alive=False "
-                             "contradicts it")
-        now_fraction = (lo, hi)
+    now_fraction = check_now_fraction(now_fraction, alive)
     for name, v in (("num_samples", num_samples), ("num_warmup", num_warmup),
                     ("num_chains", num_chains)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
