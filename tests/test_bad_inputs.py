@@ -523,3 +523,25 @@ def test_diagnose_warns_on_an_implausible_speed():
             pytest.raises(ValueError, match="too close to 0 Hz"):
         jb.diagnose(x, 12_000.0, 0.5, CWRU)
 
+
+
+def test_rul_warns_on_sizes_that_look_like_millimetres(capsys, tmp_path, data_dir):
+    # The tutorial's sizes x 1000 (mm) ran without a word and gave an overconfident RUL:
+    # the Paris law's C and the priors are in metres. One warning line now says so; the
+    # metres themselves give none. --noise-prior sets the noise prior (m).
+    cycles, crack = np.loadtxt(data_dir / "paris_tutorial" / "crack_measurements.csv",
+                               delimiter=",", skiprows=1, unpack=True)
+    mm = tmp_path / "mm.csv"
+    mm.write_text("cycles,crack_m\n" + "".join(f"{n},{1000 * a}\n"
+                                               for n, a in zip(cycles, crack)))
+    quick = ["--samples", "10", "--warmup", "10", "--chains", "1", "--json"]
+    rc, err, _ = run_cli(capsys, "rul", "--csv", mm, "--threshold", "50", "--a0-prior",
+                         "10", *quick)
+    # One line says so (10 draws also make NUTS's diagnostics speak).
+    assert rc == 0 and sum("are they in mm?" in e for e in err) == 1, err
+    m = tmp_path / "m.csv"
+    m.write_text("cycles,crack_m\n" + "".join(f"{n},{a}\n" for n, a in zip(cycles, crack)))
+    rc, err, out = run_cli(capsys, "rul", "--csv", m, "--threshold", "0.05",
+                           "--noise-prior", "2e-3", "1e-4", *quick)
+    assert rc == 0 and not any("mm?" in e for e in err)
+    assert json.loads(out)["posterior"]["s"]["mean"] == pytest.approx(2e-3, rel=0.2)

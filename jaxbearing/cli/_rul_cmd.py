@@ -11,6 +11,7 @@ from ._options import count, integer, positive
 
 
 HELP = "Remaining useful life from crack/damage measurements: Paris law + NumPyro NUTS."
+NOISE_PRIOR = (1e-3, 1e-5)  # m: the tutorial's
 
 
 def add_arguments(p):
@@ -18,7 +19,8 @@ def add_arguments(p):
     p.add_argument("--cycle-column", default="cycles",
                    help="column of load cycles (default: cycles)")
     p.add_argument("--value-column", default="crack_m",
-                   help="column of crack size in m (default: crack_m)")
+                   help="column of crack size in m (default: crack_m; the Paris law's C "
+                        "and the priors are in m)")
     p.add_argument("--threshold", type=positive, required=True,
                    help="failure crack size (m)")
     p.add_argument("--dsigma", type=positive, default=75.0,
@@ -31,6 +33,10 @@ def add_arguments(p):
     p.add_argument("--a0-prior", type=positive, default=0.01,
                    help="median of the lognormal prior of an inferred a0 (m; log-sd 0.25, "
                         "the tutorial's; default 0.01)")
+    p.add_argument("--noise-prior", type=positive, nargs=2, metavar=("MEAN", "SD"),
+                   default=NOISE_PRIOR,
+                   help="truncated-Normal prior of the measurement noise (m; default "
+                        "1e-3 1e-5, the tutorial's)")
     p.add_argument("--samples", type=count(10), default=1000,
                    help="draws per chain (default 1000)")
     p.add_argument("--warmup", type=count(1), default=None,
@@ -98,6 +104,12 @@ def run(args) -> int:
     if a0 is not None and a0 > crack.max():
         raise ValueError(f"--a0 {a0:g} is above every measurement (largest {crack.max():g}): "
                          "the crack would have shrunk")
+    noise = tuple(float(v) for v in args.noise_prior)
+    if crack.max() > 1.0:
+        warnings.warn(f"crack sizes up to {crack.max():g}: above 1 m, are they in mm? The "
+                      "Paris law's C (prior ln C ~ N(-23, 1.1)), the noise prior and a0 are "
+                      "in m: give the sizes in m, or the RUL is wrong (overconfident with "
+                      "the default noise prior)", stacklevel=1)
     k_mcmc, k_rul = jax.random.split(jax.random.key(args.seed))
     with warnings.catch_warnings(record=True):
         warnings.simplefilter("always")
@@ -105,7 +117,8 @@ def run(args) -> int:
                            num_samples=args.samples, num_warmup=args.warmup or args.samples,
                            num_chains=args.chains,
                            progress=args.progress or sys.stderr.isatty(),
-                           priors=jb.ParisPriors(a0=(float(np.log(args.a0_prior)), 0.25)))
+                           priors=jb.ParisPriors(a0=(float(np.log(args.a0_prior)), 0.25),
+                                                 noise=noise))
     now = float(cycles[-1])
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
                          noise=args.noisy_path)

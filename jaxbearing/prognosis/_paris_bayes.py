@@ -19,7 +19,7 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 from numpyro.diagnostics import summary
-from numpyro.infer import MCMC, NUTS
+from numpyro.infer import MCMC, NUTS, init_to_value
 from numpyro.infer.util import unconstrain_fn
 
 from .._checks import check_chain_method
@@ -79,7 +79,12 @@ class ParisPriors:
 def lognormal_params(mean, sd):
     """`(eta, zeta)`: the lognormal with this mean and standard deviation (the
     likelihood here, and the noisy predicted paths of `rul_samples`)."""
-    zeta = jnp.sqrt(jnp.log1p((sd / mean) ** 2))
+    r = sd / mean
+    # For r < 1e-8, sqrt(log1p(r^2)) is r to 1e-16, and r^2 would underflow to a zero
+    # width where the mean is huge (a path past its blow-up).
+    small = r < 1e-8
+    r_safe = jnp.where(small, 1.0, r)
+    zeta = jnp.where(small, r, jnp.sqrt(jnp.log1p(r_safe**2)))
     return jnp.log(mean) - zeta**2 / 2, zeta
 
 
@@ -116,30 +121,38 @@ def paris_model(cycles, dsigma, *, crack_obs=None, a0=None, priors=ParisPriors()
 
 
 A_MAX = 1e3  # m: beyond this the model's crack follows a smooth continuation
+LOG_CAP = 100.0  # the model's log crack size is capped here (e^100 m: finite likelihoods)
 
 
 def continued_crack(cycles, m, c, dsigma, a0, a_max: float = A_MAX):
-    r"""`paris_crack` where it is below `a_max`, and beyond, where it blows up (m > 2),
-    a continuation that keeps growing with $N$ and with the parameters, so that a path
-    past its blow-up keeps a gradient that leads back (a constant stand-in would make
-    that region a plateau where chains stay).
+    r"""`paris_crack` where it is below `a_max`; beyond, where it blows up (m > 2), a
+    continuation that keeps growing with $N$ and with the parameters, so that a path past
+    its blow-up keeps a gradient that leads back (a constant stand-in would make that
+    region a plateau where chains stay).
 
     With $x = p K N a_0^{-p}$ ($p = 1 - m/2 < 0$), $\ln a = \ln a_0 + \mathrm{log1p}(x)/p$
     reaches $\ln a_{max}$ at $x_0 = \mathrm{expm1}(p \ln(a_{max}/a_0))$; below $x_0$
     (on to the blow-up at $x = -1$ and past it) $\ln a = \ln a_{max} + (x_0 - x)/|p|$:
-    continuous, increasing, finite, with the slope of $\mathrm{log1p}(x)/p$ far from the
-    singularity rather than at it (so that it does not overflow within a step of the
-    sampler). The log size is capped at 700 (exp overflows at 709)."""
+    continuous (not smooth: the slope drops there by $(a_{max}/a_0)^{|p|}$), increasing,
+    with the slope of $\mathrm{log1p}(x)/p$ far from the singularity rather than at it.
+    Every branch's log size is capped at `LOG_CAP` (100: a path that grows without bound
+    for m <= 2 too), so that the likelihood and its gradient stay finite; the cap is
+    reached only some 90 blow-up times past the blow-up."""
     p = 1.0 - m / 2.0
     k = c * (dsigma * jnp.sqrt(jnp.pi)) ** m
-    x = p * k * cycles * a0 ** (-p)
-    exact = paris_crack(cycles, m, c, dsigma, a0)
+    z = k * cycles * a0 ** (-p)
+    pz = p * z
+    small = jnp.abs(p) < 1e-8
     blows = p < -1e-8
-    safe_p = jnp.where(blows, p, -1.0)
-    x0 = jnp.expm1(safe_p * jnp.log(a_max / a0))
-    log_a = jnp.log(a_max) + (x0 - x) / jnp.abs(safe_p)
-    beyond = blows & (x < x0)
-    return jnp.where(beyond, jnp.exp(jnp.minimum(log_a, 700.0)), exact)
+    safe_p = jnp.where(small, -1.0, p)
+    x0 = jnp.where(blows, jnp.expm1(safe_p * jnp.log(a_max / a0)), -1.0)
+    beyond = blows & (pz < x0)
+    safe_pz = jnp.where(beyond, 0.0, pz)  # finite in the branch that is not taken
+    growth = jnp.where(small, z - 0.5 * p * z**2, jnp.log1p(safe_pz) / safe_p)
+    room = LOG_CAP - jnp.log(a0)  # the cap on ln a, as a cap on the growth
+    exact = a0 * jnp.exp(jnp.minimum(growth, room))
+    log_cont = jnp.log(a_max) + (x0 - pz) / jnp.abs(safe_p)
+    return jnp.where(beyond, jnp.exp(jnp.minimum(log_cont, LOG_CAP)), exact)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,7 +234,8 @@ def _initial_points(priors: ParisPriors, cycles, dsigma: float, a0, key, n: int)
     for i in range(n):
         draw = {"m": priors.m[0] + priors.m[1] * z[i, 0],
                 "log_c": priors.log_c[0] + priors.log_c[1] * z[i, 1],
-                "s": max(priors.noise[0] + priors.noise[1] * z[i, 2], priors.noise[0] / 10),
+                "s": max(priors.noise[0] + priors.noise[1] * z[i, 2],
+                         0.1 * max(priors.noise[0], priors.noise[1])),
                 "a0": float(np.exp(priors.a0[0] + priors.a0[1] * z[i, 3]))}
         if priors.background is not None:
             draw["background"] = float(np.exp(priors.background[0]
@@ -278,17 +292,20 @@ def run_nuts(cycles, crack, dsigma: float, *, key: Key, a0: float | None = 0.01,
         raise ValueError(f"a0 must be a positive crack size (at least {SMALLEST_SIZE:.3g}), "
                          f"got {a0}")
     k_start, key = jax.random.split(key)
-    kernel = NUTS(paris_model, target_accept_prob=target_accept)
+    points = _initial_points(priors, cycles, float(dsigma), a0, k_start, num_chains)
+    if a0 is not None:
+        for point in points:
+            del point["a0"]
+    # init_params below are where the chains start; the strategy only keeps NumPyro's
+    # own (discarded) search for a start away from raw random points.
+    kernel = NUTS(paris_model, target_accept_prob=target_accept,
+                  init_strategy=init_to_value(values=points[0]))
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
                 num_chains=num_chains, chain_method=check_chain_method(chain_method),
                 progress_bar=progress)
     args = (jnp.asarray(cycles), float(dsigma))
     kw = {"crack_obs": jnp.asarray(crack), "a0": a0, "priors": priors, "observe": observe}
-    starts = []
-    for point in _initial_points(priors, cycles, float(dsigma), a0, k_start, num_chains):
-        if a0 is not None:
-            del point["a0"]
-        starts.append(unconstrain_fn(paris_model, args, kw, point))
+    starts = [unconstrain_fn(paris_model, args, kw, point) for point in points]
     init = starts[0] if num_chains == 1 else jax.tree.map(lambda *v: jnp.stack(v), *starts)
     t0 = time.perf_counter()
     mcmc.run(key, *args, extra_fields=("diverging",), init_params=init, **kw)

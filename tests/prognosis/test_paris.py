@@ -329,3 +329,41 @@ def test_nuts_chains_start_at_dispersed_points_whose_paths_have_not_blown_up(dat
         assert np.all(np.isfinite(np.asarray(a)))
     # The prior's spread of m (0.2) shows in the starts.
     assert np.std([s["m"] for s in starts]) > 0.05
+
+
+@pytest.mark.parametrize("m, log_c", [(4.0, -15.0), (1.99, -5.0), (2.01, -10.0),
+                                       (2.5, -12.0)])
+def test_the_model_density_and_its_gradient_are_finite_where_the_path_explodes(
+        data_dir, m, log_c):
+    # Parameters whose path blows up (m > 2) or overflows (m <= 2) among the tutorial's
+    # cycles: the log density and its gradient stay finite (they were NaN: the crack
+    # overflowed, or the likelihood's width underflowed to 0 beyond ln a ~ 350).
+    from numpyro.infer.util import log_density
+
+    from jaxbearing.prognosis._paris_bayes import paris_model
+
+    n, a = _tutorial(data_dir)
+
+    def lp(params):
+        return log_density(paris_model, (jnp.asarray(n), DSIGMA),
+                           {"crack_obs": jnp.asarray(a), "a0": 0.01}, params)[0]
+
+    params = {"m": m, "log_c": log_c, "s": 1e-3}
+    last = float(jb.paris_crack(n[-1], m, np.exp(log_c), DSIGMA, 0.01))
+    assert not last < 1e3  # the path has exploded by the last cycle (inf or > 1 km)
+    assert np.isfinite(float(lp(params)))
+    assert all(np.isfinite(float(v)) for v in jax.grad(lp)(params).values())
+
+
+@pytest.mark.parametrize("key, chains", [(10, 1), (13, 2)])
+def test_nuts_starts_for_keys_that_once_failed(data_dir, key, chains):
+    # NumPyro searches a start of its own even when the chains' starts are given; from
+    # raw random points that search met a zero likelihood width and raised (keys 10 and
+    # 13 on the tutorial data). It now starts from the first chain's point.
+    n, a = _tutorial(data_dir)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # 10 draws: diagnostics complain
+        post = jb.run_nuts(n, a, DSIGMA, key=jax.random.key(key), num_samples=10,
+                           num_warmup=10, num_chains=chains)
+    assert post.samples["m"].shape == (10 * chains,)
+    assert np.all(np.isfinite(post.samples["m"]))
