@@ -151,7 +151,8 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
     """The method before issue 16 (a baseline): the Paris law from a 10 um spall at t = 0
     through the physics-linked indicator (one map per operating condition, since
     2026-12-24; condition 1's for all before), priors from least-squares fits of the
-    learning bearings, NUTS per test bearing from one starting point."""
+    learning bearings, NUTS per test bearing (its chains from dispersed prior draws
+    since 2026-12-24; from one point before)."""
     series = [indicator(c) for c in learning.values()]
     level_at_failure = float(np.median([h[-1] for _, h in series]))
     # One physics map per operating condition (FEMTO's three speeds and loads).
