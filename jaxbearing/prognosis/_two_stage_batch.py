@@ -46,23 +46,25 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
                         target_accept: float = 0.9, max_tree_depth: int = 10,
                         now_fraction: tuple[float, float] | None = None,
                         chunk: int | None = None) -> list[TwoStagePosterior]:
-    """`run_two_stage` for many units at once: `ts`, `hs` sequences of each unit's times
-    and indicator (lengths may differ); `prior` one `TwoStagePrior` for all or one per
-    unit (same coordinates); `nows` each unit's "now", or one for all (default each
-    unit's last time);
-    `smoothing` a number or one per unit (default half each unit's median step).
-    `now_fraction` and `alive` apply to every unit. `chunk`: units per call of the
-    program (every chunk is padded to the longest history and to `chunk` units, so
-    all share the program this call compiles). The chains of a chunk advance in
-    lockstep, each NUTS step as long as its longest tree: on one CPU core (16
-    histories, 300 + 300 draws, 4 chains; `benchmarks/two_stage_batch.py`) a chunk of 1
-    took 1.1 s per unit, of 4 1.4 s, of 16 2.1 s, against 9.9 s per unit for
-    `run_two_stage`, which compiles for each; so the default is 1 on CPU and every unit
-    at once on an accelerator. Chains
-    start from independent prior draws, and every unit's keys are its own whatever the
-    chunk. Returns one `TwoStagePosterior` per unit,
-    its `warnings` listing the NUTS diagnostics (not issued as warnings: a study over
-    hundreds of units reads them from the results)."""
+    """`run_two_stage` for many units at once.
+
+    - `ts`, `hs`: sequences of each unit's times and indicator (lengths may differ).
+    - `prior`: one `TwoStagePrior` for all, or one per unit (same coordinates).
+    - `nows`: each unit's "now", or one for all (default: each unit's last time).
+    - `smoothing`: a number or one per unit (default: half each unit's median step).
+    - `now_fraction`, `alive`: as in `run_two_stage`, for every unit.
+    - `chunk`: units per call of the program. Every chunk is padded to the longest
+      history and to `chunk` units, so all share the program this call compiles. The
+      chains of a chunk advance in lockstep, each NUTS step as long as its longest tree:
+      on one CPU core (16 histories, 300 + 300 draws, 4 chains;
+      `benchmarks/two_stage_batch.py`) a chunk of 1 took 1.1 s per unit, of 4 1.4 s, of
+      16 2.1 s, against 9.9 s per unit for `run_two_stage`, which compiles for each. So
+      the default is 1 on CPU, and every unit at once on an accelerator.
+
+    Chains start from independent prior draws, and every unit's keys are its own,
+    whatever the chunk. Returns one `TwoStagePosterior` per unit, its `warnings` listing
+    the NUTS diagnostics (not issued as warnings: a study over hundreds of units reads
+    them from the results)."""
     ts, hs = list(ts), list(hs)
     if len(ts) != len(hs) or not ts:
         raise ValueError(f"ts and hs must be non-empty and of one length, got {len(ts)} "
