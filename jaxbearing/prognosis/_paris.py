@@ -57,17 +57,20 @@ def paris_crack(cycles, m, c, dsigma, a0) -> Float[Array, "..."]:
     from `a0` (m); exact, including $m = 2$; `inf` past the finite-time blow-up."""
     _check(cycles=cycles, m=m, c=c, dsigma=dsigma, a0=a0)
     p = 1.0 - m / 2.0
-    k = _rate_constant(m, c, dsigma)
-    z = k * cycles * a0 ** (-p)  # > 0
-    pz = p * z
-    ok = pz > -1.0
-    safe_pz = jnp.where(ok, pz, 0.0)
+    z = _rate_constant(m, c, dsigma) * cycles * a0 ** (-p)  # > 0
+    ok = p * z > -1.0
+    return jnp.where(ok, a0 * jnp.exp(log_growth(p, z, ok)), jnp.inf)
+
+
+def log_growth(p, z, valid):
+    r"""$\ln(a/a_0) = \mathrm{log1p}(p z)/p$ of the closed form, $z = K N a_0^{-p}$; where
+    not `valid` (past the blow-up) it is evaluated at $p z = 0$, so that the branch a
+    caller does not take stays finite. Near m = 2 the series z - p z^2/2: its value is z
+    to 1e-8, and its first-order term keeps the derivative in m exact there."""
+    safe_pz = jnp.where(valid, p * z, 0.0)
     small = jnp.abs(p) < 1e-8
     safe_p = jnp.where(small, 1.0, p)
-    # Near m = 2 the series z - p z^2/2: its value is z to 1e-8, and its first-order
-    # term keeps the derivative in m exact there.
-    growth = jnp.where(small, z - 0.5 * p * z**2, jnp.log1p(safe_pz) / safe_p)
-    return jnp.where(ok, a0 * jnp.exp(growth), jnp.inf)
+    return jnp.where(small, z - 0.5 * p * z**2, jnp.log1p(safe_pz) / safe_p)
 
 
 def paris_cycles_to(threshold, m, c, dsigma, a0) -> Float[Array, "..."]:

@@ -24,7 +24,7 @@ from numpyro.infer.util import unconstrain_fn
 
 from .._checks import check_chain_method
 from .._custom_types import Key
-from ._paris import SMALLEST_SIZE, paris_crack
+from ._paris import SMALLEST_SIZE, _rate_constant, log_growth, paris_crack
 
 
 @dataclasses.dataclass(frozen=True)
@@ -139,16 +139,13 @@ def continued_crack(cycles, m, c, dsigma, a0, a_max: float = A_MAX):
     for m <= 2 too), so that the likelihood and its gradient stay finite; the cap is
     reached only some 90 blow-up times past the blow-up."""
     p = 1.0 - m / 2.0
-    k = c * (dsigma * jnp.sqrt(jnp.pi)) ** m
-    z = k * cycles * a0 ** (-p)
+    z = _rate_constant(m, c, dsigma) * cycles * a0 ** (-p)
     pz = p * z
-    small = jnp.abs(p) < 1e-8
     blows = p < -1e-8
-    safe_p = jnp.where(small, -1.0, p)
+    safe_p = jnp.where(jnp.abs(p) < 1e-8, -1.0, p)
     x0 = jnp.where(blows, jnp.expm1(safe_p * jnp.log(a_max / a0)), -1.0)
     beyond = blows & (pz < x0)
-    safe_pz = jnp.where(beyond, 0.0, pz)  # finite in the branch that is not taken
-    growth = jnp.where(small, z - 0.5 * p * z**2, jnp.log1p(safe_pz) / safe_p)
+    growth = log_growth(p, z, ~beyond)
     room = LOG_CAP - jnp.log(a0)  # the cap on ln a, as a cap on the growth
     exact = a0 * jnp.exp(jnp.minimum(growth, room))
     log_cont = jnp.log(a_max) + (x0 - pz) / jnp.abs(safe_p)
