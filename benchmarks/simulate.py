@@ -39,8 +39,14 @@ def main(argv=None):
     ap.add_argument("--scipy-steps", type=int, default=2000, help="steps per scipy particle")
     ap.add_argument("--cores", type=int, default=1)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--prefer-vector-width", type=int, default=None,
+                    help="XLA:CPU's preferred vector width in bits (e.g. 512 on AVX-512; "
+                         "sets --xla_cpu_prefer_vector_width before JAX starts)")
     args = ap.parse_args(argv)
     pin_cores(args.cores)
+    if args.prefer_vector_width:
+        os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " "
+                                   f"--xla_cpu_prefer_vector_width={args.prefer_vector_width}")
 
     import jax
 
@@ -127,6 +133,18 @@ def main(argv=None):
         best, compile_s = timed(jax.jit(batched), sweep, keys)
         record("jax-batch", batch, n_steps, best, compile_s)
 
+        # The same in float32 (SimulationConfig(dtype="float32"): the deviations from the
+        # initial state integrated in float32, the set-up in float64).
+        config32 = jb.SimulationConfig(dtype="float32")
+
+        def batched32(p, k):
+            m, op = jax.vmap(lambda p: member(p, model))(p)
+            return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
+                                     config=config32).acceleration
+
+        best, compile_s = timed(jax.jit(batched32), sweep, keys)
+        record("jax-batch-f32", batch, n_steps, best, compile_s)
+
     slip = jb.SlipTable.draw(geometry.n_balls, key=jax.random.split(key)[0])
     k = ref.pack(model, fr, 1000.0, np.asarray(slip.xi))
     a, b, c = ref.tsit5_tableau()
@@ -181,17 +199,22 @@ def main(argv=None):
         "cores": args.cores,
         "machine": {"python": platform.python_version(), "processor": platform.processor(),
                     "cpu_count": os.cpu_count(), "jax": jax.__version__,
-                    "numba": getattr(numba, "__version__", None)},
+                    "numba": getattr(numba, "__version__", None),
+                    "xla_flags": os.environ.get("XLA_FLAGS", "")},
     }
     by = {(r["impl"], r["batch"]): r["particle_steps_per_s"] for r in results}
     summary["ratios"] = {
         f"{impl}/{peer} at batch {bb}": by[(impl, bb)] / by[(peer, bb)]
-        for impl in ("jax", "jax-all", "jax-batch") for peer in ("scipy", "numba")
+        for impl in ("jax", "jax-all", "jax-batch", "jax-batch-f32")
+        for peer in ("scipy", "numba")
         for bb in args.batches if (peer, bb) in by and (impl, bb) in by
     }
     summary["ratios"].update({
         f"jax-batch/jax-all at batch {bb}": by[("jax-batch", bb)] / by[("jax-all", bb)]
         for bb in args.batches if ("jax-batch", bb) in by and ("jax-all", bb) in by})
+    summary["ratios"].update({
+        f"jax-batch-f32/jax-batch at batch {bb}": by[("jax-batch-f32", bb)]
+        / by[("jax-batch", bb)] for bb in args.batches if ("jax-batch-f32", bb) in by})
     for name, ratio in summary["ratios"].items():
         print(f"{name}: {ratio:.2f}x")
     write_json(args.json, summary)

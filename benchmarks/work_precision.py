@@ -53,6 +53,8 @@ def main(argv=None):
     ap.add_argument("--cores", type=int, default=1)
     ap.add_argument("--second-dt-max", type=float, default=None,
                     help="the goal run's fixed step (default: SimulationConfig()'s)")
+    ap.add_argument("--second-dtype", default="float64",
+                    help="the goal run's dtype (float32: its error against float64's 1 us)")
     ap.add_argument("--second-rtol", type=float, default=None,
                     help="the goal run with the PID controller at this rtol instead")
     ap.add_argument("--no-sweep", action="store_true",
@@ -119,6 +121,11 @@ def main(argv=None):
                         for i in range(acc.shape[0])])
         return rms, kurt, amp
 
+    def waveform(acc, ref):
+        """The worst member's RMS difference of the records, relative to its RMS."""
+        return float(np.max(np.sqrt(np.mean((acc - ref) ** 2, axis=-1))
+                            / np.sqrt(np.mean(ref ** 2, axis=-1))))
+
     def errors(acc, ref_feat, lines):
         rms, kurt, amp = features(acc, lines)
         r0, k0, a0 = ref_feat
@@ -132,6 +139,9 @@ def main(argv=None):
     for dt_max in (1e-6, 2e-6, 4e-6, 6e-6, 8e-6):
         schemes.append((f"Tsit5 fixed dt_max={dt_max:g}", "Tsit5 fixed",
                         jb.SimulationConfig(dt_max=dt_max), "batch"))
+    for dt_max in (1e-6, 2e-6, 4e-6, 8e-6):
+        schemes.append((f"Tsit5 fixed float32 dt_max={dt_max:g}", "Tsit5 fixed float32",
+                        jb.SimulationConfig(dt_max=dt_max, dtype="float32"), "batch"))
     for rtol in (1e-4, 1e-5, 1e-6, 1e-7):
         pid = diffrax.PIDController(rtol=rtol, atol=1e-6 * rtol)
         cfg = jb.SimulationConfig(dt_max=8e-6, stepsize_controller=pid, max_steps=8.0)
@@ -159,7 +169,7 @@ def main(argv=None):
     for label, family, config, how in schemes:
         acc, wall, compile_s, ok = run(config, args.duration, how)
         row = {"scheme": label, "family": family, "wall_s": wall, "compile_s": compile_s,
-               "all_ok": ok, **errors(acc, ref_feat, bpfo)}
+               "all_ok": ok, "waveform_rel": waveform(acc, ref), **errors(acc, ref_feat, bpfo)}
         rows.append(row)
         print(f"{label:44s} {wall:7.2f} s  RMS {100 * row['rms_rel']:.4f} %  kurtosis "
               f"{100 * row['kurtosis_rel']:.3f} %  line {row['line_db']:.4f} dB  ok {ok}",
@@ -185,10 +195,13 @@ def main(argv=None):
                                          stepsize_controller=pid, max_steps=8.0)
             name, how = f"Tsit5 PID rtol={args.second_rtol:g} (vmap)", "vmap"
         elif args.second_dt_max is not None:
-            chosen = jb.SimulationConfig(dt_max=args.second_dt_max)
+            chosen = jb.SimulationConfig(dt_max=args.second_dt_max, dtype=args.second_dtype)
             name = f"Tsit5 fixed dt_max={args.second_dt_max:g}"
         else:
-            chosen, name = jb.SimulationConfig(), "default SimulationConfig()"
+            chosen = jb.SimulationConfig(dtype=args.second_dtype)
+            name = "default SimulationConfig()"
+        if args.second_dtype != "float64":
+            name += f" {args.second_dtype}"
         if args.second_rtol is None:
             how = "batch"
             name += " (simulate_batch)"
@@ -200,6 +213,7 @@ def main(argv=None):
         goal = {"scheme": name, "duration_s": args.second,
                 "batch": args.batch, "wall_s": wall, "compile_s": compile_s, "all_ok": ok,
                 "checked_members": at.tolist(), "reference": "Tsit5 fixed, dt_max 1 us",
+                "waveform_rel": waveform(acc[at], tight),
                 **errors(acc[at], features(tight, bpfo[at]), bpfo[at])}
         print(f"goal run: {args.second} s at batch {args.batch}: {wall:.1f} s; RMS "
               f"{100 * goal['rms_rel']:.4f} %, line {goal['line_db']:.4f} dB "
@@ -220,6 +234,7 @@ def plot(summary, path):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
     families = sorted({r["family"] for r in summary["rows"]})
@@ -233,6 +248,7 @@ def plot(summary, path):
                       label=fam)
         if goal is not None:
             ax.axhline(goal, color="k", lw=0.8, ls="--", label="issue-15 tolerance")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # no crowded labels
         ax.set_xlabel(f"wall time (s), batch {summary['batch']} x {summary['duration_s']} s")
         ax.set_title(title)
     axes[0].legend(fontsize=7)

@@ -60,6 +60,26 @@ def test_simulate_adaptive_steps_give_the_fixed_grid_record(tmp_path):
     assert rms[1] == pytest.approx(rms[0], rel=1e-4)
 
 
+def test_simulate_float32_follows_float64(tmp_path, capsys):
+    """`--dtype float32`: the record is stored in float64 with its dtype named, and its
+    RMS is float64's to 1e-4 (2e-5 measured in the throughput benchmark's batch)."""
+    args = ["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.02",
+            "--seed", "2", "--no-progress"]
+    assert main(args + ["--out", str(tmp_path / "f64.npz")]) == 0
+    assert main(args + ["--dtype", "float32", "--out", str(tmp_path / "f32.npz")]) == 0
+    f64, f32 = np.load(tmp_path / "f64.npz"), np.load(tmp_path / "f32.npz")
+    assert str(f64["dtype"]) == "float64" and str(f32["dtype"]) == "float32"
+    assert f32["acceleration"].dtype == np.float64
+    rms = [np.sqrt(np.mean(d["acceleration"] ** 2)) for d in (f64, f32)]
+    assert rms[1] == pytest.approx(rms[0], rel=1e-4)
+    assert not np.array_equal(f64["acceleration"], f32["acceleration"])
+    # a run float32 time cannot resolve is refused in the options' words
+    rc = main(["simulate", "--rpm", "1797", "--duration", "3", "--dtype", "float32",
+               "--out", str(tmp_path / "long.npz")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "--dtype float64" in err and "--dt-max" in err
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [

@@ -61,6 +61,10 @@ def add_arguments(p):
                         "5-10x less integration time at 0.003 %% RMS error (the main job: "
                         "26 s against 55 s in all; BENCHMARKS.md, work-precision; "
                         "compilation, tens of seconds, is the same); default: the fixed grid")
+    p.add_argument("--dtype", default="float64", choices=["float64", "float32"],
+                   help="precision of the integration (default float64; float32 is 1.5-2x "
+                        "faster on a CPU core, within 1e-4 of float64's RMS, and limited "
+                        "to about 1.6 s at the default step: BENCHMARKS.md)")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
@@ -170,12 +174,12 @@ def run(args) -> int:
         if args.dt_max is None:
             args.dt_max = 8e-6
         config = jb.SimulationConfig(
-            dt_max=args.dt_max, stepsize_controller=diffrax.PIDController(
+            dt_max=args.dt_max, dtype=args.dtype, stepsize_controller=diffrax.PIDController(
                 rtol=args.rtol, atol=1e-6 * args.rtol))
     else:
         if args.dt_max is None:
             args.dt_max = 1e-6
-        config = jb.SimulationConfig(dt_max=args.dt_max)
+        config = jb.SimulationConfig(dt_max=args.dt_max, dtype=args.dtype)
     if args.progress if args.progress is not None else sys.stderr.isatty():
         import diffrax
 
@@ -192,6 +196,8 @@ def run(args) -> int:
                              key=jax.random.key(args.seed), noise_std=noise, config=config)
     except ValueError as err:  # the library names its fields; say the options
         raise ValueError(str(err).replace("SimulationConfig.dt_max", "--dt-max")
+                         .replace("dtype='float32'", "--dtype float32")
+                         .replace("dtype='float64'", "--dtype float64")
                          .replace("noise_std", "--noise")) from None
     if not bool(signal.ok):
         raise ValueError(f"simulation failed: {jb.RESULTS[signal.result]}".replace(
@@ -232,6 +238,7 @@ def _save(fh, args, accel, signal, kind, depth, width, model, params, noise):
         noise_std=np.float64(noise),
         dt=np.float64(signal.dt),
         rtol=np.float64(args.rtol if args.rtol is not None else np.nan),
+        dtype=np.str_(args.dtype),
         parameters=np.str_(json.dumps(params)),
         units=np.str_("acceleration: m/s^2; fs: Hz; t: s; load: N; depth: m; width: rad; "
                       "noise_std: m/s^2; dt: s (the fixed step, or with rtol the grid the "

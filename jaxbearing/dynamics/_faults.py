@@ -126,7 +126,7 @@ class SpallTrack(eqx.Module):
             return window(ball_angles - (shaft_angle + self.position)) * self.depth
         spin = self.spin_order * shaft_angle + self.position
         facing = window(spin) * self.depth + window(spin + jnp.pi) * self.depth_inner
-        one_hot = jnp.zeros(ball_angles.shape).at[self.ball].set(1.0)
+        one_hot = jnp.zeros_like(ball_angles).at[self.ball].set(1.0)
         return one_hot * facing
 
 

@@ -137,7 +137,7 @@ class PiecewiseLinear(eqx.Module):
             above = jnp.maximum(s - tk[-1], 0.0) * vk[-1]
             return inside + below + above
 
-        return from_first_knot(t) - from_first_knot(jnp.zeros(()))
+        return from_first_knot(t) - from_first_knot(jnp.zeros_like(t))
 
     def average(self, t: Float[ArrayLike, ""], window: float) -> Float[Array, ""]:
         """Mean of the profile over the centred window `[t - window/2, t + window/2]` (s),

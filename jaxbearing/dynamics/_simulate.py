@@ -22,7 +22,7 @@ from ._signal import RESULTS, Signal
 from ._slip import SlipTable
 from ._solver import UnrolledTsit5
 from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
-from ._vector_field import resonator_acceleration
+from ._vector_field import from_deviations, resonator_acceleration, to_deviations
 
 
 class SimulationConfig(eqx.Module):
@@ -66,6 +66,17 @@ class SimulationConfig(eqx.Module):
       cheap way to a Jacobian with few inputs and many outputs (`identification`'s Fisher
       information). Reverse mode does not run through `ForwardMode`, nor forward mode
       through the default.
+    - `dtype`: `"float64"` (default) or `"float32"`, the precision of the integration.
+      The set-up (slip table, statics, initial state) is float64 either way, so the two
+      draw the same slip from the same key; in float32 the states (the displacements from
+      the initial state, the resonator's relative to the pedestal's: `to_deviations`),
+      the time grid and every evaluation of the vector field are float32, and the record
+      is decimated in float64 and returned in float64. Faster on a CPU core (twice the
+      numbers per vector register) and on a GPU; its error against float64, measured in
+      BENCHMARKS.md, is far below a record's sensor noise but not rounding: use float64
+      for physics checks and gradients (identification keeps float64). Float32 time
+      resolves a 1 us step to a tenth of itself up to about 1.6 s: a longer run is
+      refused (simulate pieces, or a larger `dt_max`). Tested on the fixed grid.
     """
 
     dt_max: float = eqx.field(static=True, default=1e-6)
@@ -79,8 +90,11 @@ class SimulationConfig(eqx.Module):
     stepsize_controller: diffrax.AbstractAdaptiveStepSizeController | None = eqx.field(
         static=True, default=None)
     max_steps: float = eqx.field(static=True, default=16.0)
+    dtype: str = eqx.field(static=True, default="float64")
 
     def __check_init__(self):
+        if self.dtype not in ("float64", "float32"):
+            raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
         if not self.dt_max > 0:
             raise ValueError(f"dt_max must be > 0, got {self.dt_max!r}")
         if self.initial not in ("static", "rest"):
@@ -120,6 +134,7 @@ def _highest_mode_rad_s(model: BearingModel, xp=jnp):
 STABLE_STEP = 0.8  # largest omega * dt accepted (Tsit5 is stable to ~3 on the imaginary axis)
 RUNAWAY_M = 0.1  # a displacement beyond this is no bearing motion
 MAX_STEPS = 1e8  # integration steps of one simulation (their record: 0.8 GB of float64)
+FLOAT32_TIME = 0.1  # the largest float32 rounding of time accepted, in steps
 
 
 def substeps(fs: float, dt_max: float) -> int:
@@ -148,6 +163,15 @@ def check_inputs(model, operating, duration, fs, config, band=None) -> None:
             f"{steps:.3g} integration steps, each recorded before decimation "
             f"({8 * steps / 2**30:.3g} GiB); the limit is {MAX_STEPS:.0e} (simulate "
             "shorter pieces, a lower fs or a larger SimulationConfig.dt_max)")
+    if config.dtype == "float32":
+        dt = 1.0 / (fs * substeps(fs, config.dt_max))
+        t1 = round(duration * fs) / fs
+        resolution = 0.5 * float(np.spacing(np.float32(t1)))
+        if resolution > FLOAT32_TIME * dt:
+            raise ValueError(
+                f"dtype='float32': at t = {t1:g} s float32 resolves time to {resolution:.2g}"
+                f" s, more than {FLOAT32_TIME:g} of the {dt:.3g} s step: simulate shorter "
+                "pieces, use a larger SimulationConfig.dt_max, or dtype='float64'")
     if band is not None:
         lo, hi = check_band("band", band)
         if hi > fs / 2:
@@ -403,11 +427,19 @@ def _integrate(field, y0, n_out, q, fs, config):
     dt = 1.0 / (fs * q)
     n_steps = n_out * q
     t1 = n_steps * dt
+    dtype = jnp.dtype(config.dtype)
+    origin = None
+    if dtype == jnp.float32:  # in deviations from the initial state (`to_deviations`)
+        origin = y0[:5]
+        field = jtu.tree_map(lambda x: x.astype(dtype) if eqx.is_inexact_array(x) else x,
+                             field.in_deviations(origin))
+        y0 = to_deviations(y0, origin).astype(dtype)
 
     def accelerometer(t, y, args):
-        return resonator_acceleration(field.params, y), jnp.max(jnp.abs(y[:5]), axis=0)
+        return (resonator_acceleration(field.params, y, field.origin),
+                jnp.max(jnp.abs(y[:5]), axis=0))
 
-    grid = jnp.linspace(0.0, t1, n_steps + 1)
+    grid = jnp.linspace(0.0, t1, n_steps + 1, dtype=dtype)
     if config.stepsize_controller is None:
         subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
         controller, dt0, max_steps = diffrax.StepTo(ts=grid), None, n_steps
@@ -416,13 +448,13 @@ def _integrate(field, y0, n_out, q, fs, config):
         controller, dt0 = _per_member_norm(config.stepsize_controller, y0), dt
         max_steps = max(1, math.ceil(config.max_steps * n_steps))
     if config.save_states:
-        subs.append(diffrax.SubSaveAt(ts=jnp.arange(n_out) * (1.0 / fs)))
+        subs.append(diffrax.SubSaveAt(ts=(jnp.arange(n_out) * (1.0 / fs)).astype(dtype)))
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(field),
         config.solver,
-        t0=0.0,
-        t1=t1,
-        dt0=dt0,
+        t0=jnp.zeros((), dtype),
+        t1=jnp.asarray(t1, dtype),
+        dt0=None if dt0 is None else jnp.asarray(dt0, dtype),
         y0=y0,
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=controller,
@@ -433,6 +465,11 @@ def _integrate(field, y0, n_out, q, fs, config):
     )
     fine, displacement = sol.ys[0]
     states = sol.ys[1] if config.save_states else None
+    if origin is not None:  # back to float64 (the decimation filter) and absolute states
+        fine, displacement = fine.astype(float), displacement.astype(float)
+        if states is not None:  # (time, 10[, batch])
+            states = jnp.moveaxis(from_deviations(
+                jnp.moveaxis(states.astype(float), 0, -1), origin[..., None]), -1, 0)
     return fine[:n_steps], displacement, states, sol.result
 
 

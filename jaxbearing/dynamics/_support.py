@@ -101,7 +101,7 @@ class SupportReference(eqx.Module):
             return jnp.stack([(1.0 - w) * take_columns(self.positions[:, i], k)
                               + w * take_columns(self.positions[:, i], k + 1)
                               for i in range(2)])
-        grid = jnp.linspace(0.0, 1.0, nodes)
+        grid = jnp.linspace(0.0, 1.0, nodes, dtype=self.positions.dtype)
         return jnp.stack(
             [jnp.interp(s, grid, self.positions[:, 0]), jnp.interp(s, grid, self.positions[:, 1])]
         )

@@ -27,7 +27,14 @@ tanh or a square root 2 ns, a multiply 0.5 ns. So
   through. (`lax.optimization_barrier` did not stop it on XLA:CPU.) Under `vmap` over
   parameters the time stays unbatched and the conditional stays; were the time batched,
   it would become a select: the same values, only slower.
+
+In float32 (`SimulationConfig(dtype="float32")`) the same code runs on the deviations of
+`to_deviations` (`VectorField.in_deviations`): displacements from the initial state and
+the resonator relative to the pedestal, so that no large constant is rounded at every
+step.
 """
+
+import dataclasses
 
 import equinox as eqx
 import jax
@@ -80,10 +87,35 @@ def computed_once(tree, t):
     return jax.lax.cond(jnp.isfinite(t), keep, nan, tree)
 
 
-def resonator_acceleration(p: ModelParameters, y: State) -> Float[Array, ""]:
+def resonator_acceleration(p: ModelParameters, y: State, origin=None) -> Float[Array, ""]:
     """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone (axis
-    0 the states; per column in the batch-last layout)."""
-    return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
+    0 the states; per column in the batch-last layout); `origin`: `y` is in the
+    coordinates of `to_deviations` from it."""
+    if origin is None:
+        return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
+    return (-p.cr * y[9] - p.kr * (y[4] + (origin[4] - origin[3]))) / p.mr
+
+
+def to_deviations(y, origin):
+    """The state `y` in coordinates that float32 can integrate: the displacements measured
+    from `origin` (5 displacements, m; the initial ones), and the resonator's displacement
+    and velocity relative to the pedestal's (places 4 and 9). Axis 0 the states.
+
+    Why: the pedestal and the shaft sit some 300 um below their unloaded places (the soft
+    pedestal carries the load), and float32 keeps 300 um to 3e-11 m. Rounded to that at
+    every step, the balls' gap (15 um, stiffness ~3e7 N/m) and the resonator's deflection
+    (tens of nm, 5e9 N/m) gain force noise of 1e-3 N: 0.025 m/s^2 of accelerometer
+    noise, more than a healthy bearing's whole signal. Measured from the initial state
+    the displacements are a few um, kept to 1e-13 m."""
+    q = y[:5] - origin
+    q = q.at[4].add(-q[3])
+    return jnp.concatenate([q, y[5:].at[4].add(-y[8])])
+
+
+def from_deviations(z, origin):
+    """The inverse of `to_deviations`."""
+    q = z[:5].at[4].add(z[3]) + origin
+    return jnp.concatenate([q, z[5:].at[4].add(z[8])])
 
 
 class VectorField(eqx.Module):
@@ -107,18 +139,32 @@ class VectorField(eqx.Module):
     slip: SlipTable | None
     support: object  # SupportReference, or None where only the contacts are asked for
     n_balls: int = eqx.field(static=True)
+    origin: Float[Array, "5"] | None = None  # `to_deviations`' origin; None: absolute
 
-    def _base(self, batch_shape):
+    def in_deviations(self, origin) -> "VectorField":
+        """This field in the coordinates of `to_deviations` from `origin` (5
+        displacements, m; `(5, batch)` batch-last): its state is `to_deviations(y,
+        origin)` and its derivative that of the same map (`tests/dynamics/
+        test_float32.py` checks the two to rounding); the support's positions are
+        measured from the origin as well. What `SimulationConfig(dtype="float32")`
+        integrates."""
+        support = self.support
+        if support is not None:
+            support = eqx.tree_at(lambda s: s.positions, support,
+                                  support.positions - origin[:2])
+        return dataclasses.replace(self, support=support, origin=origin)
+
+    def _base(self, a):
         base = 2.0 * np.pi * np.arange(self.n_balls) / self.n_balls
-        base = base.reshape(base.shape + (1,) * len(batch_shape))  # balls on axis 0
-        return base, np.cos(base), np.sin(base)
+        base = base.reshape(base.shape + (1,) * a.ndim)  # balls on axis 0
+        return tuple(np.asarray(x, dtype=a.dtype) for x in (base, np.cos(base), np.sin(base)))
 
     def ball_angles(self, t):
         """Shaft angle (rad), ball angles (rad) and their cosines and sines at time `t`."""
         shaft = self.operating.shaft_angle(t)
         cage = self.cage_order * shaft
         a = cage + self.phase
-        base, cos_base, sin_base = self._base(a.shape)
+        base, cos_base, sin_base = self._base(a)
         if self.slip is None:
             offsets = jnp.zeros((self.n_balls, *a.shape), dtype=a.dtype)
         else:
@@ -143,7 +189,11 @@ class VectorField(eqx.Module):
         depth = jnp.zeros_like(phi)
         for track in self.tracks:
             depth = depth + track.depth_reduction(phi, shaft)
-        delta = (q[0] - q[2]) * cos_phi + (q[1] - q[3]) * sin_phi - self.params.c - depth
+        gap_x, gap_y = q[0] - q[2], q[1] - q[3]
+        if self.origin is not None:  # deviations (`to_deviations`): the gap at the origin
+            o = self.origin
+            gap_x, gap_y = gap_x + (o[0] - o[2]), gap_y + (o[1] - o[3])
+        delta = gap_x * cos_phi + gap_y * sin_phi - self.params.c - depth
         return delta, phi, cos_phi, sin_phi
 
     def contact_forces(self, t, q):
@@ -159,17 +209,24 @@ class VectorField(eqx.Module):
         return jnp.sum(force * cos_phi, axis=0), jnp.sum(force * sin_phi, axis=0)
 
     def __call__(self, t, y: State, args=None) -> State:
+        """$\\dot y$ (with `origin`, of the deviations `to_deviations` defines; the
+        support's positions are then measured from the origin too)."""
         p = self.params
-        xs, ys, xp, yp, yb = y[0], y[1], y[2], y[3], y[4]
+        xs, ys, xp, yp = y[0], y[1], y[2], y[3]
         vxs, vys, vxp, vyp, vyb = y[5], y[6], y[7], y[8], y[9]
+        if self.origin is None:
+            rel, vrel = y[4] - yp, vyb - vyp  # the resonator on the pedestal
+        else:  # deviations: the pedestal's springs see its absolute place
+            rel, vrel = y[4] + (self.origin[4] - self.origin[3]), vyb
+            xp, yp = xp + self.origin[2], yp + self.origin[3]
         fx, fy = self.contact_forces(t, y)
         load = self.operating.load_n(t)
         xs0, ys0 = self.support.at(self.operating, t)
         a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
         a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
         a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp
-        a_yp = (
-            -(p.cp + p.cr) * vyp - (p.kp + p.kr) * yp + p.kr * yb + p.cr * vyb + fy
-        ) / p.mp
-        a_yb = (-p.cr * (vyb - vyp) - p.kr * (yb - yp)) / p.mr
-        return jnp.stack([vxs, vys, vxp, vyp, vyb, a_xs, a_ys, a_xp, a_yp, a_yb])
+        a_yp = (-p.cp * vyp - p.kp * yp + p.kr * rel + p.cr * vrel + fy) / p.mp
+        a_yb = (-p.cr * vrel - p.kr * rel) / p.mr
+        if self.origin is None:
+            return jnp.stack([vxs, vys, vxp, vyp, vyb, a_xs, a_ys, a_xp, a_yp, a_yb])
+        return jnp.stack([vxs, vys, vxp, vyp, vrel, a_xs, a_ys, a_xp, a_yp, a_yb - a_yp])

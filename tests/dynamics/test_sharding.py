@@ -38,9 +38,10 @@ keys = jax.random.split(jax.random.key(3), {n})
 noise = jnp.linspace(0.0, 1.0, {n})
 
 
-def run(mesh):
+def run(mesh, dtype="float64"):
     return jb.simulate_batch(model, operating, duration=0.002, fs=48000.0, key=keys,
-                             noise_std=noise, mesh=mesh).acceleration
+                             noise_std=noise, mesh=mesh,
+                             config=jb.SimulationConfig(dtype=dtype)).acceleration
 """
 
 FOUR_DEVICES = """
@@ -55,6 +56,9 @@ out = {{}}
 one, four = run(None), run(mesh)
 out["simulate_batch"] = [float(jnp.max(jnp.abs(four - one))), float(jnp.max(jnp.abs(one))),
                          list(four.shape)]
+one, four = run(None, "float32"), run(mesh, "float32")
+out["simulate_batch_float32"] = [float(jnp.max(jnp.abs(four - one))),
+                                 float(jnp.max(jnp.abs(one)))]
 model0 = jb.BearingModel.default(g)
 op0 = jb.OperatingConditions.constant(29.95, 1000.0)
 lengths = np.linspace(0.2e-3, 1.0e-3, 5)
@@ -134,6 +138,8 @@ def test_four_devices_give_the_records_of_one():
     diff, scale, shape = out["simulate_batch"]
     assert shape == [6, 96] and scale > 0
     assert diff <= 1e-12 * scale  # each device runs the same program on its members
+    diff, scale = out["simulate_batch_float32"]  # float32's rounding, the same program
+    assert scale > 0 and diff <= 1e-4 * scale
     diff, scale, ok = out["degradation"]
     assert ok and scale > 0 and diff <= 1e-12 * scale
     diff, scale = out["batch_loss"]
