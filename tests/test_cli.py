@@ -73,11 +73,11 @@ def test_simulate_float32_follows_float64(tmp_path, capsys):
     rms = [np.sqrt(np.mean(d["acceleration"] ** 2)) for d in (f64, f32)]
     assert rms[1] == pytest.approx(rms[0], rel=1e-4)
     assert not np.array_equal(f64["acceleration"], f32["acceleration"])
-    # a run float32 time cannot resolve is refused in the options' words
-    rc = main(["simulate", "--rpm", "1797", "--duration", "3", "--dtype", "float32",
-               "--out", str(tmp_path / "long.npz")])
+    # adaptive steps and float32 are refused, in the options' words
+    rc = main(args + ["--dtype", "float32", "--rtol", "1e-6", "--out",
+                      str(tmp_path / "pid32.npz")])
     err = capsys.readouterr().err
-    assert rc == 2 and "--dtype float64" in err and "--dt-max" in err
+    assert rc == 2 and "--dtype float32 runs on the fixed grid only: drop --rtol" in err
 
 
 @pytest.mark.parametrize(

@@ -62,9 +62,11 @@ def add_arguments(p):
                         "26 s against 55 s in all; BENCHMARKS.md, work-precision; "
                         "compilation, tens of seconds, is the same); default: the fixed grid")
     p.add_argument("--dtype", default="float64", choices=["float64", "float32"],
-                   help="precision of the integration (default float64; float32 is 1.5-2x "
-                        "faster on a CPU core, within 1e-4 of float64's RMS, and limited "
-                        "to about 1.6 s at the default step: BENCHMARKS.md)")
+                   help="precision of the integration (default float64). float32: RMS "
+                        "within 1e-4 of float64's (1e-6 to 2e-5 measured), on the fixed "
+                        "grid only (not with --rtol), under 2.08 s at the default step; "
+                        "1.5-1.7x the throughput in batches (simulate_batch), about the "
+                        "same for one short record, whose time is mostly compilation")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
@@ -166,6 +168,10 @@ def run(args) -> int:
         prepare_output(args.plot, suffixes=(".png", ".pdf", ".svg"), what="--plot")
     model, kind, width, depth, noise = build_model(args)
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
+    if args.rtol is not None and args.dtype == "float32":
+        raise ValueError("--dtype float32 runs on the fixed grid only: drop --rtol (e.g. "
+                         "--dt-max 8e-6 --dtype float32: 0.15 %% in RMS, BENCHMARKS.md)"
+                         .replace("%%", "%"))
     if args.rtol is not None:
         import diffrax
 

@@ -25,6 +25,15 @@ from ._support import WINDOW as SUPPORT_WINDOW, SupportReference
 from ._vector_field import from_deviations, resonator_acceleration, to_deviations
 
 
+def _dtype_name(dtype) -> str:
+    """'float32' for "float32", np.float32, jnp.float32 or np.dtype("float32"); anything
+    else as given, for `SimulationConfig`'s check to name."""
+    try:
+        return np.dtype(dtype).name
+    except TypeError:
+        return dtype
+
+
 class SimulationConfig(eqx.Module):
     """How to integrate (hashable: every field is static).
 
@@ -70,13 +79,15 @@ class SimulationConfig(eqx.Module):
       The set-up (slip table, statics, initial state) is float64 either way, so the two
       draw the same slip from the same key; in float32 the states (the displacements from
       the initial state, the resonator's relative to the pedestal's: `to_deviations`),
-      the time grid and every evaluation of the vector field are float32, and the record
-      is decimated in float64 and returned in float64. Faster on a CPU core (twice the
-      numbers per vector register) and on a GPU; its error against float64, measured in
-      BENCHMARKS.md, is far below a record's sensor noise but not rounding: use float64
-      for physics checks and gradients (identification keeps float64). Float32 time
-      resolves a 1 us step to a tenth of itself up to about 1.6 s: a longer run is
-      refused (simulate pieces, or a larger `dt_max`). Tested on the fixed grid.
+      the solver's time (counted in steps, in pieces of 256 output samples) and the
+      vector field's per-ball arithmetic are float32, and the record is decimated and
+      returned in float64; the kinematics (angles, load, support point) are computed in
+      float64 from the time and cast per member (`VectorField.astype`). On a CPU core
+      1.5-1.7x float64's throughput at batch 64-256 (a single short run is bound by
+      compilation); its error against float64,
+      measured in BENCHMARKS.md, is far below a record's sensor noise but not rounding:
+      use float64 for physics checks and gradients (identification keeps float64). The
+      fixed grid only (an adaptive controller is refused); no progress meter.
     """
 
     dt_max: float = eqx.field(static=True, default=1e-6)
@@ -90,11 +101,17 @@ class SimulationConfig(eqx.Module):
     stepsize_controller: diffrax.AbstractAdaptiveStepSizeController | None = eqx.field(
         static=True, default=None)
     max_steps: float = eqx.field(static=True, default=16.0)
-    dtype: str = eqx.field(static=True, default="float64")
+    dtype: str = eqx.field(static=True, default="float64", converter=_dtype_name)
 
     def __check_init__(self):
         if self.dtype not in ("float64", "float32"):
             raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
+        if self.dtype == "float32" and self.stepsize_controller is not None:
+            raise ValueError(
+                "dtype='float32' runs on the fixed grid only: an adaptive controller's "
+                "error estimate meets float32's rounding (rtol 1e-5 and 1e-6 ran out of "
+                "steps in a 5 ms run); use the fixed grid (e.g. dt_max=8e-6: 0.15 % in "
+                "RMS, BENCHMARKS.md) or dtype='float64'")
         if not self.dt_max > 0:
             raise ValueError(f"dt_max must be > 0, got {self.dt_max!r}")
         if self.initial not in ("static", "rest"):
@@ -134,7 +151,6 @@ def _highest_mode_rad_s(model: BearingModel, xp=jnp):
 STABLE_STEP = 0.8  # largest omega * dt accepted (Tsit5 is stable to ~3 on the imaginary axis)
 RUNAWAY_M = 0.1  # a displacement beyond this is no bearing motion
 MAX_STEPS = 1e8  # integration steps of one simulation (their record: 0.8 GB of float64)
-FLOAT32_TIME = 0.1  # the largest float32 rounding of time accepted, in steps
 
 
 def substeps(fs: float, dt_max: float) -> int:
@@ -163,15 +179,6 @@ def check_inputs(model, operating, duration, fs, config, band=None) -> None:
             f"{steps:.3g} integration steps, each recorded before decimation "
             f"({8 * steps / 2**30:.3g} GiB); the limit is {MAX_STEPS:.0e} (simulate "
             "shorter pieces, a lower fs or a larger SimulationConfig.dt_max)")
-    if config.dtype == "float32":
-        dt = 1.0 / (fs * substeps(fs, config.dt_max))
-        t1 = round(duration * fs) / fs
-        resolution = 0.5 * float(np.spacing(np.float32(t1)))
-        if resolution > FLOAT32_TIME * dt:
-            raise ValueError(
-                f"dtype='float32': at t = {t1:g} s float32 resolves time to {resolution:.2g}"
-                f" s, more than {FLOAT32_TIME:g} of the {dt:.3g} s step: simulate shorter "
-                "pieces, use a larger SimulationConfig.dt_max, or dtype='float64'")
     if band is not None:
         lo, hi = check_band("band", band)
         if hi > fs / 2:
@@ -370,8 +377,10 @@ def _with_batch_axis(tree, batch: int):
 def _check_x64() -> None:
     if not jax.config.jax_enable_x64:
         raise ValueError(
-            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy): "
-            "call jax.config.update('jax_enable_x64', True) at start-up"
+            "jaxbearing needs float64 (micron deflections, energy and gradient accuracy; "
+            "with SimulationConfig(dtype='float32') too, whose set-up, statics and "
+            "kinematics stay float64): call jax.config.update('jax_enable_x64', True) at "
+            "start-up"
         )
 
 
@@ -424,22 +433,16 @@ def _setup(model, operating, key, noise_std, y0, config):
 def _integrate(field, y0, n_out, q, fs, config):
     """Integrate on the fixed grid; record the resonator acceleration and the largest
     displacement at every step (per column in the batch-last layout, axis 0 the states)."""
+    if config.dtype == "float32":
+        return _integrate_float32(field, y0, n_out, q, fs, config)
     dt = 1.0 / (fs * q)
     n_steps = n_out * q
     t1 = n_steps * dt
-    dtype = jnp.dtype(config.dtype)
-    origin = None
-    if dtype == jnp.float32:  # in deviations from the initial state (`to_deviations`)
-        origin = y0[:5]
-        field = jtu.tree_map(lambda x: x.astype(dtype) if eqx.is_inexact_array(x) else x,
-                             field.in_deviations(origin))
-        y0 = to_deviations(y0, origin).astype(dtype)
 
     def accelerometer(t, y, args):
-        return (resonator_acceleration(field.params, y, field.origin),
-                jnp.max(jnp.abs(y[:5]), axis=0))
+        return resonator_acceleration(field.params, y), jnp.max(jnp.abs(y[:5]), axis=0)
 
-    grid = jnp.linspace(0.0, t1, n_steps + 1, dtype=dtype)
+    grid = jnp.linspace(0.0, t1, n_steps + 1)
     if config.stepsize_controller is None:
         subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer)]
         controller, dt0, max_steps = diffrax.StepTo(ts=grid), None, n_steps
@@ -448,13 +451,13 @@ def _integrate(field, y0, n_out, q, fs, config):
         controller, dt0 = _per_member_norm(config.stepsize_controller, y0), dt
         max_steps = max(1, math.ceil(config.max_steps * n_steps))
     if config.save_states:
-        subs.append(diffrax.SubSaveAt(ts=(jnp.arange(n_out) * (1.0 / fs)).astype(dtype)))
+        subs.append(diffrax.SubSaveAt(ts=jnp.arange(n_out) * (1.0 / fs)))
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(field),
         config.solver,
-        t0=jnp.zeros((), dtype),
-        t1=jnp.asarray(t1, dtype),
-        dt0=None if dt0 is None else jnp.asarray(dt0, dtype),
+        t0=0.0,
+        t1=t1,
+        dt0=dt0,
         y0=y0,
         saveat=diffrax.SaveAt(subs=subs),
         stepsize_controller=controller,
@@ -465,12 +468,72 @@ def _integrate(field, y0, n_out, q, fs, config):
     )
     fine, displacement = sol.ys[0]
     states = sol.ys[1] if config.save_states else None
-    if origin is not None:  # back to float64 (the decimation filter) and absolute states
-        fine, displacement = fine.astype(float), displacement.astype(float)
-        if states is not None:  # (time, 10[, batch])
-            states = jnp.moveaxis(from_deviations(
-                jnp.moveaxis(states.astype(float), 0, -1), origin[..., None]), -1, 0)
     return fine[:n_steps], displacement, states, sol.result
+
+
+CHUNK_SAMPLES = 256  # float32: output samples per diffrax solve, whose time restarts at 0
+
+
+def _integrate_float32(field, y0, n_out, q, fs, config):
+    """`_integrate` in float32 (`SimulationConfig(dtype="float32")`), on the fixed grid.
+
+    The states are the deviations from the initial state (`to_deviations`), and the
+    vector field computes per ball in float32 and its kinematics in float64
+    (`VectorField.astype`). diffrax keeps the solver's time in the states' dtype, and
+    float32 seconds hold t = 1 s to 6e-8 s: the six stages of a step would be evaluated
+    at times up to 1/16 of a step off theirs, an error that grows with the run (the
+    record 0.5 % of its RMS off float64's by 1 s, measured, stepping up at every power
+    of two of the time). So the run is a scan of solves of at most `CHUNK_SAMPLES`
+    output samples, each counting its time in steps from 0 (exact in float32; a stage's
+    time to 2.4e-4 of a step), and the vector field gets its time back in float64
+    seconds, the chunk's start plus the offset. No progress meter (each solve would
+    draw its own)."""
+    dtype = jnp.float32
+    dt = 1.0 / (fs * q)
+    chunks = -(-n_out // CHUNK_SAMPLES)
+    per = -(-n_out // chunks)  # samples per chunk; the last one may run past n_out
+    steps = per * q
+    origin = y0[:5]
+    field32 = field.in_deviations(origin).astype(dtype)
+
+    def accelerometer(t, y, args):
+        return (resonator_acceleration(field32.params, y, field32.offsets),
+                jnp.max(jnp.abs(y[:5]), axis=0))
+
+    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer),
+            diffrax.SubSaveAt(t1=True)]
+    if config.save_states:
+        subs.append(diffrax.SubSaveAt(ts=jnp.arange(per, dtype=dtype) * q))
+    grid = jnp.arange(steps + 1, dtype=dtype)
+
+    def chunk(z0, start):
+        def vector_field(tau, z, args):  # tau: steps since the chunk's start
+            return field32(start + tau.astype(float) * dt, z) * dtype(dt)
+
+        sol = diffrax.diffeqsolve(
+            diffrax.ODETerm(vector_field), config.solver, t0=grid[0], t1=grid[-1],
+            dt0=None, y0=z0, saveat=diffrax.SaveAt(subs=subs),
+            stepsize_controller=diffrax.StepTo(ts=grid), max_steps=steps,
+            adjoint=config.adjoint, throw=False)
+        (fine, displacement), end = sol.ys[0], sol.ys[1][0]
+        states = sol.ys[2] if config.save_states else None
+        return end, (fine[:steps], displacement[:steps], states, sol.result)
+
+    starts = jnp.arange(chunks) * (steps * dt)  # float64 seconds
+    _, (fine, displacement, states, results) = jax.lax.scan(
+        chunk, to_deviations(y0, origin).astype(dtype), starts)
+
+    def joined(x, n):  # (chunks, per chunk, ...) -> (n, ...), in float64
+        return x.reshape(-1, *x.shape[2:])[:n].astype(float)
+
+    n_steps = n_out * q
+    fine, displacement = joined(fine, n_steps), joined(displacement, n_steps)
+    if states is not None:  # (time, 10[, batch]), absolute
+        states = jnp.moveaxis(from_deviations(
+            jnp.moveaxis(joined(states, n_out), 0, -1), origin[..., None]), -1, 0)
+    # the worst chunk's code (0 is success)
+    result = jtu.tree_map(lambda v: jnp.max(v, axis=0), results)
+    return fine, displacement, states, result
 
 
 def _per_member_norm(controller, y0):

@@ -41,7 +41,7 @@ class SlipTable(eqx.Module):
         n = self.xi.shape[0]
         u = cage_angle * n / (2.0 * jnp.pi)
         k0 = jnp.floor(u)
-        frac = u - k0
+        frac = (u - k0).astype(self.xi.dtype)  # float32 tables: a float64 cage angle cast
         k0 = jnp.mod(k0.astype(jnp.int32), KNOTS)
         k1 = jnp.mod(k0 + 1, KNOTS)
         if self.xi.ndim > 2:  # a batch-last batch (`simulate_batch`): each column its knot

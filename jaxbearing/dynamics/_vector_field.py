@@ -47,7 +47,7 @@ from ._faults import SpallTrack
 from ._operating import OperatingConditions
 from ._parameters import ModelParameters
 from ._slip import SlipTable
-from ._switches import Smoothing
+from ._switches import Smoothing, wrap_angle
 
 
 # Taylor coefficients of sin(d)/d and cos(d) in powers of d^2, through d^18: the truncation
@@ -87,13 +87,20 @@ def computed_once(tree, t):
     return jax.lax.cond(jnp.isfinite(t), keep, nan, tree)
 
 
-def resonator_acceleration(p: ModelParameters, y: State, origin=None) -> Float[Array, ""]:
+def resonator_acceleration(p: ModelParameters, y: State, offsets=None) -> Float[Array, ""]:
     """$\\ddot y_b$ (m/s$^2$), what the accelerometer measures, from the state alone (axis
-    0 the states; per column in the batch-last layout); `origin`: `y` is in the
-    coordinates of `to_deviations` from it."""
-    if origin is None:
+    0 the states; per column in the batch-last layout); `offsets`: `y` is in the
+    coordinates of `to_deviations`, and these are its origin's `origin_offsets`."""
+    if offsets is None:
         return (-p.cr * (y[9] - y[8]) - p.kr * (y[4] - y[3])) / p.mr
-    return (-p.cr * y[9] - p.kr * (y[4] + (origin[4] - origin[3]))) / p.mr
+    return (-p.cr * y[9] - p.kr * (y[4] + offsets[2])) / p.mr
+
+
+def origin_offsets(origin):
+    """The origin's shaft-to-pedestal gap $(x_s - x_p, y_s - y_p)$ and the resonator's
+    deflection $y_b - y_p$ (m), differences of ~320 um displacements taken before a cast
+    to float32 would round each to 3e-11 m."""
+    return jnp.stack([origin[0] - origin[2], origin[1] - origin[3], origin[4] - origin[3]])
 
 
 def to_deviations(y, origin):
@@ -140,6 +147,7 @@ class VectorField(eqx.Module):
     support: object  # SupportReference, or None where only the contacts are asked for
     n_balls: int = eqx.field(static=True)
     origin: Float[Array, "5"] | None = None  # `to_deviations`' origin; None: absolute
+    offsets: Float[Array, "3"] | None = None  # `origin_offsets(origin)`
 
     def in_deviations(self, origin) -> "VectorField":
         """This field in the coordinates of `to_deviations` from `origin` (5
@@ -152,7 +160,29 @@ class VectorField(eqx.Module):
         if support is not None:
             support = eqx.tree_at(lambda s: s.positions, support,
                                   support.positions - origin[:2])
-        return dataclasses.replace(self, support=support, origin=origin)
+        return dataclasses.replace(self, support=support, origin=origin,
+                                   offsets=origin_offsets(origin))
+
+    def astype(self, dtype) -> "VectorField":
+        """This field evaluated in `dtype` (float32: `SimulationConfig(dtype="float32")`).
+        Every array is cast except the kinematics, which multiply the time: the speed and
+        load profiles, the cage and ball-spin orders. Those stay float64, so that the
+        angles and the load are computed in float64 from the time and reduced to one
+        turn before the cast (in float32 the shaft angle at 1 s, 190 rad, would keep
+        1e-5 rad, and a load profile's window average would lose 7e-3 N to
+        cancellation by 1.5 s)."""
+        def kinematics(f):  # (no iteration over f.tracks: tree_at wraps an empty tuple)
+            return (f.operating, f.cage_order,
+                    *(f.tracks[i].spin_order for i in range(len(self.tracks))))
+
+        cast = jax.tree_util.tree_map(
+            lambda x: x.astype(dtype) if eqx.is_inexact_array(x) else x, self)
+        return eqx.tree_at(kinematics, cast, kinematics(self))
+
+    @property
+    def dtype(self):
+        """The dtype of the states and of every per-ball quantity."""
+        return jnp.result_type(self.params.kb)
 
     def _base(self, a):
         base = 2.0 * np.pi * np.arange(self.n_balls) / self.n_balls
@@ -164,6 +194,8 @@ class VectorField(eqx.Module):
         shaft = self.operating.shaft_angle(t)
         cage = self.cage_order * shaft
         a = cage + self.phase
+        if a.dtype != self.dtype:  # float32 (`astype`): reduced in float64, then cast
+            a = wrap_angle(a).astype(self.dtype)
         base, cos_base, sin_base = self._base(a)
         if self.slip is None:
             offsets = jnp.zeros((self.n_balls, *a.shape), dtype=a.dtype)
@@ -191,8 +223,7 @@ class VectorField(eqx.Module):
             depth = depth + track.depth_reduction(phi, shaft)
         gap_x, gap_y = q[0] - q[2], q[1] - q[3]
         if self.origin is not None:  # deviations (`to_deviations`): the gap at the origin
-            o = self.origin
-            gap_x, gap_y = gap_x + (o[0] - o[2]), gap_y + (o[1] - o[3])
+            gap_x, gap_y = gap_x + self.offsets[0], gap_y + self.offsets[1]
         delta = gap_x * cos_phi + gap_y * sin_phi - self.params.c - depth
         return delta, phi, cos_phi, sin_phi
 
@@ -217,11 +248,12 @@ class VectorField(eqx.Module):
         if self.origin is None:
             rel, vrel = y[4] - yp, vyb - vyp  # the resonator on the pedestal
         else:  # deviations: the pedestal's springs see its absolute place
-            rel, vrel = y[4] + (self.origin[4] - self.origin[3]), vyb
+            rel, vrel = y[4] + self.offsets[2], vyb
             xp, yp = xp + self.origin[2], yp + self.origin[3]
         fx, fy = self.contact_forces(t, y)
-        load = self.operating.load_n(t)
-        xs0, ys0 = self.support.at(self.operating, t)
+        # the load and the support point from the (float64) kinematics, in the state's dtype
+        load = self.operating.load_n(t).astype(self.dtype)
+        xs0, ys0 = self.support.at(self.operating, t).astype(self.dtype)
         a_xs = (-p.cs * vxs - p.ks * (xs - xs0) - fx) / p.ms
         a_ys = (-load - p.cs * vys - p.ks * (ys - ys0) - fy) / p.ms
         a_xp = (-p.cp * vxp - p.kp * xp + fx) / p.mp

@@ -1,10 +1,10 @@
 """`SimulationConfig(dtype="float32")`: the deviation coordinates it integrates are exact
-(float64 to rounding), its evaluations stay float32, and its records follow float64's to
-the accuracy float32 allows (measured tolerances, written in each test)."""
+(float64 to rounding), only per-member kinematics stay float64 inside its loop, and its
+records follow float64's to the accuracy float32 allows (measured tolerances, written in
+each test)."""
 
 import dataclasses
 
-import equinox as eqx
 import jax
 import jax.extend
 import jax.numpy as jnp
@@ -13,25 +13,33 @@ import pytest
 from helpers import CWRU, FS
 
 import jaxbearing as jb
+from jaxbearing.dynamics._simulate import CHUNK_SAMPLES
 from jaxbearing.dynamics._support import SupportReference
 from jaxbearing.dynamics._vector_field import from_deviations, to_deviations
 
 
-DURATION = 0.005
+DURATION = 0.006  # 288 samples: two float32 pieces of 144 (CHUNK_SAMPLES = 256)
 F32 = jb.SimulationConfig(dtype="float32", save_states=True)
 F64 = jb.SimulationConfig(save_states=True)
+# an origin with the resonator 40 nm off the pedestal (o4 != o3), as a user's y0 may be
+ORIGIN = jnp.asarray([1e-7, -3.4e-4, -1e-7, -3.2e-4, -3.2004e-4])
 
 
 def _faulty(slip=0.015):
     base = jb.BearingModel.default(CWRU, (jb.OuterRaceFault(0.05, 5e-6),
-                                          jb.InnerRaceFault(0.03, 4e-6)))
+                                          jb.InnerRaceFault(0.03, 4e-6),
+                                          jb.BallFault(0.02, 4e-6, ball=2)))
     return dataclasses.replace(base, params=dataclasses.replace(base.params, slip=slip))
 
 
-def _varying():
+def _healthy():
+    return dataclasses.replace(_faulty(), faults=())
+
+
+def _varying(t1=DURATION):
     """A speed ramp and a load profile: the support table has 16 nodes."""
-    return jb.OperatingConditions(jb.PiecewiseLinear([0.0, DURATION], [25.0, 35.0]),
-                                  jb.PiecewiseLinear([0.0, DURATION], [800.0, 1300.0]))
+    return jb.OperatingConditions(jb.PiecewiseLinear([0.0, t1], [25.0, 35.0]),
+                                  jb.PiecewiseLinear([0.0, t1], [800.0, 1300.0]))
 
 
 def _field(model, operating, key):
@@ -41,20 +49,24 @@ def _field(model, operating, key):
     return model.vector_field(operating, slip, support)
 
 
+def _near(origin, rng):
+    return jnp.concatenate([origin + rng.normal(0, 2e-6, 5), rng.normal(0, 1e-3, 5)])
+
+
 def test_deviation_coordinates_are_exact_in_float64(getkey):
-    """The field in deviations is the same ODE: at random states near the load's
-    equilibrium and at several times, its derivative is the linear map of
-    `to_deviations` applied to the absolute field's derivative (to rounding: tolerances
-    below), and the map inverts exactly."""
+    """The field in deviations is the same ODE: at random states near the origin and at
+    several times, its derivative is the linear map of `to_deviations` applied to the
+    absolute field's derivative (to rounding: tolerances below), and the map inverts
+    exactly. The origin's resonator sits 40 nm off the pedestal, so the offsets the
+    deviations carry are all exercised."""
     model, operating = _faulty(), _varying()
     field = _field(model, operating, getkey())
     rng = np.random.default_rng(0)
-    origin = jnp.asarray([1e-7, -3.4e-4, -1e-7, -3.2e-4, -3.2e-4])
-    shifted = field.in_deviations(origin)
+    shifted = field.in_deviations(ORIGIN)
     for t in (0.0, 0.0013, 0.0041):
-        y = jnp.concatenate([origin + rng.normal(0, 2e-6, 5), rng.normal(0, 1e-3, 5)])
-        z = to_deviations(y, origin)
-        np.testing.assert_allclose(from_deviations(z, origin), y, rtol=0, atol=1e-18)
+        y = _near(ORIGIN, rng)
+        z = to_deviations(y, ORIGIN)
+        np.testing.assert_allclose(from_deviations(z, ORIGIN), y, rtol=0, atol=1e-18)
         want = to_deviations(field(t, y), jnp.zeros(5))  # the map's linear part
         got = shifted(t, z)
         # displacements' rates to rounding; accelerations to 1e-9 m/s^2 (the forces are
@@ -65,51 +77,101 @@ def test_deviation_coordinates_are_exact_in_float64(getkey):
         assert np.max(np.abs(np.asarray(field(t, z) - want))) > 1.0
 
 
-def test_float32_evaluations_stay_float32(getkey):
-    """No float64 operation inside the float32 vector field (one would cost float64's
-    speed): every output of its jaxpr is float32 or an integer, for every fault kind and
-    a varying speed and load."""
-    base = jb.BearingModel.default(CWRU, (jb.OuterRaceFault(0.05, 5e-6),
-                                          jb.InnerRaceFault(0.03, 4e-6),
-                                          jb.BallFault(0.02, 4e-6, ball=2)))
-    field = _field(base, _varying(), getkey()).in_deviations(jnp.zeros(5))
-    field = jax.tree_util.tree_map(
-        lambda x: x.astype(jnp.float32) if eqx.is_inexact_array(x) else x, field)
-    jaxpr = jax.make_jaxpr(field)(jnp.float32(1e-3), jnp.zeros(10, jnp.float32))
+def test_float32_kinematics_hold_late_in_a_run(getkey):
+    """At t = 1.5 s under a load ramp (900 -> 1100 N over 2 s) and a speed ramp, the
+    float32 field's derivative is float64's to 0.05 m/s^2 in every acceleration
+    (measured 0.02); with the angles and the load's window average computed in float32
+    it was 0.44 m/s^2 on the shaft (the average's cancellation: 7e-3 N of 1500 N s)."""
+    model = _faulty()
+    operating = jb.OperatingConditions(jb.PiecewiseLinear([0.0, 2.0], [25.0, 35.0]),
+                                       jb.PiecewiseLinear([0.0, 2.0], [900.0, 1100.0]))
+    field = _field(model, operating, getkey()).in_deviations(ORIGIN)
+    f32 = field.astype(jnp.float32)
+    rng = np.random.default_rng(1)
+    for t in (1.5, 1.5 + 3.3e-7, 1.73):
+        z = to_deviations(_near(ORIGIN, rng), ORIGIN)
+        want = np.asarray(field(t, z))
+        got = np.asarray(f32(jnp.asarray(t), z.astype(jnp.float32)))
+        assert got.dtype == np.float32
+        np.testing.assert_allclose(got[:5], want[:5], rtol=1e-6)
+        assert np.max(np.abs(got[5:] - want[5:])) < 0.05, np.abs(got[5:] - want[5:])
 
-    def dtypes(jaxpr):
+
+def test_only_per_member_kinematics_are_float64_in_the_loop(getkey):
+    """Inside the integration (the scan over float32 pieces) of a batch of 3 with every
+    fault kind and a speed and load profile of 2 knots, every float64 value has at most
+    one number per member and knot: the kinematics (angles, the profiles' integrals,
+    load, support point). A float64 value per ball (3 x 9) or per state would cost
+    float64's speed."""
+    batch = 3
+
+    def member(w):
+        return _faulty(), _varying()
+
+    models, ops = jax.vmap(member)(jnp.arange(batch))
+    keys = jax.random.split(getkey(), batch)
+    jaxpr = jax.make_jaxpr(lambda m, o, k: jb.simulate_batch(
+        m, o, duration=0.001, fs=FS, key=k,
+        config=jb.SimulationConfig(dtype="float32")).acceleration)(models, ops, keys)
+    sizes, loops = [], []
+
+    def walk(jaxpr, inside):
         for eqn in jaxpr.eqns:
-            yield from (v.aval.dtype for v in eqn.outvars if hasattr(v.aval, "dtype"))
+            now = inside or eqn.primitive.name == "scan"
+            loops.append(now)
+            for v in eqn.outvars if inside else ():
+                if getattr(v.aval, "dtype", None) == jnp.float64:
+                    sizes.append(int(np.prod(v.aval.shape)))
             for sub in jax.extend.core.jaxprs_in_params(eqn.params):
-                yield from dtypes(sub)
+                walk(sub, now)
 
-    found = set(map(str, dtypes(jaxpr.jaxpr)))
-    assert "float64" not in found, found
-    assert "float32" in found
+    walk(jaxpr.jaxpr, False)
+    assert any(loops) and sizes  # the loop was found, and it has its kinematics
+    assert max(sizes) <= batch * 2, max(sizes)
 
 
-@pytest.mark.parametrize("faulty", [True, False])
-def test_float32_records_follow_float64(getkey, faulty):
-    """Under a speed ramp and a load profile with slip: float32's record differs from
-    float64's by at most 2e-3 of its RMS (measured 1.5e-4 to 4e-4 with spalls over
-    0.01 s), its RMS by 1e-4, and its states by 1e-3 of their range (measured 2e-4); a
-    healthy bearing, whose signal is 1000x weaker, to 2 % (measured 0.3-0.6 %;
-    integrated in absolute coordinates, float32 gave 100-170 % there)."""
-    model = _faulty() if faulty else dataclasses.replace(_faulty(), faults=())
+@pytest.mark.parametrize("model, operating, record_tol, rms_tol", [
+    pytest.param(_faulty(), _varying(), 2e-3, 1e-4, id="spalls-ramps"),
+    # 1000x weaker: in absolute coordinates float32 gave 120-170 % here
+    pytest.param(_healthy(), jb.OperatingConditions.constant(29.95, 1000.0), 2e-2, 2e-3,
+                 id="healthy-constant"),
+])
+def test_float32_records_follow_float64(getkey, model, operating, record_tol, rms_tol):
+    """Over two float32 pieces, float32's record differs from float64's by `record_tol`
+    of its RMS (measured: 2e-4 to 8e-4 with spalls, 0.3-0.6 % healthy), its RMS by
+    `rms_tol`, and its states by 1e-3 of their range (measured 2e-4)."""
+    assert round(DURATION * FS) > CHUNK_SAMPLES  # the pieces' join is inside the record
     key = getkey()
-    a, b = (jb.simulate(model, _varying(), duration=DURATION, fs=FS, key=key, config=c)
+    a, b = (jb.simulate(model, operating, duration=DURATION, fs=FS, key=key, config=c)
             for c in (F64, F32))
     assert bool(a.ok) and bool(b.ok)
     assert b.acceleration.dtype == jnp.float64 and b.states.dtype == jnp.float64
     x, y = np.asarray(a.acceleration), np.asarray(b.acceleration)
     rms = np.sqrt(np.mean(x ** 2))
     rel = np.sqrt(np.mean((x - y) ** 2)) / rms
-    assert rel < (2e-3 if faulty else 2e-2), rel
-    assert abs(np.sqrt(np.mean(y ** 2)) / rms - 1) < (1e-4 if faulty else 2e-3)
+    assert rel < record_tol, rel
+    assert abs(np.sqrt(np.mean(y ** 2)) / rms - 1) < rms_tol
     sa, sb = np.asarray(a.states), np.asarray(b.states)
     span = np.ptp(sa, axis=0)
     assert np.all(np.max(np.abs(sa - sb), axis=0) <= 1e-3 * span + 1e-15), (
         np.max(np.abs(sa - sb), axis=0) / span)
+
+
+def test_float32_from_a_given_state(getkey):
+    """From a user's `y0` off equilibrium with the resonator 40 nm off the pedestal (the
+    deviations' origin then has o4 != o3): float32 follows float64 to 2e-3 of the RMS,
+    and the first sample, the accelerometer at y0, to 1e-5 of it."""
+    model, operating = _faulty(), jb.OperatingConditions.constant(29.95, 1000.0)
+    static = jb.simulate(model, operating, duration=16 / FS, fs=FS, key=getkey(),
+                         config=F64).states[0]
+    y0 = static.at[4].add(4e-8).at[1].add(1e-7)
+    key = getkey()
+    a, b = (jb.simulate(model, operating, duration=0.004, fs=FS, key=key, config=c, y0=y0)
+            for c in (F64, F32))
+    x, y = np.asarray(a.acceleration), np.asarray(b.acceleration)
+    rms = np.sqrt(np.mean(x ** 2))
+    assert np.sqrt(np.mean((x - y) ** 2)) / rms < 2e-3
+    np.testing.assert_allclose(np.asarray(b.states[0]), np.asarray(y0), rtol=0, atol=1e-12)
 
 
 def test_float32_batch_equals_vmapped_float32(getkey):
@@ -133,15 +195,15 @@ def test_float32_batch_equals_vmapped_float32(getkey):
     assert np.max(np.abs(x - y) / rms) < 5e-4
 
 
-def test_float32_refuses_a_grid_its_time_cannot_resolve():
-    """At 1 us steps float32 time resolves the grid to a tenth of a step up to ~1.6 s:
-    2 s is refused with the reason, 1 s is accepted, a coarser step allows longer."""
-    model = _faulty()
-    op = jb.OperatingConditions.constant(29.95, 1000.0)
-    from jaxbearing.dynamics._simulate import check_inputs
-    with pytest.raises(ValueError, match="float32 resolves time"):
-        check_inputs(model, op, 2.0, FS, jb.SimulationConfig(dtype="float32"))
-    check_inputs(model, op, 1.0, FS, jb.SimulationConfig(dtype="float32"))
-    check_inputs(model, op, 2.0, FS, jb.SimulationConfig(dtype="float32", dt_max=8e-6))
+def test_float32_settings_are_checked():
+    """Any spelling of float32 is accepted; other dtypes and float32 with an adaptive
+    controller (whose error estimate meets float32's rounding) are refused by name."""
+    import diffrax
+
+    for spelling in ("float32", np.float32, jnp.float32, np.dtype("float32")):
+        assert jb.SimulationConfig(dtype=spelling).dtype == "float32"
     with pytest.raises(ValueError, match="dtype must be"):
         jb.SimulationConfig(dtype="float16")
+    with pytest.raises(ValueError, match="fixed grid only"):
+        jb.SimulationConfig(dtype="float32",
+                            stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-12))
