@@ -62,7 +62,7 @@ def test_simulate_adaptive_steps_give_the_fixed_grid_record(tmp_path):
 
 def test_simulate_float32_follows_float64(tmp_path, capsys):
     """`--dtype float32`: the record is stored in float64 with its dtype named, and its
-    RMS is float64's to 1e-4 (2e-5 measured in the throughput benchmark's batch)."""
+    RMS is float64's to 1e-4 (1e-6 to 2e-5 measured on 0.02-1 s records)."""
     args = ["simulate", "--fault", "outer", "--rpm", "1797", "--duration", "0.02",
             "--seed", "2", "--no-progress"]
     assert main(args + ["--out", str(tmp_path / "f64.npz")]) == 0

@@ -65,7 +65,7 @@ def add_arguments(p):
                    help="precision of the integration (default float64). float32: RMS "
                         "within 1e-4 of float64's (1e-6 to 2e-5 measured), on the fixed "
                         "grid only (not with --rtol), under 2.08 s at the default step; "
-                        "1.5-1.7x the throughput in batches (simulate_batch), about the "
+                        "1.4-1.6x the throughput in batches (simulate_batch), about the "
                         "same for one short record, whose time is mostly compilation")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")

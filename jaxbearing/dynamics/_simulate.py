@@ -83,7 +83,7 @@ class SimulationConfig(eqx.Module):
       vector field's per-ball arithmetic are float32, and the record is decimated and
       returned in float64; the kinematics (angles, load, support point) are computed in
       float64 from the time and cast per member (`VectorField.astype`). On a CPU core
-      1.5-1.7x float64's throughput at batch 64-256 (a single short run is bound by
+      1.4-1.6x float64's throughput at batch 64-256 (a single short run is bound by
       compilation); its error against float64,
       measured in BENCHMARKS.md, is far below a record's sensor noise but not rounding:
       use float64 for physics checks and gradients (identification keeps float64). The

@@ -31,7 +31,8 @@ tanh or a square root 2 ns, a multiply 0.5 ns. So
 In float32 (`SimulationConfig(dtype="float32")`) the same code runs on the deviations of
 `to_deviations` (`VectorField.in_deviations`): displacements from the initial state and
 the resonator relative to the pedestal, so that no large constant is rounded at every
-step.
+step; and per ball in float32 while the kinematics, one number per member (angles, load,
+support point), stay float64 (`VectorField.astype`).
 """
 
 import dataclasses
