@@ -74,7 +74,7 @@ def add_arguments(p):
                    help="also draw waveform and envelope spectrum to this .png")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="the integration's progress bar on stderr (default: shown when "
-                        "stderr is a terminal)")
+                        "stderr is a terminal; none with --dtype float32)")
 
 
 def _read_params(path) -> tuple[dict, dict, dict, float | None]:
@@ -186,7 +186,11 @@ def run(args) -> int:
         if args.dt_max is None:
             args.dt_max = 1e-6
         config = jb.SimulationConfig(dt_max=args.dt_max, dtype=args.dtype)
-    if args.progress if args.progress is not None else sys.stderr.isatty():
+    if args.progress and args.dtype == "float32":
+        print("no progress bar in float32 (it integrates in pieces, each its own solve)",
+              file=sys.stderr, flush=True)
+    elif args.dtype != "float32" and (args.progress if args.progress is not None
+                                      else sys.stderr.isatty()):
         import diffrax
 
         from ..dynamics._simulate import substeps

@@ -471,67 +471,90 @@ def _integrate(field, y0, n_out, q, fs, config):
     return fine[:n_steps], displacement, states, sol.result
 
 
-CHUNK_SAMPLES = 256  # float32: output samples per diffrax solve, whose time restarts at 0
+CHUNK_STEPS = 4096  # float32: integration steps per diffrax solve (whole samples, >= 1)
+
+
+def piece_time(start, tau, dt):
+    """The time in float64 seconds of a float32 piece's stage: the piece's `start`
+    (float64 s) plus `tau` steps of `dt` s, `tau` counted from the piece's start in
+    float32 (exact for a stage below 4096 steps to 2.4e-4 of a step)."""
+    return start + jnp.asarray(tau).astype(jnp.float64) * dt
 
 
 def _integrate_float32(field, y0, n_out, q, fs, config):
     """`_integrate` in float32 (`SimulationConfig(dtype="float32")`), on the fixed grid.
 
-    The states are the deviations from the initial state (`to_deviations`), and the
-    vector field computes per ball in float32 and its kinematics in float64
-    (`VectorField.astype`). diffrax keeps the solver's time in the states' dtype, and
-    float32 seconds hold t = 1 s to 6e-8 s: the six stages of a step would be evaluated
-    at times up to 1/16 of a step off theirs, an error that grows with the run (the
-    record 0.5 % of its RMS off float64's by 1 s, measured, stepping up at every power
-    of two of the time). So the run is a scan of solves of at most `CHUNK_SAMPLES`
-    output samples, each counting its time in steps from 0 (exact in float32; a stage's
-    time to 2.4e-4 of a step), and the vector field gets its time back in float64
-    seconds, the chunk's start plus the offset. No progress meter (each solve would
-    draw its own)."""
+    The vector field computes per ball in float32 and its kinematics in float64
+    (`VectorField.astype`). Two things float32 cannot hold are kept out of it:
+    - **Large displacements.** The states are the deviations from an origin
+      (`to_deviations`), the absolute state at the start of each piece of the run (a
+      load change moves the pedestal by 32 um per 100 N, and deviations that large
+      rounded to 3e-12 m put 22 % of a healthy record's RMS into noise).
+    - **Late times.** diffrax keeps the solver's time in the states' dtype; float32
+      seconds evaluate the stages of a step up to 1/16 of a step off their times by
+      1 s, and the record drifted from float64's as the run went on. Each piece counts
+      its time in steps from 0 (exact in float32: a stage's time to 2.4e-4 of a step
+      below 4096 steps), and the field gets float64 seconds, the piece's start plus the
+      offset.
+    So the run is a `lax.scan` of solves of whole output samples, about `CHUNK_STEPS`
+    steps each, the origin moved to each piece's start in float64 between them. No
+    progress meter (each solve would draw its own)."""
     dtype = jnp.float32
     dt = 1.0 / (fs * q)
-    chunks = -(-n_out // CHUNK_SAMPLES)
-    per = -(-n_out // chunks)  # samples per chunk; the last one may run past n_out
+    per = max(1, min(n_out, CHUNK_STEPS // q))  # samples per piece
+    chunks = -(-n_out // per)
+    per = -(-n_out // chunks)  # the last piece may run past n_out; cut below
     steps = per * q
-    origin = y0[:5]
-    field32 = field.in_deviations(origin).astype(dtype)
-
-    def accelerometer(t, y, args):
-        return (resonator_acceleration(field32.params, y, field32.offsets),
-                jnp.max(jnp.abs(y[:5]), axis=0))
-
-    subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer),
-            diffrax.SubSaveAt(t1=True)]
-    if config.save_states:
-        subs.append(diffrax.SubSaveAt(ts=jnp.arange(per, dtype=dtype) * q))
+    if field.slip is not None:  # cast once, not per piece
+        field = eqx.tree_at(lambda f: f.slip.xi, field, field.slip.xi.astype(dtype))
     grid = jnp.arange(steps + 1, dtype=dtype)
+    sample_steps = jnp.arange(per, dtype=dtype) * q
 
-    def chunk(z0, start):
-        def vector_field(tau, z, args):  # tau: steps since the chunk's start
-            return field32(start + tau.astype(float) * dt, z) * dtype(dt)
+    def piece(y_start, start):
+        origin = y_start[:5]
+        field32 = field.in_deviations(origin).astype(dtype)
 
+        def vector_field(tau, z, args):  # tau: steps since the piece's start
+            return field32(piece_time(start, tau, dt), z) * dtype(dt)
+
+        def accelerometer(t, z, args):
+            return (resonator_acceleration(field32.params, z, field32.offsets),
+                    jnp.max(jnp.abs(z[:5]), axis=0))
+
+        subs = [diffrax.SubSaveAt(t0=True, steps=True, fn=accelerometer),
+                diffrax.SubSaveAt(t1=True)]
+        if config.save_states:
+            subs.append(diffrax.SubSaveAt(ts=sample_steps))
         sol = diffrax.diffeqsolve(
             diffrax.ODETerm(vector_field), config.solver, t0=grid[0], t1=grid[-1],
-            dt0=None, y0=z0, saveat=diffrax.SaveAt(subs=subs),
-            stepsize_controller=diffrax.StepTo(ts=grid), max_steps=steps,
-            adjoint=config.adjoint, throw=False)
-        (fine, displacement), end = sol.ys[0], sol.ys[1][0]
-        states = sol.ys[2] if config.save_states else None
-        return end, (fine[:steps], displacement[:steps], states, sol.result)
+            dt0=None, y0=to_deviations(y_start, origin).astype(dtype),
+            saveat=diffrax.SaveAt(subs=subs), stepsize_controller=diffrax.StepTo(ts=grid),
+            max_steps=steps, adjoint=config.adjoint, throw=False)
+        fine, displacement = sol.ys[0]
+
+        def absolute(z):  # deviations (..., 10[, batch]) -> absolute float64 states
+            axis = -1 if origin.ndim == 1 else -2  # the states' axis
+            z = jnp.moveaxis(z.astype(float), axis, 0)
+            o = origin.reshape(origin.shape[:1] + (1,) * (z.ndim - origin.ndim)
+                               + origin.shape[1:])
+            return jnp.moveaxis(from_deviations(z, o), 0, axis)
+
+        y_end = absolute(sol.ys[1][0])
+        states = absolute(sol.ys[2]) if config.save_states else None
+        return y_end, (fine[:steps], displacement[:steps], states, sol.result)
 
     starts = jnp.arange(chunks) * (steps * dt)  # float64 seconds
-    _, (fine, displacement, states, results) = jax.lax.scan(
-        chunk, to_deviations(y0, origin).astype(dtype), starts)
+    y_end, (fine, displacement, states, results) = jax.lax.scan(piece, y0, starts)
 
-    def joined(x, n):  # (chunks, per chunk, ...) -> (n, ...), in float64
+    def joined(x, n):  # (chunks, per piece, ...) -> (n, ...), in float64
         return x.reshape(-1, *x.shape[2:])[:n].astype(float)
 
     n_steps = n_out * q
     fine, displacement = joined(fine, n_steps), joined(displacement, n_steps)
-    if states is not None:  # (time, 10[, batch]), absolute
-        states = jnp.moveaxis(from_deviations(
-            jnp.moveaxis(joined(states, n_out), 0, -1), origin[..., None]), -1, 0)
-    # the worst chunk's code (0 is success)
+    # the final state's size and finiteness too, as the float64 record has them
+    displacement = jnp.concatenate([displacement, jnp.max(jnp.abs(y_end[:5]), axis=0)[None]])
+    states = None if states is None else joined(states, n_out)
+    # the worst piece's code (0 is success)
     result = jtu.tree_map(lambda v: jnp.max(v, axis=0), results)
     return fine, displacement, states, result
 

@@ -13,12 +13,12 @@ import pytest
 from helpers import CWRU, FS
 
 import jaxbearing as jb
-from jaxbearing.dynamics._simulate import CHUNK_SAMPLES
+from jaxbearing.dynamics._simulate import CHUNK_STEPS, piece_time
 from jaxbearing.dynamics._support import SupportReference
 from jaxbearing.dynamics._vector_field import from_deviations, to_deviations
 
 
-DURATION = 0.006  # 288 samples: two float32 pieces of 144 (CHUNK_SAMPLES = 256)
+DURATION = 289 / FS  # 289 samples: two float32 pieces of 145, the last one cut by one
 F32 = jb.SimulationConfig(dtype="float32", save_states=True)
 F64 = jb.SimulationConfig(save_states=True)
 # an origin with the resonator 40 nm off the pedestal (o4 != o3), as a user's y0 may be
@@ -98,11 +98,11 @@ def test_float32_kinematics_hold_late_in_a_run(getkey):
 
 
 def test_only_per_member_kinematics_are_float64_in_the_loop(getkey):
-    """Inside the integration (the scan over float32 pieces) of a batch of 3 with every
-    fault kind and a speed and load profile of 2 knots, every float64 value has at most
-    one number per member and knot: the kinematics (angles, the profiles' integrals,
-    load, support point). A float64 value per ball (3 x 9) or per state would cost
-    float64's speed."""
+    """Inside the integration (diffrax's loop in each float32 piece; each piece's set-up,
+    once per piece, re-bases its origin in float64) of a batch of 3 with every fault kind
+    and a speed and load profile of 2 knots, every float64 value has at most one number
+    per member and knot: the kinematics (angles, the profiles' integrals, load, support
+    point). A float64 value per ball (3 x 9) or per state would cost float64's speed."""
     batch = 3
 
     def member(w):
@@ -115,17 +115,18 @@ def test_only_per_member_kinematics_are_float64_in_the_loop(getkey):
         config=jb.SimulationConfig(dtype="float32")).acceleration)(models, ops, keys)
     sizes, loops = [], []
 
-    def walk(jaxpr, inside):
+    def walk(jaxpr, in_scan, in_loop):
         for eqn in jaxpr.eqns:
-            now = inside or eqn.primitive.name == "scan"
-            loops.append(now)
-            for v in eqn.outvars if inside else ():
+            scan = in_scan or eqn.primitive.name == "scan"
+            loop = in_loop or (in_scan and eqn.primitive.name == "while")
+            loops.append(loop)
+            for v in eqn.outvars if in_loop else ():
                 if getattr(v.aval, "dtype", None) == jnp.float64:
                     sizes.append(int(np.prod(v.aval.shape)))
             for sub in jax.extend.core.jaxprs_in_params(eqn.params):
-                walk(sub, now)
+                walk(sub, scan, loop)
 
-    walk(jaxpr.jaxpr, False)
+    walk(jaxpr.jaxpr, False, False)
     assert any(loops) and sizes  # the loop was found, and it has its kinematics
     assert max(sizes) <= batch * 2, max(sizes)
 
@@ -140,7 +141,7 @@ def test_float32_records_follow_float64(getkey, model, operating, record_tol, rm
     """Over two float32 pieces, float32's record differs from float64's by `record_tol`
     of its RMS (measured: 2e-4 to 8e-4 with spalls, 0.3-0.6 % healthy), its RMS by
     `rms_tol`, and its states by 1e-3 of their range (measured 2e-4)."""
-    assert round(DURATION * FS) > CHUNK_SAMPLES  # the pieces' join is inside the record
+    assert round(DURATION * FS) * 21 > CHUNK_STEPS  # the pieces' join is inside the record
     key = getkey()
     a, b = (jb.simulate(model, operating, duration=DURATION, fs=FS, key=key, config=c)
             for c in (F64, F32))
@@ -160,7 +161,8 @@ def test_float32_records_follow_float64(getkey, model, operating, record_tol, rm
 def test_float32_from_a_given_state(getkey):
     """From a user's `y0` off equilibrium with the resonator 40 nm off the pedestal (the
     deviations' origin then has o4 != o3): float32 follows float64 to 2e-3 of the RMS,
-    and the first sample, the accelerometer at y0, to 1e-5 of it."""
+    and the first sample, the accelerometer at y0, to 1e-5 of it (measured 1.3e-7; 3.9
+    with the resonator's offset from the pedestal dropped)."""
     model, operating = _faulty(), jb.OperatingConditions.constant(29.95, 1000.0)
     static = jb.simulate(model, operating, duration=16 / FS, fs=FS, key=getkey(),
                          config=F64).states[0]
@@ -171,6 +173,7 @@ def test_float32_from_a_given_state(getkey):
     x, y = np.asarray(a.acceleration), np.asarray(b.acceleration)
     rms = np.sqrt(np.mean(x ** 2))
     assert np.sqrt(np.mean((x - y) ** 2)) / rms < 2e-3
+    assert abs(x[0] - y[0]) / rms < 1e-5
     np.testing.assert_allclose(np.asarray(b.states[0]), np.asarray(y0), rtol=0, atol=1e-12)
 
 
@@ -207,3 +210,35 @@ def test_float32_settings_are_checked():
     with pytest.raises(ValueError, match="fixed grid only"):
         jb.SimulationConfig(dtype="float32",
                             stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-12))
+
+
+def test_float32_origin_follows_the_state(getkey):
+    """Started from the static state under 1300 N but loaded with 1000 N, the pedestal
+    settles 97 um from where it started. Float32 measures its deviations from each
+    piece's start, so over the last 4 ms of 12 its record follows float64's to 1e-4 of
+    the RMS (measured 3.2e-5; with the deviations taken from the initial state for the
+    whole run, 4.2e-4)."""
+    model = _healthy()
+    y0 = jb.simulate(model, jb.OperatingConditions.constant(29.95, 1300.0),
+                     duration=16 / FS, fs=FS, key=getkey(), config=F64).states[0]
+    operating = jb.OperatingConditions.constant(29.95, 1000.0)
+    key = getkey()
+    a, b = (jb.simulate(model, operating, duration=0.012, fs=FS, key=key, y0=y0,
+                        config=jb.SimulationConfig(dtype=d)) for d in ("float64", "float32"))
+    x, y = np.asarray(a.acceleration)[384:], np.asarray(b.acceleration)[384:]
+    assert np.sqrt(np.mean((x - y) ** 2)) / np.sqrt(np.mean(x ** 2)) < 1e-4
+
+
+def test_piece_time_is_float64_seconds_late_in_a_run():
+    """The field's time in float32 pieces: the piece's float64 start plus the float32
+    step count, so a stage 1.5 s into a run is at its own time (float32
+    seconds would put it up to 1/16 of a step off; the step count keeps it to 2.4e-4)."""
+    dt = 1.0 / (48_000.0 * 21)
+    start = 1.5 - 1.5 % (4095 * dt)  # a piece's start near 1.5 s
+    for n, c in ((0, 0.0), (17, 0.161), (4094, 0.98), (4094, 1.0)):
+        tau = jnp.float32(n) + jnp.float32(c)
+        t = piece_time(start, tau, dt)
+        assert t.dtype == jnp.float64
+        assert abs(float(t) - (start + (n + c) * dt)) < 1e-9 * dt + 2.5e-4 * dt * (n > 0)
+        naive = float(jnp.float32(start) + jnp.float32((n + c) * dt))
+        assert c == 0.0 or abs(naive - (start + (n + c) * dt)) > 1e-3 * dt
