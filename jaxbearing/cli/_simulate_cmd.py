@@ -64,9 +64,8 @@ def add_arguments(p):
     p.add_argument("--dtype", default="float64", choices=["float64", "float32"],
                    help="precision of the integration (default float64). float32: RMS "
                         "within 1e-4 of float64's (1e-6 to 2e-5 measured), on the fixed "
-                        "grid only (not with --rtol), under 2.08 s at the default step; "
-                        "1.4-1.6x the throughput in batches (simulate_batch), about the "
-                        "same for one short record, whose time is mostly compilation")
+                        "grid only (not with --rtol); 1.4-1.6x the throughput in batches "
+                        "(simulate_batch), no faster for one record (batch 1)")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")
@@ -170,7 +169,7 @@ def run(args) -> int:
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
     if args.rtol is not None and args.dtype == "float32":
         raise ValueError("--dtype float32 runs on the fixed grid only: drop --rtol (e.g. "
-                         "--dt-max 8e-6 --dtype float32: 0.15 %% in RMS, BENCHMARKS.md)"
+                         "--dt-max 8e-6 --dtype float32: 0.16 %% in RMS, BENCHMARKS.md)"
                          .replace("%%", "%"))
     if args.rtol is not None:
         import diffrax

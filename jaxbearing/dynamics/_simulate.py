@@ -77,17 +77,17 @@ class SimulationConfig(eqx.Module):
       through the default.
     - `dtype`: `"float64"` (default) or `"float32"`, the precision of the integration.
       The set-up (slip table, statics, initial state) is float64 either way, so the two
-      draw the same slip from the same key; in float32 the states (the displacements from
-      the initial state, the resonator's relative to the pedestal's: `to_deviations`),
-      the solver's time (counted in steps, in pieces of 256 output samples) and the
-      vector field's per-ball arithmetic are float32, and the record is decimated and
-      returned in float64; the kinematics (angles, load, support point) are computed in
-      float64 from the time and cast per member (`VectorField.astype`). On a CPU core
-      1.4-1.6x float64's throughput at batch 64-256 (a single short run is bound by
-      compilation); its error against float64,
-      measured in BENCHMARKS.md, is far below a record's sensor noise but not rounding:
-      use float64 for physics checks and gradients (identification keeps float64). The
-      fixed grid only (an adaptive controller is refused); no progress meter.
+      draw the same slip from the same key. In float32 the states (displacements from
+      an origin, the state at the start of each piece of about 4096 steps; the
+      resonator relative to the pedestal: `to_deviations`), the solver's time (counted
+      in steps within a piece) and the vector field's per-ball arithmetic are float32;
+      the kinematics (angles, load, support point) are computed in float64 from the
+      time and cast per member (`VectorField.astype`); the record is decimated and
+      returned in float64. On a CPU core 1.4-1.6x float64's throughput at batch 64-256
+      (no faster at batch 1). Its error against float64, measured in BENCHMARKS.md, is
+      far below a record's sensor noise but not rounding: use float64 for physics
+      checks and gradients (identification keeps float64). The fixed grid only (an
+      adaptive controller is refused); no progress meter.
     """
 
     dt_max: float = eqx.field(static=True, default=1e-6)
@@ -110,7 +110,7 @@ class SimulationConfig(eqx.Module):
             raise ValueError(
                 "dtype='float32' runs on the fixed grid only: an adaptive controller's "
                 "error estimate meets float32's rounding (rtol 1e-5 and 1e-6 ran out of "
-                "steps in a 5 ms run); use the fixed grid (e.g. dt_max=8e-6: 0.15 % in "
+                "steps in a 5 ms run); use the fixed grid (e.g. dt_max=8e-6: 0.16 % in "
                 "RMS, BENCHMARKS.md) or dtype='float64'")
         if not self.dt_max > 0:
             raise ValueError(f"dt_max must be > 0, got {self.dt_max!r}")

@@ -106,15 +106,16 @@ def origin_offsets(origin):
 
 def to_deviations(y, origin):
     """The state `y` in coordinates that float32 can integrate: the displacements measured
-    from `origin` (5 displacements, m; the initial ones), and the resonator's displacement
+    from `origin` (5 displacements, m; in `simulate`, the state at the start of each
+    float32 piece of the run), and the resonator's displacement
     and velocity relative to the pedestal's (places 4 and 9). Axis 0 the states.
 
     Why: the pedestal and the shaft sit some 300 um below their unloaded places (the soft
     pedestal carries the load), and float32 keeps 300 um to 3e-11 m. Rounded to that at
     every step, the balls' gap (15 um, stiffness ~3e7 N/m) and the resonator's deflection
     (tens of nm, 5e9 N/m) gain force noise of 1e-3 N: 0.025 m/s^2 of accelerometer
-    noise, more than a healthy bearing's whole signal. Measured from the initial state
-    the displacements are a few um, kept to 1e-13 m."""
+    noise, more than a healthy bearing's whole signal. Measured from a nearby state the
+    displacements are a few um, kept to 1e-13 m."""
     q = y[:5] - origin
     q = q.at[4].add(-q[3])
     return jnp.concatenate([q, y[5:].at[4].add(-y[8])])
