@@ -124,26 +124,21 @@ def main(argv=None):
         best, compile_s = timed(jax.jit(jax.vmap(each)), sweep, keys)
         record("jax-all", batch, n_steps, best, compile_s)
 
-        # The same batch through simulate_batch: one ODE whose states are (10, batch).
-        def batched(p, k):
-            m, op = jax.vmap(lambda p: member(p, model))(p)
-            return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
-                                     config=config).acceleration
+        # The same batch through simulate_batch: one ODE whose states are (10, batch); then
+        # in float32 (SimulationConfig(dtype="float32"): the per-ball arithmetic in
+        # float32, the kinematics and the set-up in float64).
+        def through_batch(config):
+            def batched(p, k):
+                m, op = jax.vmap(lambda p: member(p, model))(p)
+                return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
+                                         config=config).acceleration
 
-        best, compile_s = timed(jax.jit(batched), sweep, keys)
-        record("jax-batch", batch, n_steps, best, compile_s)
+            return jax.jit(batched)
 
-        # The same in float32 (SimulationConfig(dtype="float32"): the deviations from the
-        # initial state integrated in float32, the set-up in float64).
-        config32 = jb.SimulationConfig(dtype="float32")
-
-        def batched32(p, k):
-            m, op = jax.vmap(lambda p: member(p, model))(p)
-            return jb.simulate_batch(m, op, duration=args.duration, fs=fs, key=k,
-                                     config=config32).acceleration
-
-        best, compile_s = timed(jax.jit(batched32), sweep, keys)
-        record("jax-batch-f32", batch, n_steps, best, compile_s)
+        for impl, cfg in (("jax-batch", config),
+                          ("jax-batch-f32", jb.SimulationConfig(dtype="float32"))):
+            best, compile_s = timed(through_batch(cfg), sweep, keys)
+            record(impl, batch, n_steps, best, compile_s)
 
     slip = jb.SlipTable.draw(geometry.n_balls, key=jax.random.split(key)[0])
     k = ref.pack(model, fr, 1000.0, np.asarray(slip.xi))

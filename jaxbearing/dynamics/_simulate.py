@@ -541,18 +541,20 @@ def _integrate_float32(field, y0, n_out, q, fs, config):
 
         y_end = absolute(sol.ys[1][0])
         states = absolute(sol.ys[2]) if config.save_states else None
-        return y_end, (fine[:steps], displacement[:steps], states, sol.result)
+        size = jnp.max(jnp.abs(y_end[:5]), axis=0)  # absolute: a slow runaway shows here
+        return y_end, (fine[:steps], displacement[:steps], size, states, sol.result)
 
     starts = jnp.arange(chunks) * (steps * dt)  # float64 seconds
-    y_end, (fine, displacement, states, results) = jax.lax.scan(piece, y0, starts)
+    _, (fine, displacement, sizes, states, results) = jax.lax.scan(piece, y0, starts)
 
     def joined(x, n):  # (chunks, per piece, ...) -> (n, ...), in float64
         return x.reshape(-1, *x.shape[2:])[:n].astype(float)
 
     n_steps = n_out * q
     fine, displacement = joined(fine, n_steps), joined(displacement, n_steps)
-    # the final state's size and finiteness too, as the float64 record has them
-    displacement = jnp.concatenate([displacement, jnp.max(jnp.abs(y_end[:5]), axis=0)[None]])
+    # each piece's end in absolute displacements too (the last one is the final state,
+    # whose size and finiteness the float64 record has as well)
+    displacement = jnp.concatenate([displacement, sizes.astype(float)])
     states = None if states is None else joined(states, n_out)
     # the worst piece's code (0 is success)
     result = jtu.tree_map(lambda v: jnp.max(v, axis=0), results)

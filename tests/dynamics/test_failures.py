@@ -57,7 +57,10 @@ def test_nan_parameter_flags_only_its_member():
     assert _which(sig, jb.RESULTS.invalid_parameters) == [False, True, False]
 
 
-def test_nonfinite_and_runaway_states_are_named():
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_nonfinite_and_runaway_states_are_named(dtype):
+    """(In float32 the states are deviations from each piece's start, so a runaway is
+    seen in the pieces' absolute ends.)"""
     model = jb.BearingModel.default(CWRU)
     # Initial states under vmap are traced: a NaN and a 0.5 m displacement.
     y0s = jnp.zeros((3, 10)).at[1, 5].set(jnp.nan).at[2, 1].set(0.5)
@@ -65,7 +68,7 @@ def test_nonfinite_and_runaway_states_are_named():
     @jax.vmap
     def run(y0):
         return jb.simulate(model, OPERATING, duration=0.002, fs=FS, key=jax.random.key(0),
-                           y0=y0)
+                           y0=y0, config=jb.SimulationConfig(dtype=dtype))
 
     sig = run(y0s)
     assert _which(sig, jb.RESULTS.successful) == [True, False, False]
