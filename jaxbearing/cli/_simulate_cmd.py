@@ -169,8 +169,7 @@ def run(args) -> int:
     operating = jb.OperatingConditions.from_rpm(args.rpm, args.load)
     if args.rtol is not None and args.dtype == "float32":
         raise ValueError("--dtype float32 runs on the fixed grid only: drop --rtol (e.g. "
-                         "--dt-max 8e-6 --dtype float32: 0.16 %% in RMS, BENCHMARKS.md)"
-                         .replace("%%", "%"))
+                         "--dt-max 8e-6 --dtype float32: 0.16 % in RMS, BENCHMARKS.md)")
     if args.rtol is not None:
         import diffrax
 

@@ -39,7 +39,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .._checks import check_finite, check_nonnegative, is_concrete, show
 from ._geometry import BearingGeometry
-from ._switches import Smoothing, smooth_window, wrap_angle
+from ._switches import Smoothing, angle_as, smooth_window
 
 
 def _check_spall(width, depth):
@@ -120,16 +120,12 @@ class SpallTrack(eqx.Module):
         def window(angle):
             return smooth_window(angle, self.half_width, self.scale, self.hard)
 
-        def per_member(angle):  # float64 kinematics, float32 balls: reduced, then cast
-            if angle.dtype == ball_angles.dtype:
-                return angle
-            return wrap_angle(angle).astype(ball_angles.dtype)
-
         if self.kind == "outer":
             return window(ball_angles - self.position) * self.depth
         if self.kind == "inner":
-            return window(ball_angles - per_member(shaft_angle + self.position)) * self.depth
-        spin = per_member(self.spin_order * shaft_angle + self.position)
+            ref = angle_as(shaft_angle + self.position, ball_angles.dtype)
+            return window(ball_angles - ref) * self.depth
+        spin = angle_as(self.spin_order * shaft_angle + self.position, ball_angles.dtype)
         facing = window(spin) * self.depth + window(spin + jnp.pi) * self.depth_inner
         one_hot = jnp.zeros_like(ball_angles).at[self.ball].set(1.0)
         return one_hot * facing

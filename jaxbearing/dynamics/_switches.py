@@ -106,3 +106,12 @@ def smooth_window(angle, half_width, scale, hard: bool = False):
 def wrap_angle(angle):
     """Angle wrapped into $[-\\pi, \\pi]$ (by rounding: cheaper than a modulo)."""
     return angle - (2.0 * jnp.pi) * jnp.round(angle * (0.5 / jnp.pi))
+
+
+def angle_as(angle, dtype):
+    """`angle` (rad) in `dtype`: reduced to one turn first where the dtype changes (the
+    float32 path's kinematics are float64, and a float32 cast of hundreds of radians
+    would keep 1e-5 rad), unchanged where it does not."""
+    if angle.dtype == dtype:
+        return angle
+    return wrap_angle(angle).astype(dtype)

@@ -48,7 +48,7 @@ from ._faults import SpallTrack
 from ._operating import OperatingConditions
 from ._parameters import ModelParameters
 from ._slip import SlipTable
-from ._switches import Smoothing, wrap_angle
+from ._switches import Smoothing, angle_as
 
 
 # Taylor coefficients of sin(d)/d and cos(d) in powers of d^2, through d^18: the truncation
@@ -196,8 +196,7 @@ class VectorField(eqx.Module):
         shaft = self.operating.shaft_angle(t)
         cage = self.cage_order * shaft
         a = cage + self.phase
-        if a.dtype != self.dtype:  # float32 (`astype`): reduced in float64, then cast
-            a = wrap_angle(a).astype(self.dtype)
+        a = angle_as(a, self.dtype)  # float32 (`astype`): reduced in float64, then cast
         base, cos_base, sin_base = self._base(a)
         if self.slip is None:
             offsets = jnp.zeros((self.n_balls, *a.shape), dtype=a.dtype)
