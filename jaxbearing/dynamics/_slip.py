@@ -30,7 +30,19 @@ class SlipTable(eqx.Module):
 
     @classmethod
     def draw(cls, n_balls: int, *, key: Key) -> "SlipTable":
-        return cls(jax.random.normal(key, (n_balls, KNOTS)))
+        """Unit normal knots drawn from `key`, held in float64.
+
+        They are drawn in float32 from threefry's original counter layout and widened: on
+        XLA:CPU that is 5x cheaper than float64 normals from the partitionable layout
+        (JAX's default), 11 against 54 ms for 64 members, a fifth of a 0.01 s run's cost
+        in float32 (`benchmarks/breakdown.py`). A knot only scales a 1-2 % slip, so
+        float32's resolution of a unit normal (6e-8) changes nothing it drives. The
+        values depend on the key alone, not on the layout chosen for the rest of the
+        program. (Records drawn from a key changed with this on 2026-12-24.)
+        """
+        with jax.threefry_partitionable(False):
+            xi = jax.random.normal(key, (n_balls, KNOTS), dtype=jnp.float32)
+        return cls(xi.astype(jax.dtypes.canonicalize_dtype(jnp.float64)))
 
     @classmethod
     def zeros(cls, n_balls: int) -> "SlipTable":
