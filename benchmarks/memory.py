@@ -31,11 +31,14 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from _common import pin_cores, write_json  # noqa: E402
 
 
-CASES = [(0.01, 1), (0.1, 1), (1.0, 1), (0.01, 8), (0.01, 64), (0.1, 64)]
+CASES = [(0.01, 1, "float64"), (0.1, 1, "float64"), (1.0, 1, "float64"), (0.01, 8, "float64"),
+         (0.01, 64, "float64"), (0.1, 64, "float64"), (0.01, 1, "float32"), (1.0, 1, "float32"),
+         (0.01, 64, "float32")]
 
 
-def child(mode: str, duration: float, batch: int) -> None:
-    """One measurement in this process: `mode` is "import", "forward" or "gradient"."""
+def child(mode: str, duration: float, batch: int, dtype: str) -> None:
+    """One measurement in this process: `mode` is "import", "forward" or "gradient";
+    `dtype` the integration's (`SimulationConfig(dtype=...)`)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -55,12 +58,15 @@ def child(mode: str, duration: float, batch: int) -> None:
         lambda x: jnp.asarray(x, dtype=float) if isinstance(x, float) else x, model)
     if batch > 1:
         key = jax.random.split(key, batch)
+    config = jb.SimulationConfig(dtype=dtype)
 
     def loss(m):
         if batch > 1:
-            sig = jb.simulate_batch(m, operating, duration=duration, fs=fs, key=key)
+            sig = jb.simulate_batch(m, operating, duration=duration, fs=fs, key=key,
+                                    config=config)
         else:
-            sig = jb.simulate(m, operating, duration=duration, fs=fs, key=key)
+            sig = jb.simulate(m, operating, duration=duration, fs=fs, key=key,
+                              config=config)
         return jnp.sum(jnp.mean(sig.acceleration**2, axis=-1))
 
     out = {}
@@ -86,39 +92,43 @@ def child(mode: str, duration: float, batch: int) -> None:
     print("RESULT " + json.dumps(out), flush=True)
 
 
-def measure(mode, duration, batch, cores):
-    cmd = [sys.executable, __file__, "--child", mode, str(duration), str(batch),
+def measure(mode, duration, batch, dtype, cores):
+    cmd = [sys.executable, __file__, "--child", mode, str(duration), str(batch), dtype,
            "--cores", str(cores)]
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     for line in proc.stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[len("RESULT "):])
-    raise RuntimeError(f"{mode} {duration} {batch} failed:\n{proc.stderr[-2000:]}")
+    raise RuntimeError(f"{mode} {duration} {batch} {dtype} failed:\n{proc.stderr[-2000:]}")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=pathlib.Path, default=None)
     ap.add_argument("--cores", type=int, default=1)
-    ap.add_argument("--child", nargs=3, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child", nargs=4, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--cases", nargs="+", default=None,
-                    help="duration:batch pairs, e.g. 0.01:1 1.0:1 (default: the table's)")
+                    help="duration:batch[:dtype], e.g. 0.01:1 1.0:1:float32 (default: the "
+                         "table's; dtype float64 unless given)")
     args = ap.parse_args(argv)
     pin_cores(args.cores)
     if args.child is not None:
-        mode, duration, batch = args.child
-        child(mode, float(duration), int(batch))
+        mode, duration, batch, dtype = args.child
+        child(mode, float(duration), int(batch), dtype)
         return
-    cases = CASES if args.cases is None else [
-        (float(c.split(":")[0]), int(c.split(":")[1])) for c in args.cases]
-    base = measure("import", 0.01, 1, args.cores)
+    def case(text):
+        duration, batch, *dtype = text.split(":")
+        return float(duration), int(batch), dtype[0] if dtype else "float64"
+
+    cases = CASES if args.cases is None else [case(c) for c in args.cases]
+    base = measure("import", 0.01, 1, "float64", args.cores)
     print(f"import and model only: {base['peak_rss_mb']:.0f} MB", flush=True)
     rows = []
-    for duration, batch in cases:
-        fwd = measure("forward", duration, batch, args.cores)
-        grad = measure("gradient", duration, batch, args.cores)
+    for duration, batch, dtype in cases:
+        fwd = measure("forward", duration, batch, dtype, args.cores)
+        grad = measure("gradient", duration, batch, dtype, args.cores)
         steps = round(duration * 48_000) * 21
-        rows.append({"duration_s": duration, "batch": batch, "steps": steps,
+        rows.append({"duration_s": duration, "batch": batch, "dtype": dtype, "steps": steps,
                      "forward_peak_mb": fwd["peak_rss_mb"],
                      "gradient_peak_mb": grad["peak_rss_mb"],
                      "forward_temp_mb": fwd["temp_mb"], "gradient_temp_mb": grad["temp_mb"],
@@ -128,9 +138,10 @@ def main(argv=None):
                      "gradient_finite": grad["gradient_finite"],
                      "gradient_leaves": grad["gradient_leaves"],
                      # what storing every step's 10 states of every member would take
-                     "all_states_mb": steps * batch * 10 * 8 / 2**20})
+                     "all_states_mb": steps * batch * 10 * (4 if dtype == "float32" else 8)
+                     / 2**20})
         r = rows[-1]
-        print(f"{duration:5g} s x {batch:3d}: forward {r['forward_temp_mb']:8.1f} MB "
+        print(f"{duration:5g} s x {batch:3d} {dtype}: forward {r['forward_temp_mb']:8.1f} MB "
               f"working, {r['forward_peak_mb']:5.0f} MB peak ({r['forward_s']:.1f} s); "
               f"gradient {r['gradient_temp_mb']:8.1f} MB working, "
               f"{r['gradient_peak_mb']:5.0f} MB peak ({r['gradient_s']:.1f} s); every "
