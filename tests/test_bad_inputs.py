@@ -545,3 +545,22 @@ def test_rul_warns_on_sizes_that_look_like_millimetres(capsys, tmp_path, data_di
                            "--noise-prior", "2e-3", "1e-4", *quick)
     assert rc == 0 and not any("mm?" in e for e in err)
     assert json.loads(out)["posterior"]["s"]["mean"] == pytest.approx(2e-3, rel=0.2)
+
+
+def test_rul_warns_on_a_fixed_a0_above_the_first_measurement(capsys, tmp_path, data_dir):
+    # A fixed a0 of 1.5x the first measurement (0.0100 m at cycle 0) ran without a word,
+    # although the law's crack starts there: one warning line now says how far above it
+    # is in noise means (1e-3 m, the default prior); an a0 within 3 noise means of it
+    # gives none; an a0 above the largest measurement is refused before sampling.
+    csv = data_dir / "paris_tutorial" / "crack_measurements.csv"
+    quick = ["--samples", "10", "--warmup", "10", "--chains", "1", "--json"]
+    rc, err, _ = run_cli(capsys, "rul", "--csv", csv, "--threshold", "0.05", "--a0",
+                         "0.015", *quick)
+    warned = [e for e in err if "above the first measurement" in e]
+    assert rc == 0 and len(warned) == 1 and "5.0 noise means" in warned[0], err
+    rc, err, _ = run_cli(capsys, "rul", "--csv", csv, "--threshold", "0.05", "--a0",
+                         "0.0125", *quick)
+    assert rc == 0 and not any("above the first measurement" in e for e in err), err
+    largest = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 1].max()
+    assert_one_line_error(capsys, ["rul", "--csv", csv, "--threshold", "0.05", "--a0",
+                                   repr(1.01 * float(largest))], "above every measurement")

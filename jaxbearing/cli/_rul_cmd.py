@@ -105,6 +105,14 @@ def run(args) -> int:
         raise ValueError(f"--a0 {a0:g} is above every measurement (largest {crack.max():g}): "
                          "the crack would have shrunk")
     noise = tuple(float(v) for v in args.noise_prior)
+    if a0 is not None and a0 > crack[0] + 3.0 * noise[0]:
+        # The law's crack grows from a0 at cycle 0, so the first measurement lies at or
+        # above a0 but for its noise.
+        warnings.warn(f"--a0 {a0:g} is {(a0 - crack[0]) / noise[0]:.1f} noise means "
+                      f"({noise[0]:g}) above the first measurement {crack[0]:g} (cycle "
+                      f"{cycles[0]:g}): the crack grows from a0 at cycle 0, so the first "
+                      "measurements would sit below every path; check --a0 or "
+                      "--noise-prior", stacklevel=1)
     if crack.max() > 1.0:
         warnings.warn(f"crack sizes up to {crack.max():g}: above 1 m, are they in mm? The "
                       "Paris law's C (prior ln C ~ N(-23, 1.1)), the noise prior and a0 are "
