@@ -82,6 +82,12 @@ CANDIDATES = ("exponential", "paris")
 # its life), or a cut at a uniformly random point of its life (now_fraction=(0, 1)).
 TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
 BANDS = 16  # 0.8 kHz bands of the spectral table (0-12.8 kHz), per channel
+# The indicators the protocol chooses from: the horizontal RMS (which the physics links to
+# the spall) and "best", the spectral table's best-ranked rising column on the learning
+# bearings (`SPECTRAL`; the baseline distances are left out: their baseline is the first
+# half of whatever history they are given, so a truncated learning bearing's would differ
+# from the one ranked).
+INDICATORS = ("h_rms_g", "best")
 DATA = pathlib.Path(os.environ.get("JAXBEARING_DATA", "../shared/data"))
 DEFAULT_CSV = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 
@@ -191,8 +197,8 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
                  "learning_fits": fits}
 
 
-def fit_population(learning: dict, propagation, key, cfg):
-    series = [indicator(c) for c in learning.values()]
+def fit_population(learning: dict, propagation, key, cfg, column="h_rms_g"):
+    series = [indicator(c, column) for c in learning.values()]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         pop = jb.fit_population([t for t, _ in series], [h for _, h in series],
@@ -203,28 +209,31 @@ def fit_population(learning: dict, propagation, key, cfg):
     return pop, [str(w.message) for w in caught]
 
 
-def predict(pop, cols, key, cfg, *, keep=False, now_fraction=None):
-    """RUL distribution (s) of one bearing from its rows `cols` (up to "now");
-    `now_fraction`: the record was cut at that fraction of its life (`run_two_stage`)."""
-    t, h = indicator(cols)
-    k1, k2 = jax.random.split(key)
-    prior = pop.prior_for(condition_of(cols), key=k1)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", RuntimeWarning)
-        post = jb.run_two_stage(t, h, prior=prior, key=k2, propagation=pop.propagation,
-                                now=float(cols["t_elapsed_nominal_s"][-1]),
-                                num_samples=cfg["draws"], num_warmup=cfg["draws"],
-                                num_chains=cfg["chains"], now_fraction=now_fraction)
-    pct = jb.percentiles(post.rul)
-    row = {"rul_s": jb.phm2012_point_estimate(post.rul), "rul_5_s": pct["5"],
-           "rul_median_s": pct["50"], "rul_95_s": pct["95"],
-           "onset_s": float(np.median(post.samples["onset"])),
-           "p_onset_passed": float(np.mean(post.samples["onset"] < post.now)),
-           "divergences": post.divergences,
-           "chain_log_density": [round(v, 2) for v in post.chain_log_density],
-           "sampler_warnings": [str(w.message) for w in caught]}
-    jax.clear_caches()  # each data length compiles anew: free the old executables
-    return (row, post, (t, h)) if keep else row
+def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
+    """RUL distributions (s) of several bearings at once (`jb.run_two_stage_batch`):
+    each case a dict with its rows `cols` (up to "now") and its `prior` (a population
+    predictive); `now_fraction`: the records were cut at that fraction of their lives.
+    Returns one `(row, posterior, (t, h))` per case."""
+    series = [indicator(c["cols"], column) for c in cases]
+    posts = jb.run_two_stage_batch(
+        [t for t, _ in series], [h for _, h in series], prior=[c["prior"] for c in cases],
+        key=key, propagation=cases[0]["propagation"],
+        nows=[float(c["cols"]["t_elapsed_nominal_s"][-1]) for c in cases],
+        num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
+        now_fraction=now_fraction)
+    out = []
+    for post, th in zip(posts, series):
+        pct = jb.percentiles(post.rul)
+        row = {"rul_s": jb.phm2012_point_estimate(post.rul), "rul_5_s": pct["5"],
+               "rul_median_s": pct["50"], "rul_95_s": pct["95"],
+               "onset_s": float(np.median(post.samples["onset"])),
+               "p_onset_passed": float(np.mean(post.samples["onset"] < post.now)),
+               "divergences": post.divergences,
+               "chain_log_density": [round(v, 2) for v in post.chain_log_density],
+               "sampler_warnings": list(post.warnings)}
+        out.append((row, post, th))
+    jax.clear_caches()  # each padded length compiles anew: free the old executables
+    return out
 
 
 def truncated(cols, fraction):
@@ -234,24 +243,40 @@ def truncated(cols, fraction):
     return {k: v[keep] for k, v in cols.items()}
 
 
-def leave_one_out(learning, propagation, keys, cfg, truncations=tuple(TRUNCATIONS)):
+def label_of(column, propagation, truncation):
+    """A candidate's name: `"<propagation>, <truncation>"`, `" on <column>"` added for an
+    indicator other than the horizontal RMS."""
+    return f"{propagation}, {truncation}" + ("" if column == "h_rms_g" else f" on {column}")
+
+
+def leave_one_out(learning, propagation, keys, cfg, column="h_rms_g",
+                  truncations=tuple(TRUNCATIONS)):
     """Leave-one-bearing-out on the learning bearings: each is predicted at the
-    truncation points `cfg["fractions"]` from a population of the other five, under each
-    truncation model (one population serves them all). Returns one result per
-    `"<propagation>, <truncation>"` candidate."""
-    cases = {tr: [] for tr in truncations}
+    truncation points `cfg["fractions"]` from a population of the other five (fitted on
+    the indicator `column`), under each truncation model (one population serves them
+    all; every case of a truncation model in one batch). Returns one result per
+    candidate (`label_of`)."""
+    cases = []
     for held in cfg.get("held_out") or learning:
         others = {b: c for b, c in learning.items() if b != held}
-        pop, _ = fit_population(others, propagation, next(keys), cfg)
+        pop, _ = fit_population(others, propagation, next(keys), cfg, column)
         life = float(learning[held]["t_elapsed_nominal_s"][-1])
         for frac in cfg["fractions"]:
             cols = truncated(learning[held], frac)
             now = float(cols["t_elapsed_nominal_s"][-1])
-            for tr in truncations:
-                row = predict(pop, cols, next(keys), cfg, now_fraction=TRUNCATIONS[tr])
-                row.update(bearing=held, fraction=frac, now_s=now, actual_rul_s=life - now)
-                cases[tr].append(row)
-    return {f"{propagation}, {tr}": _protocol_scores(c) for tr, c in cases.items()}
+            cases.append({"cols": cols, "propagation": pop.propagation,
+                          "prior": pop.prior_for(condition_of(cols), key=next(keys)),
+                          "meta": {"bearing": held, "fraction": frac, "now_s": now,
+                                   "actual_rul_s": life - now}})
+    out = {}
+    for tr in truncations:
+        rows = [{**row, **c["meta"]} for c, (row, _, _) in zip(
+            cases, predict(cases, next(keys), cfg, column=column,
+                           now_fraction=TRUNCATIONS[tr]))]
+        out[label_of(column, propagation, tr)] = {
+            **_protocol_scores(rows), "indicator": column, "propagation": propagation,
+            "truncation": tr}
+    return out
 
 
 def _protocol_scores(cases):
@@ -264,11 +289,11 @@ def _protocol_scores(cases):
             "coverage_5_95": float(inside)}
 
 
-def exponential_baseline(cols, level, cap):
+def exponential_baseline(cols, level, cap, column="h_rms_g"):
     """One-stage exponential model of the same indicator: ln h = a + b t by least squares
     on the second half of the bearing's blocks, extrapolated to the learning bearings'
     median level at failure; `cap` when it does not rise (b <= 0)."""
-    t, h = indicator(cols)
+    t, h = indicator(cols, column)
     half = t.size // 2
     b, a = np.polyfit(t[half:], np.log(h[half:]), 1)
     now = float(cols["t_elapsed_nominal_s"][-1])
@@ -347,6 +372,32 @@ def spectral_ranking(features, learning):
     return jb.rank_indicators(series, fractions)
 
 
+def indicator_candidates(features, indicators, spectral, learning, test):
+    """The protocol's indicator columns (`INDICATORS`, "best" resolved on the learning
+    bearings' ranking `spectral`), and the bearings' rows with the spectral table's
+    `SPECTRAL` columns added (aligned on their snapshots) when one is requested."""
+    columns = []
+    for name in indicators:
+        if name == "best":
+            rising = [r for r in spectral if r["indicator"] in SPECTRAL
+                      and r["trendability"] > 0]
+            if not rising:  # no spectral table beside the features
+                continue
+            name = max(rising, key=lambda r: r["score"])["indicator"]
+        if name not in columns:
+            columns.append(name)
+    if all(c in FEATURES for c in columns):
+        return tuple(columns), learning, test
+    rows = read_spectral(features, {**learning, **test})
+
+    def merged(name, cols):
+        part = spectral_columns(rows[name], cols)
+        return {**cols, **{f: part[f] for f in SPECTRAL}}
+
+    return (tuple(columns), {b: merged(b, c) for b, c in learning.items()},
+            {b: merged(b, c) for b, c in test.items()})
+
+
 def at_truncation(features, test, ranking, spectral, top=3):
     """What each test bearing's data show at its truncation (no labels): for the RMS and
     the `top` best-ranked rising indicators of each table, the last block over the largest
@@ -368,7 +419,8 @@ def at_truncation(features, test, ranking, spectral, top=3):
 def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json"),
          seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
-         candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True) -> dict:
+         candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
+         indicators=INDICATORS) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
@@ -378,7 +430,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))
         bearings = bearings or ["Bearing1_4", "Bearing3_3"]
         candidates = candidates[:1]
-    keys = iter(jax.random.split(jax.random.key(seed), 256))
+    keys = iter(jax.random.split(jax.random.key(seed), 512))
     learning, test = jb.femto_split(jb.load_femto_features(features))
     if bearings:
         unknown = sorted(set(bearings) - set(test))
@@ -392,59 +444,67 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     ranking = jb.rank_indicators({f: [h for _, h in s] for f, s in series.items()},
                                  life_fraction)
     spectral = spectral_ranking(features, learning)
+    columns, learning, test = indicator_candidates(features, indicators, spectral, learning,
+                                                   test)
 
-    # 2. The protocol: the propagation shape chosen by leave-one-bearing-out.
-    # Each candidate's cases are written as they complete (a long run keeps its work).
+    # 2. The protocol: the indicator, the propagation shape and the truncation model
+    # chosen together by leave-one-bearing-out. Each candidate's cases are written as
+    # they complete (a long run keeps its work).
     protocol = {}
     if protocol_run:
-        for c in candidates:
-            protocol.update(leave_one_out(learning, c, keys, cfg))
-            write_text(folder / "protocol.json", json.dumps(protocol, indent=2, default=float))
-        chosen_pair = max(protocol, key=lambda c: protocol[c]["score"])
-        chosen, truncation = chosen_pair.split(", ")
-    else:  # fixed beforehand, not chosen: the first shape, censored
-        chosen, truncation = candidates[0], "censored"
+        for column in columns:
+            for c in candidates:
+                protocol.update(leave_one_out(learning, c, keys, cfg, column))
+                write_text(folder / "protocol.json",
+                           json.dumps(protocol, indent=2, default=float))
+        best = protocol[max(protocol, key=lambda c: protocol[c]["score"])]
+        column, chosen, truncation = best["indicator"], best["propagation"], best["truncation"]
+    else:  # fixed beforehand, not chosen: the RMS, the first shape, censored
+        column, chosen, truncation = columns[0], candidates[0], "censored"
     other = next(tr for tr in TRUNCATIONS if tr != truncation)
 
-    # 3. The test bearings, once, with the chosen shape and truncation model.
-    pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg)
+    # 3. The test bearings, once, with the chosen indicator, shape and truncation model.
+    pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg, column)
+    cases = [{"cols": cols, "propagation": pop.propagation,
+              "prior": pop.prior_for(condition_of(cols), key=next(keys))}
+             for cols in test.values()]
     results, details = {}, {}
-    for name, cols in test.items():
-        row, post, (t, h) = predict(pop, cols, next(keys), cfg, keep=True,
-                                    now_fraction=TRUNCATIONS[truncation])
+    for name, (row, post, (t, h)) in zip(test, predict(
+            cases, next(keys), cfg, column=column, now_fraction=TRUNCATIONS[truncation])):
+        cols = test[name]
         results[name] = {k: row[k] for k in ("rul_s", "rul_5_s", "rul_95_s")}
         details[name] = {**row, "current_time_s": float(cols["t_elapsed_nominal_s"][-1]),
                          "actual_rul_s": jb.FEMTO_TEST_RUL_S[name],
                          "last_indicator": float(h[-1])}
         if plot:
             _plot_bearing(folder / f"{name}.png", name, t, h, post, pop.propagation,
-                          results[name], details[name])
+                          results[name], details[name], column)
 
     # 4. Baselines on the same bearings.
     actual = {b: jb.FEMTO_TEST_RUL_S[b] for b in results}
     lives = np.array([float(c["t_elapsed_nominal_s"][-1]) for c in learning.values()])
-    level = float(np.median([h[-1] for _, h in series["h_rms_g"]]))
+    level = float(np.median([indicator(c, column)[1][-1] for c in learning.values()]))
     now = {b: float(c["t_elapsed_nominal_s"][-1]) for b, c in test.items()}
     table = {
         "RUL = 0": {b: 0.0 for b in results},
         "mean learning life - elapsed": {b: max(lives.mean() - now[b], 0.0) for b in results},
-        "one-stage exponential": {b: exponential_baseline(test[b], level, float(lives.max()))
-                                  for b in results},
+        "one-stage exponential": {b: exponential_baseline(test[b], level, float(lives.max()),
+                                                          column) for b in results},
     }
     previous_info = None
     if previous:
         prev, previous_info = previous_method(learning, test, keys, draws=cfg["draws"],
                                               chains=cfg["chains"], smoke=quick)
         table["previous (Paris from t = 0)"] = {b: prev[b]["rul_s"] for b in results}
-    label = f"two-stage population ({chosen}, {truncation})"
+    label = f"two-stage population ({label_of(column, chosen, truncation)})"
     table[label] = {b: r["rul_s"] for b, r in results.items()}
     table[f"{label}, median"] = {b: d["rul_median_s"] for b, d in details.items()}
     other_rows = {}
     if cut_row:  # the other reading of the truncation, not chosen: for comparison
-        for name, cols in test.items():
-            other_rows[name] = predict(pop, cols, next(keys), cfg,
-                                       now_fraction=TRUNCATIONS[other])
-        table[f"two-stage population ({chosen}, {other}; not chosen)"] = {
+        for name, (row, _, _) in zip(test, predict(cases, next(keys), cfg, column=column,
+                                                   now_fraction=TRUNCATIONS[other])):
+            other_rows[name] = row
+        table[f"two-stage population ({label_of(column, chosen, other)}; not chosen)"] = {
             b: r["rul_s"] for b, r in other_rows.items()}
     shown = at_truncation(features, test, ranking, spectral)
     scores = {m: bootstrap(actual, p, next(keys)) for m, p in table.items()}
@@ -454,6 +514,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         "score": score["score"], "percent_error": score["percent_error"],
         "accuracy": score["accuracy"], "methods": scores, "predictions": table,
         "chosen_propagation": chosen, "chosen_truncation": truncation,
+        "chosen_indicator": column, "indicator_candidates": list(columns),
         "protocol": {c: {k: v for k, v in p.items()} for c, p in protocol.items()},
         "population": {"summary": pop.summary, "divergences": pop.divergences,
                        "warnings": pop_warnings,
@@ -465,11 +526,12 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         f"not_chosen_{other}": other_rows, "at_truncation": shown,
     }
     write_text(folder / "summary.json", json.dumps(summary, indent=2, default=float))
-    _table(folder / "summary.md", results, details, scores, protocol, f"{chosen}, {truncation}",
+    _table(folder / "summary.md", results, details, scores, protocol,
+           label_of(column, chosen, truncation),
            ranking, spectral, shown, cfg, quick)
     _warn_sampler(pop_warnings, protocol, details)
     if plot:
-        _plot_population(folder / "learning_population.png", learning, pop)
+        _plot_population(folder / "learning_population.png", learning, pop, column)
     return {"results": results, **summary}
 
 
@@ -479,13 +541,13 @@ def _table(path, results, details, scores, protocol, chosen, ranking, spectral, 
     if quick:
         lines += ["**Smoke run (`--quick`)**: 2 test bearings, one held-out learning bearing "
                   f"at one cut, {cfg['draws']} draws x {cfg['chains']} chains: no result.\n"]
-    lines += ["## 1. Leave-one-bearing-out on the learning bearings (chooses the shape and "
-              "the truncation model)\n"]
+    lines += ["## 1. Leave-one-bearing-out on the learning bearings (chooses the indicator, "
+              "the shape and the truncation model)\n"]
     if not protocol:
-        lines.append(f"No leave-one-bearing-out run (`--no-protocol`): the shape and "
-                     f"truncation model ({chosen}) were fixed beforehand, not chosen.\n")
+        lines.append(f"No leave-one-bearing-out run (`--no-protocol`): the indicator, shape "
+                     f"and truncation model ({chosen}) were fixed beforehand, not chosen.\n")
     else:
-        lines += ["| propagation, truncation | cases | PHM score | MAPE (%) | "
+        lines += ["| propagation, truncation [on indicator] | cases | PHM score | MAPE (%) | "
                   "5-95 % coverage |", "|---|---|---|---|---|"]
         for c, p in protocol.items():
             lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3g} | {p['mape']:.0f} "
@@ -548,12 +610,12 @@ def _paths(post, propagation, grid, n=300):
     return np.exp(np.asarray(path))
 
 
-def _plot_bearing(path, name, t, h, post, propagation, result, detail):
+def _plot_bearing(path, name, t, h, post, propagation, result, detail, column):
     end = detail["current_time_s"] + 1.5 * max(result["rul_95_s"], detail["actual_rul_s"])
     grid = np.linspace(0.0, end, 400)
     paths = _paths(post, propagation, grid)
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(t, h, ".", ms=3, label="normalised RMS (blocks of 100 s)")
+    ax.plot(t, h, ".", ms=3, label=f"normalised {column} (blocks of 100 s)")
     ax.fill_between(grid, np.percentile(paths, 5, 0), np.percentile(paths, 95, 0),
                     alpha=0.3, label="latent path, 90 % band")
     ax.plot(grid, np.percentile(paths, 50, 0), lw=1)
@@ -562,21 +624,21 @@ def _plot_bearing(path, name, t, h, post, propagation, result, detail):
                label="actual end of life")
     ax.axvline(detail["current_time_s"] + result["rul_s"], color="g", ls="--",
                label="predicted (point)")
-    ax.set(xlabel="time (s)", ylabel="RMS / healthy RMS", title=name, yscale="log")
+    ax.set(xlabel="time (s)", ylabel=f"{column} / healthy level", title=name, yscale="log")
     ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
-def _plot_population(path, learning, pop):
+def _plot_population(path, learning, pop, column):
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, (name, cols) in enumerate(learning.items()):
-        t, h = indicator(cols)
+        t, h = indicator(cols, column)
         line, = ax.plot(t, h, ".", ms=2, label=name)
         on = float(np.median(pop.samples["onset"][:, i]))
         ax.axvline(on, color=line.get_color(), ls=":", lw=0.8)
-    ax.set(xlabel="time (s)", ylabel="RMS / healthy RMS", yscale="log",
+    ax.set(xlabel="time (s)", ylabel=f"{column} / healthy level", yscale="log",
            title="learning bearings; dotted: inferred onset (median)")
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -606,6 +668,10 @@ if __name__ == "__main__":
                         "the first candidate is used and the report says so")
     p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
                    help="propagation shapes the protocol chooses from (default: both)")
+    p.add_argument("--indicators", nargs="+", default=list(INDICATORS),
+                   help="indicator columns the protocol chooses from; 'best' is the "
+                        "spectral table's best-ranked rising column on the learning bearings "
+                        "(default: %(default)s)")
     p.add_argument("--no-cut-row", action="store_true",
                    help="skip the row of the truncation model the protocol did not choose "
                         "(censored, or a cut at a uniformly random point of the life)")
@@ -616,5 +682,6 @@ if __name__ == "__main__":
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
-             protocol_run=not a.no_protocol, cut_row=not a.no_cut_row)
+             protocol_run=not a.no_protocol, cut_row=not a.no_cut_row,
+             indicators=tuple(a.indicators))
     print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them

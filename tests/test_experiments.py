@@ -241,12 +241,24 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
     assert {"RUL = 0", "mean learning life - elapsed", "one-stage exponential"} <= set(
         result["methods"])
     assert result["methods"]["RUL = 0"]["score"] == 0.5**5  # any early miss: 100 % error
-    # The protocol chooses the shape and the truncation model together.
-    assert set(result["protocol"]) == {"exponential, censored", "exponential, cut"}
-    chosen = f"{result['chosen_propagation']}, {result['chosen_truncation']}"
-    assert result["protocol"][chosen]["score"] == max(p["score"] for p in
-                                                      result["protocol"].values())
-    cases = result["protocol"][chosen]["cases"]
+    # The protocol chooses the indicator (the RMS, or the spectral table's best-ranked
+    # rising column on the learning bearings), the shape and the truncation model
+    # together.
+    columns = result["indicator_candidates"]
+    assert columns[0] == "h_rms_g" and len(columns) == 2
+    assert columns[1] in module.SPECTRAL and columns[1] == max(
+        (r for r in result["spectral_ranking"]
+         if r["indicator"] in module.SPECTRAL and r["trendability"] > 0),
+        key=lambda r: r["score"])["indicator"]
+    assert set(result["protocol"]) == {
+        "exponential, censored", "exponential, cut", f"exponential, censored on {columns[1]}",
+        f"exponential, cut on {columns[1]}"}
+    chosen = next(p for p in result["protocol"].values()
+                  if (p["indicator"], p["propagation"], p["truncation"]) == (
+                      result["chosen_indicator"], result["chosen_propagation"],
+                      result["chosen_truncation"]))
+    assert chosen["score"] == max(p["score"] for p in result["protocol"].values())
+    cases = chosen["cases"]
     assert all(c["actual_rul_s"] > 0 and c["bearing"] == "Bearing3_1" for c in cases)
     # What the data show at truncation: the RUL's and the ranked indicators' last block
     # over their healthy maximum, for each test bearing (Bearing1_4's RMS has risen 6x).
