@@ -12,10 +12,12 @@
 #    (the median of the first half of the blocks it has). The time and spectral features
 #    are ranked by monotonicity, robustness, trendability and prognosability on the
 #    learning bearings only, with the distance of each snapshot's 16-band spectrum from
-#    the bearing's own healthy baseline (`jb.baseline_distance`) among them (reported;
-#    the RMS is used, as the physics links it to the spall and the challenge's failure
-#    is an amplitude). A table says what each test bearing shows at its truncation (the
-#    last block against its healthy range; no labels).
+#    the bearing's own healthy baseline (`jb.baseline_distance`) among them. The model
+#    runs on the RMS (which the physics links to the spall; the challenge's failure is
+#    an amplitude) or on the spectral table's best-ranked rising column, as the protocol
+#    (4.) chooses (since 2026-12-24; the RMS alone before). A table says what each test
+#    bearing shows at its truncation (the last block against its healthy range; no
+#    labels).
 # 2. Population: one hierarchical NumPyro model over the six learning bearings
 #    (`jb.fit_population`): each has a healthy stage, an onset and a propagation stage
 #    that ends at its recorded failure; onset and propagation times, the rise to failure,
@@ -25,11 +27,11 @@
 #    predictive for its condition as prior (`jb.run_two_stage`); RUL per draw = onset +
 #    propagation - now. A bearing that is still flat gets the time to onset plus the
 #    propagation time. `rul_s` is the Bayes action of the challenge's score.
-# 4. Protocol: the propagation shape (exponential or Paris) and the truncation model
-#    (censored, or a cut at a uniformly random point of the life) are chosen together by
-#    leave-one-bearing-out on the learning bearings, each truncated at 50, 70 and 90 % of
-#    its life (their RULs are known); only then are the 11 test bearings run, once. The
-#    actual RULs only score.
+# 4. Protocol: the indicator (above), the propagation shape (exponential or Paris) and
+#    the truncation model (censored, or a cut at a uniformly random point of the life)
+#    are chosen together by leave-one-bearing-out on the learning bearings, each
+#    truncated at 50, 70 and 90 % of its life (their RULs are known); only then are the
+#    11 test bearings run, once. The actual RULs only score.
 #    A cut (`now_fraction=(0, 1)`: the factor 1 / T_f) is an assumption about how a
 #    benchmark truncates run-to-failure records; a bearing monitored in the field is
 #    censored, not cut. Since 2026-12-24 the protocol chooses between the two (before,
