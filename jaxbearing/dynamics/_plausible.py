@@ -41,6 +41,7 @@ def outside(name, values, scale=1.0) -> str | None:
     the plausible range of `name`; None when all lie inside."""
     lo, hi, unit = PLAUSIBLE[name]
     arr = np.asarray(values, dtype=float).ravel() * scale
+    arr = arr[np.isfinite(arr)]  # NaN is an invalid input, flagged per member elsewhere
     if arr.size == 0 or (np.all(arr >= lo) and np.all(arr <= hi)):
         return None
     bad = arr[(arr < lo) | (arr > hi)][0]

@@ -4,6 +4,7 @@
 
 import dataclasses
 import math
+import warnings
 
 import diffrax
 import equinox as eqx
@@ -189,14 +190,21 @@ def check_inputs(model, operating, duration, fs, config, band=None) -> None:
     p = model.params
     if config.stepsize_controller is None and all(is_concrete(getattr(p, k))
                                                   for k in _STEP_FIELDS):
-        w_max = float(np.max(_highest_mode_rad_s(model, np)))
+        w = np.asarray(_highest_mode_rad_s(model, np), dtype=float).ravel()
         dt = 1.0 / (fs * substeps(fs, config.dt_max))
-        if w_max * dt > STABLE_STEP:
-            raise ValueError(
-                f"integration step {dt:.3g} s is too coarse for the model's highest mode "
-                f"(~{w_max / (2 * math.pi):.3g} Hz): lower SimulationConfig.dt_max below "
-                f"{STABLE_STEP / w_max:.3g} s"
-            )
+        coarse = w * dt > STABLE_STEP  # a NaN member: flagged invalid_parameters
+        if np.any(coarse):
+            w_max = float(np.max(w[coarse]))
+            what = (f"integration step {dt:.3g} s is too coarse for the model's highest mode "
+                    f"(~{w_max / (2 * math.pi):.3g} Hz): lower SimulationConfig.dt_max below "
+                    f"{STABLE_STEP / w_max:.3g} s")
+            if w.size == 1 or np.all(coarse):
+                raise ValueError(what if w.size == 1 else f"every member: {what}")
+            # A batch (simulate_batch with concrete parameters) runs the others.
+            members = np.flatnonzero(coarse).tolist()
+            shown = ", ".join(map(str, members[:10])) + (", ..." if len(members) > 10 else "")
+            warnings.warn(f"members {shown} of {w.size}: {what}; they are flagged "
+                          "RESULTS.step_too_coarse, the others run", stacklevel=3)
     for fault in model.faults:
         if getattr(fault, "ball", 0) >= model.geometry.n_balls:
             raise ValueError(

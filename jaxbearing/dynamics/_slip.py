@@ -36,9 +36,10 @@ class SlipTable(eqx.Module):
         XLA:CPU that is 5x cheaper than float64 normals from the partitionable layout
         (JAX's default), 11 against 54 ms for 64 members, a fifth of a 0.01 s run's cost
         in float32 (`benchmarks/breakdown.py`). A knot only scales a 1-2 % slip, so
-        float32's resolution of a unit normal (6e-8) changes nothing it drives. The
-        values depend on the key alone, not on the layout chosen for the rest of the
-        program. (Records drawn from a key changed with this on 2026-12-24.)
+        the grid JAX's float32 normals lie on (1.5e-7 near 0, 1.5e-5 at 3 sd, 2.5e-3
+        at 4.5 sd) changes nothing it drives. The values depend on the key alone, not
+        on the layout chosen for the rest of the program (`tests/dynamics/
+        test_slip.py`). (Records drawn from a key changed with this on 2026-12-24.)
         """
         with jax.threefry_partitionable(False):
             xi = jax.random.normal(key, (n_balls, KNOTS), dtype=jnp.float32)

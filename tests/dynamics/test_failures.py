@@ -107,3 +107,29 @@ def test_simulate_runs_under_jit_with_concrete_parameters():
 
     value, ok = rms(5e-6)
     assert bool(ok) and float(value) > 0
+
+
+def test_concrete_batch_flags_a_nan_speed_and_a_too_stiff_member():
+    # A concrete batch through simulate_batch: a NaN shaft speed crashed the plausibility
+    # check (IndexError), and one member too stiff for the step aborted the whole batch.
+    # Now the NaN member is flagged invalid_parameters, the stiff one step_too_coarse with
+    # one warning that names it, and the others run.
+    model = jb.BearingModel.default(CWRU, faults=(jb.OuterRaceFault(0.03, 5e-6),))
+
+    def member(rpm, kr):
+        m = dataclasses.replace(model, params=dataclasses.replace(model.params, kr=kr))
+        return m, jb.OperatingConditions.from_rpm(rpm)
+
+    models, ops = jax.vmap(member)(jnp.asarray([RPM, np.nan, RPM]),
+                                   jnp.asarray([model.params.kr, model.params.kr, 5e12]))
+    with pytest.warns(UserWarning, match=r"members 2 of 3: integration step .* too coarse"):
+        sig = jb.simulate_batch(models, ops, duration=0.003, fs=FS,
+                                key=jax.random.split(jax.random.key(0), 3))
+    assert _which(sig, jb.RESULTS.successful) == [True, False, False]
+    assert _which(sig, jb.RESULTS.invalid_parameters) == [False, True, False]
+    assert _which(sig, jb.RESULTS.step_too_coarse) == [False, False, True]
+    # Every member too coarse: nothing would run, so it is still refused before compiling.
+    stiff, ops3 = jax.vmap(member)(jnp.full(2, RPM), jnp.full(2, 5e12))
+    with pytest.raises(ValueError, match="every member: integration step"):
+        jb.simulate_batch(stiff, ops3, duration=0.003, fs=FS,
+                          key=jax.random.split(jax.random.key(0), 2))
