@@ -2,7 +2,8 @@
 against the signal's length and the batch size.
 
 The loss is the mean square of the simulated record (48 kHz output, CWRU 6205 with an
-outer-race spall, the default `SimulationConfig`: fixed-step Tsit5 and diffrax's
+outer-race spall, the default `SimulationConfig`, in float64 or, for the cases that say
+so, `dtype="float32"`: fixed-step Tsit5 and diffrax's
 `RecursiveCheckpointAdjoint`, whose binomial checkpointing keeps about sqrt(2 n) states of
 an n-step solve and recomputes the rest); its gradient is taken with respect to every
 array of the model (stiffnesses, damping, masses, clearance, slip, the spall's size and
@@ -116,9 +117,13 @@ def main(argv=None):
         mode, duration, batch, dtype = args.child
         child(mode, float(duration), int(batch), dtype)
         return
+
     def case(text):
         duration, batch, *dtype = text.split(":")
-        return float(duration), int(batch), dtype[0] if dtype else "float64"
+        dtype = dtype[0] if dtype else "float64"
+        if dtype not in ("float64", "float32"):
+            ap.error(f"--cases {text}: the dtype must be float64 or float32")
+        return float(duration), int(batch), dtype
 
     cases = CASES if args.cases is None else [case(c) for c in args.cases]
     base = measure("import", 0.01, 1, "float64", args.cores)

@@ -63,9 +63,10 @@ def add_arguments(p):
                         "compilation, tens of seconds, is the same); default: the fixed grid")
     p.add_argument("--dtype", default="float64", choices=["float64", "float32"],
                    help="precision of the integration (default float64). float32: RMS "
-                        "within 1e-4 of float64's (1e-6 to 2e-5 measured), on the fixed "
-                        "grid only (not with --rtol); 1.4-1.6x the throughput in batches "
-                        "(simulate_batch), no faster for one record (batch 1)")
+                        "1e-6 to 2e-5 off float64's on records of 0.1 s and more, up to "
+                        "2.4e-3 on short ones with 0-1 impacts (BENCHMARKS.md), on the "
+                        "fixed grid only (not with --rtol); 1.5-1.6x the throughput in "
+                        "batches (simulate_batch), no faster for one record (batch 1)")
     p.add_argument("--seed", type=integer, default=0,
                    help="PRNG seed for slip and noise (default: 0)")
     p.add_argument("--out", type=pathlib.Path, required=True, help="output .npz file")

@@ -84,7 +84,7 @@ class SimulationConfig(eqx.Module):
       in steps within a piece) and the vector field's per-ball arithmetic are float32;
       the kinematics (angles, load, support point) are computed in float64 from the
       time and cast per member (`VectorField.astype`); the record is decimated and
-      returned in float64. On a CPU core 1.4-1.6x float64's throughput at batch 64-256
+      returned in float64. On a CPU core 1.5-1.6x float64's throughput at batch 64-256
       (no faster at batch 1). Its error against float64, measured in BENCHMARKS.md, is
       far below a record's sensor noise but not rounding: use float64 for physics
       checks and gradients (identification keeps float64). The fixed grid only (an
@@ -284,8 +284,8 @@ def simulate_batch(
 ) -> Signal:
     """`simulate` for a batch of members at once, the fast way to a sweep or a swarm.
 
-    The same records as `jax.vmap(simulate)` (to rounding: `tests/dynamics/
-    test_simulate_batch.py`), 1.4-3 times faster on a CPU core (batch 64-256,
+    The same records as `jax.vmap(simulate)` (to 4e-8 of a record's peak: `tests/
+    dynamics/test_simulate_batch.py`), 1.4-1.9 times faster on a CPU core (batch 64-256,
     `BENCHMARKS.md`): the batch is integrated as one ODE whose states are `(10, batch)`,
     each member a column, so every per-ball quantity is an `(n_balls, batch)` array and
     XLA's loops run along the batch, where under `vmap` they run along the few balls of
