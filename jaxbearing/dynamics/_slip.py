@@ -34,8 +34,8 @@ class SlipTable(eqx.Module):
 
         They are drawn in float32 from threefry's original counter layout and widened: on
         XLA:CPU that is 5x cheaper than float64 normals from the partitionable layout
-        (JAX's default), 11 against 54 ms for 64 members, a fifth of a 0.01 s run's cost
-        in float32 (`benchmarks/breakdown.py`). A knot only scales a 1-2 % slip, so
+        (JAX's default), 10 against 35-57 ms for 64 members, where a 0.01 s float32 run
+        of them takes 0.3-0.4 s (`benchmarks/breakdown.py`). A knot only scales a 1-2 % slip, so
         the grid JAX's float32 normals lie on (1.5e-7 near 0, 1.5e-5 at 3 sd, 2.5e-3
         at 4.5 sd) changes nothing it drives. The values depend on the key alone, not
         on the layout chosen for the rest of the program (`tests/dynamics/
