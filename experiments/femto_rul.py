@@ -24,7 +24,8 @@
 #    the noise and (Paris shape) the exponent are partially pooled, with per-condition
 #    offsets of the onset and propagation times.
 # 3. A test bearing: NUTS on its own blocks up to truncation with the population
-#    predictive for its condition as prior (`jb.run_two_stage`); RUL per draw = onset +
+#    predictive for its condition as prior (`jb.run_two_stage_batch`, every bearing in
+#    one program); RUL per draw = onset +
 #    propagation - now. A bearing that is still flat gets the time to onset plus the
 #    propagation time. `rul_s` is the Bayes action of the challenge's score.
 # 4. Protocol: the indicator (above), the propagation shape (exponential or Paris) and
@@ -386,6 +387,9 @@ def indicator_candidates(features, indicators, spectral, learning, test):
             if not rising:  # no spectral table beside the features
                 continue
             name = max(rising, key=lambda r: r["score"])["indicator"]
+        elif name not in FEATURES + SPECTRAL:
+            raise ValueError(f"indicator {name!r} is not one of {FEATURES + SPECTRAL} "
+                             "or 'best'")
         if name not in columns:
             columns.append(name)
     if all(c in FEATURES for c in columns):
