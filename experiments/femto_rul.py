@@ -360,9 +360,9 @@ def spectral_columns(rows, cols):
     return part
 
 
-def spectral_ranking(features, learning):
-    """The four criteria of the spectral features on the learning bearings."""
-    rows = read_spectral(features, learning)
+def spectral_ranking(rows, learning):
+    """The four criteria of the spectral features on the learning bearings (`rows`:
+    `read_spectral`'s)."""
     if not rows:
         return []
     series, fractions = {}, []
@@ -375,10 +375,11 @@ def spectral_ranking(features, learning):
     return jb.rank_indicators(series, fractions)
 
 
-def indicator_candidates(features, indicators, spectral, learning, test):
+def indicator_candidates(rows, indicators, spectral, learning, test):
     """The protocol's indicator columns (`INDICATORS`, "best" resolved on the learning
     bearings' ranking `spectral`), and the bearings' rows with the spectral table's
-    `SPECTRAL` columns added (aligned on their snapshots) when one is requested."""
+    `SPECTRAL` columns (`rows`: `read_spectral`'s) added, aligned on their snapshots,
+    when one is requested."""
     columns = []
     for name in indicators:
         if name == "best":
@@ -394,7 +395,6 @@ def indicator_candidates(features, indicators, spectral, learning, test):
             columns.append(name)
     if all(c in FEATURES for c in columns):
         return tuple(columns), learning, test
-    rows = read_spectral(features, {**learning, **test})
 
     def merged(name, cols):
         part = spectral_columns(rows[name], cols)
@@ -404,11 +404,11 @@ def indicator_candidates(features, indicators, spectral, learning, test):
             {b: merged(b, c) for b, c in test.items()})
 
 
-def at_truncation(features, test, ranking, spectral, top=3):
+def at_truncation(rows, test, ranking, spectral, top=3):
     """What each test bearing's data show at its truncation (no labels): for the RMS and
     the `top` best-ranked rising indicators of each table, the last block over the largest
-    block of the healthy half (> 1: it has left its healthy range)."""
-    rows = read_spectral(features, test)
+    block of the healthy half (> 1: it has left its healthy range). `rows`:
+    `read_spectral`'s."""
     rising = [r["indicator"] for r in ranking if r["trendability"] > 0]
     names = (["h_rms_g"] + [n for n in rising if n != "h_rms_g"])[: top + 1]
     spec = [r["indicator"] for r in spectral if r["trendability"] > 0][:top] if rows else []
@@ -449,9 +449,10 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     life_fraction = [t / t[-1] for t, _ in series["h_rms_g"]]
     ranking = jb.rank_indicators({f: [h for _, h in s] for f, s in series.items()},
                                  life_fraction)
-    spectral = spectral_ranking(features, learning)
-    columns, learning, test = indicator_candidates(features, indicators, spectral, learning,
-                                                   test)
+    spectral_rows = read_spectral(features, {**learning, **test})  # the table, read once
+    spectral = spectral_ranking(spectral_rows, learning)
+    columns, learning, test = indicator_candidates(spectral_rows, indicators, spectral,
+                                                   learning, test)
 
     # 2. The protocol: the indicator, the propagation shape and the truncation model
     # chosen together by leave-one-bearing-out. Each candidate's cases are written as
@@ -512,7 +513,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
             other_rows[name] = row
         table[f"two-stage population ({label_of(column, chosen, other)}; not chosen)"] = {
             b: r["rul_s"] for b, r in other_rows.items()}
-    shown = at_truncation(features, test, ranking, spectral)
+    shown = at_truncation(spectral_rows, test, ranking, spectral)
     scores = {m: bootstrap(actual, p, next(keys)) for m, p in table.items()}
     score = jb.phm2012_score(actual, {b: r["rul_s"] for b, r in results.items()})
     write_text(out, json.dumps(results, indent=2))
