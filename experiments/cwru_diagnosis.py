@@ -23,6 +23,9 @@
 #    setting (never used to choose). And where the ball records' lines are: every family
 #    tested in every band of the tree (`methods=("band_search",)`), p-values paid for
 #    the bands. `--sections sensors` runs only this part.
+# 7. **Shaft speed without a guess.** `jb.find_shaft_speed` on every record's three
+#    sensors against the shaft's speed, and the drive-end records diagnosed at the speed
+#    it finds. `--sections speed` runs only this part.
 #
 #     python experiments/cwru_diagnosis.py --data ../shared/data --out out/cwru_diagnosis
 #
@@ -403,6 +406,69 @@ def sensor_sections(recs, settings):
     return md, result
 
 
+def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
+    """`(markdown lines, results)`: `jb.find_shaft_speed` (no guess, default range) on
+    every record's three sensors against the shaft's speed, and the drive-end records
+    diagnosed at the speed found against their verdicts at the file's rpm. The shaft's
+    speed is the file's rpm, or where the shaft harmonics near the nominal speed put it
+    more than 1 % away (OR007@12_1), that estimate. The coarse search's settings were
+    chosen on these same channels (in-sample); its default range (300-6000 rpm) was set
+    before this table was first made."""
+    t0 = time.perf_counter()
+    rows = []
+    for path, rec, x_de, _, info in recs:
+        true_hz = rec.shaft_hz
+        if abs(info["rpm_from_signal_off_percent"]) > 1.0 and info["rpm_from_signal_reliable"]:
+            true_hz = info["rpm_from_signal"] / 60.0
+        for channel in channels:
+            try:
+                other = rec if channel == rec.channel else jb.load_cwru(path, channel=channel)
+            except ValueError:  # the normal record has no BA channel
+                continue
+            x, fs = _signal_12k(other)
+            est = jb.find_shaft_speed(x, fs)
+            ratio = est.shaft_hz / true_hz
+            row = dict(info) | {"channel": channel, "found_rpm": est.shaft_hz * 60.0,
+                                "ratio_to_shaft": ratio, "reliable": est.reliable,
+                                "submultiple": est.submultiple,
+                                "right": abs(ratio - 1) < 0.005}
+            if channel == "DE":
+                try:
+                    at_found = jb.diagnose(x, fs, est.shaft_hz, jb.get_bearing(rec.bearing),
+                                           settings).fault
+                except ValueError:  # e.g. lines too near 0 Hz at a fifth of the speed
+                    at_found = "refused"
+                at_file = jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing),
+                                      settings).fault
+                row |= {"verdict_at_found_speed": at_found, "verdict_at_file_rpm": at_file}
+            rows.append(row)
+    groups = {}
+    for r in rows:
+        size = "normal" if r["true"] == "normal" else f'{r["size_in"]:.3f}"'
+        groups.setdefault((size, r["channel"]), []).append(r)
+    md = ["", "## Shaft speed without a guess (`jb.find_shaft_speed`, 300-6000 rpm)", "",
+          "Within 0.5 % of the shaft's speed, per fault size and sensor (settings chosen on "
+          "these channels: in-sample), and how many wrong ones it called reliable:", "",
+          "| group | sensor | right | wrong, reliable |", "|---|---|---|---|"]
+    md += [f"| {g} | {c} | {sum(r['right'] for r in v)} / {len(v)} | "
+           f"{sum((not r['right']) and r['reliable'] for r in v)} |"
+           for (g, c), v in sorted(groups.items())]
+    wrong = [f"{r['record']} {r['channel']} x{r['ratio_to_shaft']:.3f}" for r in rows
+             if not r["right"]]
+    de = [r for r in rows if r["channel"] == "DE"]
+    same = [r for r in de if r["verdict_at_found_speed"] == r["verdict_at_file_rpm"]]
+    md += ["", f"Wrong: {', '.join(wrong) or 'none'}.", "",
+           f"Drive-end records diagnosed at the speed found: {len(same)} of {len(de)} "
+           "verdicts equal those at the file's rpm"
+           + (": changed " + ", ".join(f"{r['record']} ({r['verdict_at_file_rpm']} -> "
+                                        f"{r['verdict_at_found_speed']})"
+                                        for r in de if r not in same) if len(same) < len(de)
+              else "") + "."]
+    result = {"speed_without_a_guess": rows,
+              "speed_without_a_guess_wall_time_s": time.perf_counter() - t0}
+    return md, result
+
+
 def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diagnosis"),
          seed: int = 0, sim_duration: float = 1.0, plot: bool = True,
          quick: bool | None = None, sections: str = "all") -> dict:
@@ -420,8 +486,13 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         write_text(out / "sensors.md", "\n".join(md) + "\n")
         write_text(out / "sensors.json", json.dumps(result, indent=2))
         return result
+    if sections == "speed":  # only the shaft speed without a guess
+        md, result = speed_without_a_guess(recs, jb.DiagnosisSettings())
+        write_text(out / "speed.md", "\n".join(md) + "\n")
+        write_text(out / "speed.json", json.dumps(result, indent=2))
+        return result
     if sections != "all":
-        raise ValueError(f"sections must be 'all' or 'sensors', got {sections!r}")
+        raise ValueError(f"sections must be 'all', 'sensors' or 'speed', got {sections!r}")
     candidates = dict(list(CANDIDATES.items())[:1]) if SMOKE_TEST else CANDIDATES
     default = next(iter(candidates))
     print("held-out groups", flush=True)
@@ -555,6 +626,9 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     print("other sensors, band search", flush=True)
     sensor_md, sensor_result = sensor_sections(recs, candidates[default])
     md += sensor_md
+    print("shaft speed without a guess", flush=True)
+    speed_md, speed_result = speed_without_a_guess(recs, candidates[default])
+    md += speed_md
     write_text(out / "diagnosis.md", "\n".join(md) + "\n")
 
     if plot:
@@ -621,7 +695,7 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
               "held_out": splits, "groups": groups,
               "speed_robustness": {str(k): v for k, v in changed.items()},
               "false_alarms": alarms, "false_alarms_ies": alarms_ies, "run_ups": ramp_rows,
-              **sensor_result,
+              **sensor_result, **speed_result,
               "wall_time_s": time.perf_counter() - t_start,
               "settings": {f.name: getattr(settings, f.name)
                            for f in dataclasses.fields(settings)},
@@ -670,10 +744,12 @@ if __name__ == "__main__":
                     help="three records, one candidate, small calibration sets (also "
                          "SMOKE_TEST=1)")
     ap.add_argument("--no-plot", action="store_true", help="skip the figures")
-    ap.add_argument("--sections", choices=("all", "sensors"), default="all",
+    ap.add_argument("--sections", choices=("all", "sensors", "speed"), default="all",
                     help="all (default), or only the other sensors (FE, BA channels) and "
-                         "the ball records' band search (OUT/sensors.md, sensors.json)")
+                         "the ball records' band search (OUT/sensors.md, sensors.json), or "
+                         "only the shaft speed without a guess (OUT/speed.md, speed.json)")
     a = ap.parse_args()
     main(data=a.data, out=a.out, seed=a.seed, plot=not a.no_plot, sections=a.sections,
          quick=True if a.quick else None)
-    print((a.out / ("diagnosis.md" if a.sections == "all" else "sensors.md")).read_text())
+    print((a.out / {"all": "diagnosis.md", "sensors": "sensors.md",
+                     "speed": "speed.md"}[a.sections]).read_text())

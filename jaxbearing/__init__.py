@@ -45,6 +45,7 @@ from .diagnosis import (
     diagnose_order_domain as diagnose_order_domain,
     estimate_shaft_speed as estimate_shaft_speed,
     family_orders as family_orders,
+    find_shaft_speed as find_shaft_speed,
     frequency_accuracy as frequency_accuracy,
 )
 from .dynamics import (

@@ -57,12 +57,19 @@ def add_arguments(p):
                    help="diagnose a real CWRU excerpt shipped with the package instead of a "
                         "file (2 s at 12 kHz; normal: 1 s at 48 kHz)")
     p.add_argument("--channel", default=None,
-                   help="channel: DE, FE or BA for CWRU (default DE); horizontal or "
+                   help="channel: DE, FE or BA for CWRU (default: the faulty bearing's, FE "
+                        "for a Fan_End file, else DE); horizontal or "
                         "vertical for FEMTO; a channel name for Paderborn")
     p.add_argument("--rpm", type=positive, default=None,
                    help="shaft speed in rpm (default: the file's; a CWRU-named file with "
                         "none is diagnosed at the speed its shaft harmonics show near the "
-                        "nominal speed of its load; any other file without one needs it)")
+                        "nominal speed of its load; any other file without one at the "
+                        "speed its shaft harmonics show within --rpm-range, found without "
+                        "a guess, which can lock on a multiple of the speed: pass --rpm "
+                        "when it is known)")
+    p.add_argument("--rpm-range", type=positive, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="where to look for the shaft speed of a file that states none "
+                        "(default 300-6000 rpm, narrowed to what the record resolves)")
     p.add_argument("--fs", type=positive, default=None,
                    help="sampling rate in Hz (required when the file does not say; an "
                         "error when it contradicts the file)")
@@ -212,8 +219,7 @@ def _shaft_rpm(args, rec, fs):
     if rpm is None:
         nominal = (rec.extra or {}).get("nominal_rpm")
         if nominal is None:
-            raise ValueError(f"{name}: shaft speed unknown (the file has none): pass --rpm, "
-                             "or --speed-profile for variable speed")
+            return _find_rpm(args, rec, fs)
         try:
             est = jb.estimate_shaft_speed(rec.signal, fs, nominal / 60.0)
         except ValueError as err:
@@ -228,6 +234,34 @@ def _shaft_rpm(args, rec, fs):
               f"{nominal:g} rpm of its load)", file=sys.stderr)
         return est.shaft_hz * 60.0, "signal", est
     return rpm, source, None
+
+
+def _find_rpm(args, rec, fs):
+    """The speed of a file that states none and has no nominal speed: `find_shaft_speed`
+    within `--rpm-range`, or an error that asks for `--rpm`."""
+    import jaxbearing as jb
+
+    name = args.file.name
+    span = None if args.rpm_range is None else tuple(v / 60.0 for v in args.rpm_range)
+    if span is not None and not span[0] < span[1]:
+        raise ValueError(f"--rpm-range {args.rpm_range[0]:g} {args.rpm_range[1]:g}: the "
+                         "low end must be below the high end")
+    try:
+        est = jb.find_shaft_speed(rec.signal, fs, span)
+    except ValueError as err:
+        raise ValueError(f"{name}: the file states no shaft speed, and it cannot be found "
+                         f"from the record ({err}): pass --rpm, or --speed-profile for "
+                         "variable speed") from None
+    where = (f"{est.range_hz[0] * 60:.4g}-{est.range_hz[1] * 60:.4g} rpm")
+    if not est.reliable:
+        raise ValueError(f"{name}: the file states no shaft speed, and its spectrum shows no "
+                         f"clear series of shaft harmonics in {where}: pass --rpm, or "
+                         "--speed-profile for variable speed")
+    print(f"jaxbearing diagnose: warning: {name} states no shaft speed; "
+          f"{est.shaft_hz * 60:.1f} rpm from its shaft harmonics, found in {where} without "
+          "a guess (on the CWRU records such a search locks on another multiple of the "
+          "speed on 5 of 122 channels): pass --rpm if you know it", file=sys.stderr)
+    return est.shaft_hz * 60.0, "signal", est
 
 
 def _check_stated_speed(args, rec, fs, rpm, source):

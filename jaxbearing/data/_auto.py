@@ -140,7 +140,7 @@ def load_recording(path, channel: str | None = None, fs: float | None = None) ->
     data = read_mat(path)
     keys = [k for k in data if not k.startswith("__")]
     if any(k.endswith("_time") for k in keys):
-        return load_cwru(path, channel or "DE", fs)
+        return load_cwru(path, channel, fs)
     if "Channel_1" in keys:
         return _agree(load_ottawa(path), fs, "Ottawa records at 200 kHz")
     if len(keys) == 1 and getattr(np.asarray(data[keys[0]]).dtype, "names", None):

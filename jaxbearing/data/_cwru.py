@@ -49,20 +49,24 @@ def parse_cwru_name(name: str) -> dict:
     return {}
 
 
-def load_cwru(path, channel: str = "DE", fs: float | None = None) -> Recording:
+def load_cwru(path, channel: str | None = None, fs: float | None = None) -> Recording:
     """Load one channel of a CWRU record.
 
     **Arguments:**
 
     - `path`: the `.mat` file.
-    - `channel`: `"DE"` (drive end), `"FE"` (fan end) or `"BA"` (base plate).
+    - `channel`: `"DE"` (drive end), `"FE"` (fan end) or `"BA"` (base plate); default:
+      the sensor on the faulty bearing's housing, `"FE"` for a `..._Fan_End_...` file
+      (a fault in the fan-end bearing), `"DE"` otherwise.
     - `fs`: sampling rate in Hz; required when the file name does not give it.
     """
+    path = pathlib.Path(path)
+    info = parse_cwru_name(path.name)
+    if channel is None:
+        channel = "FE" if info.get("bearing") == "cwru-6203-fe" else "DE"
     if channel not in CHANNELS:
         raise ValueError(f"channel must be one of {CHANNELS}, got {channel!r}")
-    path = pathlib.Path(path)
     data = read_mat(path)
-    info = parse_cwru_name(path.name)
     keys = sorted(k for k in data if not k.startswith("__"))
     wanted = [k for k in keys if k.endswith(f"_{channel}_time")]
     if not wanted:

@@ -17,4 +17,5 @@ from ._order_domain import (
 from ._shaft_speed import (
     ShaftSpeedEstimate as ShaftSpeedEstimate,
     estimate_shaft_speed as estimate_shaft_speed,
+    find_shaft_speed as find_shaft_speed,
 )

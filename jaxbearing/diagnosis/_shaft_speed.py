@@ -6,8 +6,16 @@ harmonics of a candidate speed `f` (`u`: each harmonic's power over the median o
 neighbourhood), peaks at the shaft speed. Searched over the whole plausible range it
 locks on other line families as well: on the 41 CWRU records, searched over 10-70 Hz, it
 found the shaft within 1 % on about half (20-22 of 41; 1.8 and 2 times the speed on the
-others), so it refines a guess within `+-search` (default 10 %) instead: the file's rpm,
-a nominal speed, or the user's.
+others), so `estimate_shaft_speed` refines a guess within `+-search` (default 10 %): the
+file's rpm, a nominal speed, or the user's.
+
+Without a guess, `find_shaft_speed` searches a wide range with two changes that make the
+harmonic sum prefer the shaft (`_find_core`): each harmonic's term is capped (a few very
+strong lines of another family cannot outweigh many present harmonics), and a candidate
+is replaced by its half or third where that sub-multiple's own harmonics (those that are
+not harmonics of the candidate) are there too (the fan-end sensor's even harmonics
+otherwise fit twice the speed). The coarse speed is then refined by
+`estimate_shaft_speed` within +-2 %.
 """
 
 import math
@@ -30,6 +38,11 @@ class ShaftSpeedEstimate(eqx.Module):
       4.5e-5 per bin without a line).
     - `at_search_edge`: the estimate lies within a bin of the search's edge (the speed may
       lie outside).
+    - `range_hz`: for `find_shaft_speed`, the range searched without a guess (then
+      `guess_hz` is the coarse speed of that search, refined within `+-search`), and
+      `submultiple`: 2 or 3 where the coarse search's best candidate was replaced by its
+      half or third; `at_search_edge` is then also true at the range's edge. None and 1
+      for `estimate_shaft_speed`.
 
     `reliable`: at least 2 harmonics found, their numbers with no common divisor (even
     harmonics alone are as well those of twice the speed, mains harmonics at 2 and 4 fr
@@ -42,6 +55,8 @@ class ShaftSpeedEstimate(eqx.Module):
     harmonic_power: jax.Array
     harmonics_found: tuple
     at_search_edge: bool
+    range_hz: tuple | None = None
+    submultiple: int = 1
 
     @property
     def reliable(self) -> bool:
@@ -147,3 +162,123 @@ def _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search):
         shaft_hz=float(shaft), guess_hz=float(guess_hz), search=float(search),
         harmonic_power=u, harmonics_found=found,
         at_search_edge=bool(best < edge or best >= candidates.shape[0] - edge))
+
+
+# The coarse search's settings, fixed on the CWRU records' three sensors before the
+# default range was set (an exploration of 2026-12-24, in-sample; see `find_shaft_speed`).
+_CAP = math.log1p(100.0)  # each harmonic counts at most as much as u = 100
+_FOUND = 10.0  # u above which a harmonic counts as present (~4.5e-5 per bin by chance)
+_SUBMULTIPLE_TOLERANCE = 0.003  # a sub-multiple is searched within +-0.3 % of f/m
+_FLOOR_HZ = 3.0  # each bin's floor: the median of +-3 Hz around it
+_REFINE = 0.02  # the coarse speed is refined within +-2 %
+
+
+def find_shaft_speed(x, fs: float, range_hz: tuple | None = None,
+                     harmonics: int = 10) -> ShaftSpeedEstimate:
+    """The shaft speed of a record that states none, found without a guess (see the module
+    docstring): a capped harmonic sum over `range_hz`, the fundamental required, a half or
+    third preferred where its own harmonics are there, then `estimate_shaft_speed` within
+    +-2 % of that.
+
+    **Arguments:**
+
+    - `x`: the record (1-D; at least 20 revolutions at the range's low end).
+    - `fs`: its sampling rate (Hz).
+    - `range_hz`: `(low, high)` in Hz; default from 5 Hz (or 20 revolutions of the
+      record, if higher) to 100 Hz (or the highest speed whose `harmonics` harmonics lie
+      below `fs / 2`, if lower): 300-6000 rpm.
+    - `harmonics`: how many shaft harmonics are summed (default 10).
+
+    **Returns:** a `ShaftSpeedEstimate` with `range_hz` and `submultiple` set. Check
+    `reliable`. On the CWRU records (10 s, 12 kHz, default range), on which its settings
+    were chosen (in-sample), it is within 0.5 % of the shaft's speed on 117 of 122
+    channels (the drive-end, fan-end and base-plate sensors of 41 records), and locks on
+    0.2, 2 and 2.59 times the speed on the other 5, all of them called reliable
+    (`experiments/cwru_diagnosis.py --sections speed`; 4 of the 41 drive-end verdicts
+    change at the speed found). A guess, where one is known, is safer.
+    """
+    x = jnp.asarray(x, dtype=float)
+    if x.ndim != 1:
+        raise ValueError(f"x must be 1-D, got shape {x.shape}")
+    if not (np.isfinite(fs) and fs > 0):
+        raise ValueError(f"fs must be a positive number, got {fs}")
+    if not (isinstance(harmonics, int) and harmonics >= 2):
+        raise ValueError(f"harmonics must be an integer of at least 2, got {harmonics!r}")
+    n = x.shape[0]
+    seconds = n / fs
+    top_speed = (fs / 2 - _FLOOR_HZ - 2.0) / (harmonics * (1 + _REFINE))
+    if range_hz is None:
+        range_hz = (max(5.0, 20.0 / seconds / (1 - _REFINE)), min(100.0, top_speed))
+        if range_hz[0] >= range_hz[1]:
+            raise ValueError(
+                f"no speed range to search: {seconds:.3g} s at {fs:g} Hz holds 20 "
+                f"revolutions only above {range_hz[0] * 60:.4g} rpm, and its {harmonics} "
+                f"harmonics stay below fs/2 only under {top_speed * 60:.4g} rpm")
+    lo, hi = (float(v) for v in range_hz)
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+        raise ValueError(f"range_hz must be (low, high) with 0 < low < high, got {range_hz}")
+    if hi > top_speed:
+        raise ValueError(f"the {harmonics} harmonics of {hi * 60:g} rpm (the range's top) "
+                         f"reach above fs/2 = {fs / 2:g} Hz: lower the range")
+    if seconds * lo * (1 - _REFINE) < 20:
+        raise ValueError(f"the record holds {seconds * lo:.3g} revolutions at {lo * 60:g} "
+                         "rpm (the range's low end); at least 20 are needed")
+    if not bool(jnp.all(jnp.isfinite(x))):
+        raise ValueError("x holds NaN or inf")
+    df = fs / n
+    candidates = jnp.arange(lo, hi, df / (2 * harmonics))
+    top_bin = int(np.ceil((harmonics * hi * (1 + _SUBMULTIPLE_TOLERANCE) + 1.0) / df))
+    floor_bins = max(2, int(np.ceil(_FLOOR_HZ / df)))
+    coarse, m, valid = _find_core(x, df, candidates, harmonics, top_bin, floor_bins)
+    coarse, m = float(coarse), int(m)
+    if not bool(valid):  # no candidate's fundamental stands out: nothing to refine
+        return ShaftSpeedEstimate(shaft_hz=coarse, guess_hz=coarse, search=_REFINE,
+                                  harmonic_power=jnp.zeros(harmonics), harmonics_found=(),
+                                  at_search_edge=False, range_hz=(lo, hi), submultiple=m)
+    fine = estimate_shaft_speed(x, fs, coarse, search=_REFINE, harmonics=harmonics)
+    edge = (fine.shaft_hz < lo * (1 + _REFINE) or fine.shaft_hz > hi * (1 - _REFINE))
+    return ShaftSpeedEstimate(
+        shaft_hz=fine.shaft_hz, guess_hz=coarse, search=_REFINE,
+        harmonic_power=fine.harmonic_power, harmonics_found=fine.harmonics_found,
+        at_search_edge=fine.at_search_edge or edge, range_hz=(lo, hi), submultiple=m)
+
+
+def _running_median(power, half):
+    """The median of `power` over +-`half` bins around each bin, computed at every
+    `half // 4`-th bin and interpolated linearly (the floor varies slowly; a median at
+    every bin would hold `(2 half + 1)` values per bin)."""
+    n = power.shape[0]
+    stride = max(1, half // 4)
+    centres = jnp.arange(0, n, stride)
+    start = jnp.clip(centres - half, 0, max(n - (2 * half + 1), 0))
+    span = min(2 * half + 1, n)
+    win = jax.vmap(lambda s: jax.lax.dynamic_slice_in_dim(power, s, span))(start)
+    return jnp.interp(jnp.arange(n), centres, jnp.median(win, axis=-1))
+
+
+@eqx.filter_jit
+def _find_core(x, df, candidates, harmonics, top_bin, floor_bins):
+    """`(coarse speed, sub-multiple taken, whether any candidate had its fundamental)`."""
+    xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
+    power = (jnp.abs(jnp.fft.rfft(xw)) ** 2)[:top_bin]
+    u = jnp.log(2.0) * power / _running_median(power, floor_bins)
+    k = jnp.arange(1, harmonics + 1)
+
+    def lines(f):  # (S,) -> (S, K): u at each candidate's harmonics
+        idx = jnp.round(f[:, None] * k[None, :] / df).astype(int)
+        return u[jnp.clip(idx, 0, top_bin - 1)]
+
+    uu = lines(candidates)
+    score = jnp.sum(jnp.minimum(jnp.log1p(uu), _CAP), axis=-1)
+    score = jnp.where(uu[:, 0] > _FOUND, score, -jnp.inf)
+    best = jnp.argmax(score)
+    f0 = candidates[best]
+    f, taken = f0, 1
+    for m in (3, 2):  # the half wins where both qualify
+        near = jnp.abs(candidates / (f0 / m) - 1) < _SUBMULTIPLE_TOLERANCE
+        sub = jnp.argmax(jnp.where(near, score, -jnp.inf))
+        own = (k % m) != 0  # harmonics of f/m that are not harmonics of f
+        count = jnp.sum((uu[sub] > _FOUND) & own)
+        ok = jnp.any(near) & jnp.isfinite(score[sub]) & (count >= 2)
+        f, taken = jnp.where(ok, candidates[sub], f), jnp.where(ok, m, taken)
+    return f, taken, jnp.isfinite(score[best])

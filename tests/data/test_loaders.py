@@ -201,6 +201,25 @@ def test_cwru_channel_is_paired_with_its_own_rpm(tmp_path):
         assert jb.load_cwru(lone).rpm == 1750.0
 
 
+def test_cwru_fan_end_fault_reads_the_fan_end_sensor_by_default(tmp_path):
+    # A fault in the fan-end bearing (a Fan_End file): the default channel is the sensor
+    # on that bearing's housing, with its geometry; DE stays available by name. Drive-end
+    # files keep the drive-end sensor.
+    rng = np.random.default_rng(1)
+    de, fe = rng.normal(size=(3000, 1)), rng.normal(size=(3000, 1))
+    path = tmp_path / "12k_Fan_End_IR007_0_278.mat"
+    scipy.io.savemat(path, {"X278_DE_time": de, "X278_FE_time": fe,
+                            "X278RPM": np.array([[1797.0]])})
+    for rec in (jb.load_cwru(path), jb.load_recording(path)):
+        assert rec.channel == "FE" and rec.bearing == "cwru-6203-fe"
+        np.testing.assert_array_equal(np.asarray(rec.signal), fe[:, 0])
+    assert jb.load_cwru(path, channel="DE").channel == "DE"
+    drive = tmp_path / "12k_Drive_End_IR007_0_105.mat"
+    scipy.io.savemat(drive, {"X105_DE_time": de, "X105_FE_time": fe,
+                             "X105RPM": np.array([[1797.0]])})
+    assert jb.load_recording(drive).channel == "DE"
+
+
 def test_fetch_registry_is_every_cwru_record_the_experiments_read(data_dir):
     # The registry's names, folders and sha256 against the shared copies (MANIFEST.md),
     # and the set against what experiments/cwru_diagnosis.py globs.

@@ -135,3 +135,89 @@ def test_cli_warns_when_the_stated_speed_contradicts_the_harmonics(data_dir, cap
     # own rpm can object.
     assert main(["diagnose", str(path), "--json", "--rpm", f"{2 * rpm:g}"]) == 0
     assert "differs from the" in capsys.readouterr().err
+
+
+# Without a guess (`find_shaft_speed`).
+
+
+def _series(f0, amplitudes, seconds=10.0, seed=0):
+    t = np.arange(int(seconds * FS)) / FS
+    rng = np.random.default_rng(seed)
+    x = sum(a * np.cos(2 * np.pi * k * f0 * t + rng.uniform(0, 2 * np.pi))
+            for k, a in enumerate(amplitudes, start=1))
+    return x + rng.normal(size=t.size)
+
+
+def test_without_a_guess_exact_harmonics_are_found_over_the_whole_range():
+    # 10 harmonics of 41.3 Hz in unit noise, searched over the default 5-100 Hz: within
+    # the 10th harmonic's resolution (df / 10 = 0.01 Hz at 10 s), no sub-multiple taken.
+    est = jb.find_shaft_speed(_series(41.3, [0.1] * 10), FS)
+    assert est.shaft_hz == pytest.approx(41.3, abs=0.01)
+    assert est.reliable and est.submultiple == 1 and est.range_hz == (5.0, 100.0)
+
+
+def test_without_a_guess_strong_even_harmonics_do_not_double_the_speed():
+    # Even harmonics of 23.7 Hz strong (u ~ 1800 at 10 s), odd ones weak (u ~ 50): the
+    # capped sum over 10 harmonics is higher at 47.4 Hz (ten strong lines) than at 23.7 Hz
+    # (five strong, five weak), so the half must be taken from its own odd harmonics.
+    amplitudes = [0.3 if k % 2 == 0 else 0.05 for k in range(1, 21)]
+    est = jb.find_shaft_speed(_series(23.7, amplitudes), FS)
+    assert est.submultiple == 2 and est.reliable
+    assert est.shaft_hz == pytest.approx(23.7, abs=0.01)
+    # Without the odd harmonics the series is that of 47.4 Hz, and so is the answer.
+    est = jb.find_shaft_speed(_series(23.7, [0.3 if k % 2 == 0 else 0.0
+                                             for k in range(1, 21)]), FS)
+    assert est.submultiple == 1 and est.shaft_hz == pytest.approx(47.4, abs=0.02)
+
+
+def test_without_a_guess_noise_is_not_reliable():
+    for seed in range(3):
+        est = jb.find_shaft_speed(np.random.default_rng(seed).normal(size=120_000), FS)
+        assert not est.reliable, (seed, est.harmonics_found)
+
+
+def test_without_a_guess_cwru_fan_end_sensor_gives_the_shaft_not_twice(data_dir):
+    # OR007@3_0's fan-end channel: the capped sum's best candidate is twice the speed
+    # (harmonics 2-20 of the shaft are there, so the comb of 2 fr is full), and the half's
+    # own (odd) harmonics bring it back to within 0.5 % of the file's rpm.
+    rec = jb.load_cwru(data_dir / "cwru" / "12k_drive_end_or_3_12"
+                       / "12k_Drive_End_OR007@3_0_144.mat", channel="FE")
+    est = jb.find_shaft_speed(np.asarray(rec.signal[: int(10 * rec.fs)]), rec.fs)
+    assert est.reliable and est.submultiple == 2
+    assert est.shaft_hz == pytest.approx(rec.shaft_hz, rel=5e-3)
+
+
+def test_without_a_guess_bad_arguments_are_named():
+    x = _series(29.0, [0.1] * 10, seconds=5.0)
+    with pytest.raises(ValueError, match="0 < low < high"):
+        jb.find_shaft_speed(x, FS, (60.0, 30.0))
+    with pytest.raises(ValueError, match="lower the range"):
+        jb.find_shaft_speed(x, FS, (10.0, 700.0))
+    with pytest.raises(ValueError, match="at least 20 are needed"):
+        jb.find_shaft_speed(x[:6000], FS, (10.0, 50.0))
+    with pytest.raises(ValueError, match="no speed range to search"):
+        jb.find_shaft_speed(x[:400], 2000.0)  # 0.2 s: 20 turns need 6000 rpm
+    with pytest.raises(ValueError, match="NaN"):
+        jb.find_shaft_speed(np.where(np.arange(x.size) == 5, np.nan, x), FS)
+
+
+def test_cli_finds_the_speed_of_a_file_without_one_or_a_nominal_speed(data_dir, tmp_path,
+                                                                      capsys):
+    # The same inner-race record as an .npz without rpm (no CWRU name, no nominal speed):
+    # the speed is found without a guess, said so, and the fault named at it.
+    rec = jb.load_cwru(data_dir / "cwru" / "12k_drive_end" / "12k_Drive_End_IR007_1_106.mat")
+    path = tmp_path / "record.npz"
+    np.savez(path, acceleration=np.asarray(rec.signal[:120_000]), fs=rec.fs)
+    assert main(["diagnose", str(path), "--json"]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["rpm_source"] == "signal" and out["fault"] == "inner_race"
+    assert out["rpm"] == pytest.approx(rec.rpm, rel=5e-3)
+    assert "without a guess" in captured.err and "300-6000 rpm" in captured.err
+    assert main(["diagnose", str(path), "--rpm-range", "2000", "1000"]) == 2
+    assert "low end must be below" in capsys.readouterr().err
+    # Noise: no series of shaft harmonics, so the speed must be given.
+    np.savez(path, acceleration=np.random.default_rng(0).normal(size=120_000), fs=rec.fs)
+    assert main(["diagnose", str(path), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "no clear series of shaft harmonics in 300-6000 rpm" in err and "pass --rpm" in err
