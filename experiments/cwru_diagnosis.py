@@ -623,6 +623,18 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
         md.append(f"| {name} | {c['theoretical_hz']:.2f} | {c['measured']['line_hz']:.2f} | "
                   f"{c['measured_accuracy_percent']:.2f} | {c['simulated']['line_hz']:.2f} | "
                   f"{c['simulated_accuracy_percent']:.2f} | {c['simulated']['fault']} |")
+    # Where the ball comb fits on the outer-race records, against the outer race's speed.
+    ratios = [res.evidence["ball"]["speed_scale"] / res.evidence["outer_race"]["speed_scale"]
+              for _, rec, _, _, res in results if rec.label == "outer_race"]
+    g = jb.get_bearing("cwru-6205-de")
+    near = {"12 FTF": 12 * g.cage_order, "BPFO + fr": g.bpfo_order + 1}
+    md += ["", "## The ball comb on the outer-race records", "",
+           f"Its fitted speed over the outer race's, on {len(ratios)} records: "
+           + ", ".join(f"{v:.4f}" for v in sorted(ratios)) + ". On the 6205, "
+           + ", ".join(f"{k} = {float(v / (2 * g.bsf_order)):.4f} x 2 BSF"
+                       for k, v in near.items())
+           + ": inside the ball family's +-3 % search, so its significance on an "
+           "outer-race record is the race fault's own sidebands."]
     print("other sensors, band search", flush=True)
     sensor_md, sensor_result = sensor_sections(recs, candidates[default])
     md += sensor_md
