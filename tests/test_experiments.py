@@ -42,6 +42,12 @@ def test_cwru_diagnosis_smoke(tmp_path, monkeypatch, data_dir):
                  "simulated_vs_measured.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert set(result["comparisons"]) == set(module.COMPARE)
+    # The speed without a guess on the three records' sensors (8 channels: the normal
+    # record has no BA), each within 0.5 % of the file's rpm, and the verdicts kept.
+    speed = result["speed_without_a_guess"]
+    assert len(speed) == 8 and all(r["right"] for r in speed)
+    assert all(r["verdict_at_found_speed"] == r["verdict_at_file_rpm"]
+               for r in speed if r["channel"] == "DE")
 
 
 @pytest.mark.slow
