@@ -183,7 +183,9 @@ def test_diagnose_unknown_speed_or_rate_is_a_one_line_error(tmp_path, capsys):
     assert "sampling rate" in err and len(err.strip().splitlines()) == 1
     assert main(["diagnose", str(path), "--fs", "12000"]) == 2
     err = capsys.readouterr().err
-    assert "shaft speed unknown" in err and "--rpm" in err
+    # Noise: no shaft speed in the file, and none its spectrum shows without a guess.
+    assert "states no shaft speed" in err and "no clear series of shaft harmonics" in err
+    assert "pass --rpm" in err and len(err.strip().splitlines()) == 1
     assert main(["diagnose", str(path), "--fs", "12000", "--rpm", "1797", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["fault"] == "normal"
 
