@@ -426,7 +426,11 @@ def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
             except ValueError:  # the normal record has no BA channel
                 continue
             x, fs = _signal_12k(other)
-            est = jb.find_shaft_speed(x, fs)
+            try:
+                est = jb.find_shaft_speed(x, fs)
+            except ValueError as err:  # the normal record: 5.1 s, under the 8 s needed
+                rows.append(dict(info) | {"channel": channel, "refused": str(err)})
+                continue
             ratio = est.shaft_hz / true_hz
             row = dict(info) | {"channel": channel, "found_rpm": est.shaft_hz * 60.0,
                                 "ratio_to_shaft": ratio, "reliable": est.reliable,
@@ -442,6 +446,8 @@ def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
                                       settings).fault
                 row |= {"verdict_at_found_speed": at_found, "verdict_at_file_rpm": at_file}
             rows.append(row)
+    refused = [f"{r['record']} {r['channel']}" for r in rows if "refused" in r]
+    rows = [r for r in rows if "refused" not in r]
     groups = {}
     for r in rows:
         size = "normal" if r["true"] == "normal" else f'{r["size_in"]:.3f}"'
@@ -457,14 +463,15 @@ def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
              if not r["right"]]
     de = [r for r in rows if r["channel"] == "DE"]
     same = [r for r in de if r["verdict_at_found_speed"] == r["verdict_at_file_rpm"]]
-    md += ["", f"Wrong: {', '.join(wrong) or 'none'}.", "",
+    md += ["", f"Wrong: {', '.join(wrong) or 'none'}. Refused (shorter than the 8 s "
+           f"needed): {', '.join(refused) or 'none'}.", "",
            f"Drive-end records diagnosed at the speed found: {len(same)} of {len(de)} "
            "verdicts equal those at the file's rpm"
            + (": changed " + ", ".join(f"{r['record']} ({r['verdict_at_file_rpm']} -> "
                                         f"{r['verdict_at_found_speed']})"
                                         for r in de if r not in same) if len(same) < len(de)
               else "") + "."]
-    result = {"speed_without_a_guess": rows,
+    result = {"speed_without_a_guess": rows, "speed_without_a_guess_refused": refused,
               "speed_without_a_guess_wall_time_s": time.perf_counter() - t0}
     return md, result
 

@@ -183,8 +183,8 @@ def test_diagnose_unknown_speed_or_rate_is_a_one_line_error(tmp_path, capsys):
     assert "sampling rate" in err and len(err.strip().splitlines()) == 1
     assert main(["diagnose", str(path), "--fs", "12000"]) == 2
     err = capsys.readouterr().err
-    # Noise: no shaft speed in the file, and none its spectrum shows without a guess.
-    assert "states no shaft speed" in err and "no clear series of shaft harmonics" in err
+    # Noise of 2.5 s: no shaft speed in the file, and too short to find one without a guess.
+    assert "states no shaft speed" in err and "needs at least 8 s" in err
     assert "pass --rpm" in err and len(err.strip().splitlines()) == 1
     assert main(["diagnose", str(path), "--fs", "12000", "--rpm", "1797", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["fault"] == "normal"

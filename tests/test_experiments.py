@@ -42,10 +42,12 @@ def test_cwru_diagnosis_smoke(tmp_path, monkeypatch, data_dir):
                  "simulated_vs_measured.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert set(result["comparisons"]) == set(module.COMPARE)
-    # The speed without a guess on the three records' sensors (8 channels: the normal
-    # record has no BA), each within 0.5 % of the file's rpm, and the verdicts kept.
+    # The speed without a guess on the two fault records' sensors, each within 0.5 % of
+    # the file's rpm, and the verdicts kept; the normal record (5.1 s) is refused.
     speed = result["speed_without_a_guess"]
-    assert len(speed) == 8 and all(r["right"] for r in speed)
+    assert len(speed) == 6 and all(r["right"] for r in speed)
+    assert result["speed_without_a_guess_refused"] == ["normal_0_97.mat DE",
+                                                       "normal_0_97.mat FE"]
     assert all(r["verdict_at_found_speed"] == r["verdict_at_file_rpm"]
                for r in speed if r["channel"] == "DE")
 

@@ -58,7 +58,8 @@ def add_arguments(p):
                         "file (2 s at 12 kHz; normal: 1 s at 48 kHz)")
     p.add_argument("--channel", default=None,
                    help="channel: DE, FE or BA for CWRU (default: the faulty bearing's, FE "
-                        "for a Fan_End file, else DE); horizontal or "
+                        "for a Fan_End file, else DE; the geometry stays the faulty "
+                        "bearing's whatever the channel); horizontal or "
                         "vertical for FEMTO; a channel name for Paderborn")
     p.add_argument("--rpm", type=positive, default=None,
                    help="shaft speed in rpm (default: the file's; a CWRU-named file with "
@@ -69,7 +70,9 @@ def add_arguments(p):
                         "when it is known)")
     p.add_argument("--rpm-range", type=positive, nargs=2, default=None, metavar=("LO", "HI"),
                    help="where to look for the shaft speed of a file that states none "
-                        "(default 300-6000 rpm, narrowed to what the record resolves)")
+                        "and has no nominal one (default 300-6000 rpm, narrowed to what "
+                        "the record resolves; records of at least 8 s; ignored when the "
+                        "speed is known)")
     p.add_argument("--fs", type=positive, default=None,
                    help="sampling rate in Hz (required when the file does not say; an "
                         "error when it contradicts the file)")
@@ -132,6 +135,7 @@ def run(args) -> int:
         raise ValueError(f"{args.file.name}: record too short: {rec.signal.shape[0] / fs:.3g} s; "
                          f"diagnosis needs at least {need:.3g} s (a FEMTO snapshot is 0.1 s)")
     angle = _angle(args, rec, fs)
+    rpm = rpm_source = estimate = None
     try:  # the diagnosis's refusals name the file
         if angle is not None:
             result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
@@ -141,7 +145,11 @@ def run(args) -> int:
             result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
     except ValueError as err:
         name = args.file.name
-        raise ValueError(str(err) if str(err).startswith(name) else f"{name}: {err}") from None
+        text = str(err) if str(err).startswith(name) else f"{name}: {err}"
+        if rpm_source == "signal" and estimate is not None and estimate.range_hz:
+            text += (f" (the {rpm:.1f} rpm were found in the record without a guess and may "
+                     "be another line series': pass --rpm)")
+        raise ValueError(text) from None
     if angle is None and estimate is None:  # a stated speed, checked once it diagnosed
         estimate = _check_stated_speed(args, rec, fs, rpm, rpm_source)
     if args.plot is not None:
@@ -157,8 +165,12 @@ def run(args) -> int:
         edge = result.evidence[result.fault]["at_search_edge"]
         confirmed = (angle is None and estimate is not None and estimate.reliable
                      and abs(estimate.shaft_hz * 60.0 / rpm - 1) < 0.005)
+        blind = rpm_source == "signal" and estimate is not None and estimate.range_hz
         if edge:
             why = "at the edge of the +-3 % speed search, so the call is suspect"
+        elif blind:
+            why = ("the speed was found in the record without a guess, so it may be another "
+                   "line series': pass --rpm")
         elif confirmed and result.fault == "ball":
             why = (f"the shaft harmonics confirm {rpm:g} rpm, and balls slip by 1-2 %: "
                    "expected")
@@ -197,6 +209,12 @@ def run(args) -> int:
             line = "no family significant"
         print(f"{args.file.name}: {result.fault}: {line}; band "
               f"{result.band_hz[0]:.0f}-{result.band_hz[1]:.0f} Hz")
+        if angle is None:
+            source = {"option": "--rpm", "file": "the file's",
+                      "signal": "from the record's shaft harmonics, "
+                      + ("found without a guess" if estimate is not None and estimate.range_hz
+                         else "near the nominal speed")}[rpm_source]
+            print(f"at {rpm:.1f} rpm ({source}); channel {rec.channel}; geometry {bearing}")
         print(f"p-values (significant below alpha/3 = {result.alpha / 3:.3g}): "
               + ", ".join(f"{k} {_p(v)}" for k, v in result.p_values.items())
               + (" [order domain]" if angle is not None else ""))
@@ -252,15 +270,19 @@ def _find_rpm(args, rec, fs):
         raise ValueError(f"{name}: the file states no shaft speed, and it cannot be found "
                          f"from the record ({err}): pass --rpm, or --speed-profile for "
                          "variable speed") from None
-    where = (f"{est.range_hz[0] * 60:.4g}-{est.range_hz[1] * 60:.4g} rpm")
+    where = f"{est.range_hz[0] * 60:.4g}-{est.range_hz[1] * 60:.4g} rpm"
+    if span is None and est.range_hz[0] > 5.0 * (1 + 1e-9):  # raised by the length
+        where += (f" (20 revolutions of this {rec.signal.shape[0] / fs:.3g} s record need "
+                  f"at least {est.range_hz[0] * 60:.4g} rpm)")
     if not est.reliable:
         raise ValueError(f"{name}: the file states no shaft speed, and its spectrum shows no "
                          f"clear series of shaft harmonics in {where}: pass --rpm, or "
                          "--speed-profile for variable speed")
     print(f"jaxbearing diagnose: warning: {name} states no shaft speed; "
           f"{est.shaft_hz * 60:.1f} rpm from its shaft harmonics, found in {where} without "
-          "a guess (on the CWRU records such a search locks on another multiple of the "
-          "speed on 5 of 122 channels): pass --rpm if you know it", file=sys.stderr)
+          "a guess (on 10 s CWRU records such a search takes another line series, 0.2 to "
+          "2.6 times the speed, on 6 of 120 channels): pass --rpm if you know it",
+          file=sys.stderr)
     return est.shaft_hz * 60.0, "signal", est
 
 
@@ -284,17 +306,17 @@ def _check_stated_speed(args, rec, fs, rpm, source):
         print(f"jaxbearing diagnose: warning: the shaft harmonics put the speed at "
               f"{est.shaft_hz * 60:.1f} rpm, {100 * (est.shaft_hz * 60 / rpm - 1):+.2f} % "
               f"from the {source}'s {rpm:g} rpm", file=sys.stderr)
-    else:
-        _check_double_or_half(rec, fs, rpm, source, est)
+    elif _check_double_or_half(rec, fs, rpm, source, est):
+        return None  # the harmonics near the stated speed confirm nothing
     return est
 
 
 def _check_double_or_half(rec, fs, rpm, source, est):
     """Warn where the shaft's harmonics say twice or half the stated speed (a wrong
-    sampling rate scales every line): twice, when the stated speed's odd harmonics 1 and
-    3 are both missing and the doubled speed has clear harmonics of its own; half, when
-    the halved speed shows at least two of its odd harmonics 1, 3, 5 (lines the stated
-    speed cannot explain)."""
+    sampling rate scales every line), and say whether it warned: twice, when the stated
+    speed's odd harmonics 1 and 3 are both missing and the doubled speed has clear
+    harmonics of its own; half, when the halved speed shows at least two of its odd
+    harmonics 1, 3, 5 (lines the stated speed cannot explain)."""
     import jaxbearing as jb
 
     found = set(est.harmonics_found)
@@ -309,7 +331,8 @@ def _check_double_or_half(rec, fs, rpm, source, est):
             print(f"jaxbearing diagnose: warning: the shaft's harmonics sit at "
                   f"{other.shaft_hz * 60:.1f} rpm, {what} the {source}'s {rpm:g} rpm: check "
                   f"the sampling rate ({fs:g} Hz) and the speed", file=sys.stderr)
-            return
+            return True
+    return False
 
 
 def _p(v):

@@ -62,6 +62,7 @@ def load_cwru(path, channel: str | None = None, fs: float | None = None) -> Reco
     """
     path = pathlib.Path(path)
     info = parse_cwru_name(path.name)
+    defaulted = channel is None
     if channel is None:
         channel = "FE" if info.get("bearing") == "cwru-6203-fe" else "DE"
     if channel not in CHANNELS:
@@ -70,8 +71,11 @@ def load_cwru(path, channel: str | None = None, fs: float | None = None) -> Reco
     keys = sorted(k for k in data if not k.startswith("__"))
     wanted = [k for k in keys if k.endswith(f"_{channel}_time")]
     if not wanted:
+        hint = (" (the default for a Fan_End file, whose fault is in the fan-end bearing; "
+                "channel 'DE' reads the drive-end sensor)" if defaulted and channel == "FE"
+                else "")
         raise ValueError(
-            f"{path.name}: no {channel} channel (keys: {', '.join(keys) or 'none'}); "
+            f"{path.name}: no {channel} channel{hint} (keys: {', '.join(keys) or 'none'}); "
             "not a CWRU record, or this record lacks that channel"
         )
     if len(wanted) > 1:

@@ -15,7 +15,7 @@ strong lines of another family cannot outweigh many present harmonics), and a ca
 is replaced by its half or third where that sub-multiple's own harmonics (those that are
 not harmonics of the candidate) are there too (the fan-end sensor's even harmonics
 otherwise fit twice the speed). The coarse speed is then refined by
-`estimate_shaft_speed` within +-2 %.
+`estimate_shaft_speed` within +-0.5 %.
 """
 
 import math
@@ -41,12 +41,15 @@ class ShaftSpeedEstimate(eqx.Module):
     - `range_hz`: for `find_shaft_speed`, the range searched without a guess (then
       `guess_hz` is the coarse speed of that search, refined within `+-search`), and
       `submultiple`: 2 or 3 where the coarse search's best candidate was replaced by its
-      half or third; `at_search_edge` is then also true at the range's edge. None and 1
-      for `estimate_shaft_speed`.
+      half or third; `at_search_edge` is then true at the range's edge (the refinement's
+      own edge is not flagged: it spans a few bins only). None and 1 for
+      `estimate_shaft_speed`.
 
     `reliable`: at least 2 harmonics found, their numbers with no common divisor (even
     harmonics alone are as well those of twice the speed, mains harmonics at 2 and 4 fr
-    those of 60 Hz, harmonics 5 and 10 those of 5 times the speed), and not at the edge.
+    those of 60 Hz, harmonics 5 and 10 those of 5 times the speed), and not at the edge;
+    for `find_shaft_speed`, the fundamental among them (without a guess, a series
+    without its first line fits a multiple of the speed, or the mains, as well).
     """
 
     shaft_hz: float
@@ -61,7 +64,9 @@ class ShaftSpeedEstimate(eqx.Module):
     @property
     def reliable(self) -> bool:
         found = self.harmonics_found
-        return len(found) >= 2 and math.gcd(*found) == 1 and not self.at_search_edge
+        fundamental = self.range_hz is None or 1 in found  # without a guess: required
+        return (len(found) >= 2 and math.gcd(*found) == 1 and not self.at_search_edge
+                and fundamental)
 
 
 def _harmonic_sum(power, df, candidates, harmonics, floor_bins):
@@ -170,77 +175,110 @@ _CAP = math.log1p(100.0)  # each harmonic counts at most as much as u = 100
 _FOUND = 10.0  # u above which a harmonic counts as present (~4.5e-5 per bin by chance)
 _SUBMULTIPLE_TOLERANCE = 0.003  # a sub-multiple is searched within +-0.3 % of f/m
 _FLOOR_HZ = 3.0  # each bin's floor: the median of +-3 Hz around it
-_REFINE = 0.02  # the coarse speed is refined within +-2 %
+_OWN = 3  # a sub-multiple needs its fundamental and two more of its own harmonics
+_REVOLUTIONS = 20
+_REFINE = 0.005  # the coarse speed is refined within +-0.5 %
 
 
-def find_shaft_speed(x, fs: float, range_hz: tuple | None = None,
-                     harmonics: int = 10) -> ShaftSpeedEstimate:
+def find_shaft_speed(x, fs: float, range_hz: tuple | None = None, harmonics: int = 10,
+                     min_seconds: float = 8.0) -> ShaftSpeedEstimate:
     """The shaft speed of a record that states none, found without a guess (see the module
-    docstring): a capped harmonic sum over `range_hz`, the fundamental required, a half or
-    third preferred where its own harmonics are there, then `estimate_shaft_speed` within
-    +-2 % of that.
+    docstring): a capped harmonic sum over `range_hz`, the fundamental required; then
+    the best candidate's half (or else third) where its own harmonics, those that are not
+    the candidate's, are there too (the fundamental and two more); then
+    `estimate_shaft_speed` within +-0.5 % of that. (Taking sub-multiples up to three
+    times, or with the fundamental and one more, was tried on the CWRU records: 1-2 more
+    channels wrong.)
 
     **Arguments:**
 
-    - `x`: the record (1-D; at least 20 revolutions at the range's low end).
+    - `x`: the record (1-D; at least `min_seconds`, and 20 revolutions at the range's
+      low end).
     - `fs`: its sampling rate (Hz).
     - `range_hz`: `(low, high)` in Hz; default from 5 Hz (or 20 revolutions of the
       record, if higher) to 100 Hz (or the highest speed whose `harmonics` harmonics lie
       below `fs / 2`, if lower): 300-6000 rpm.
     - `harmonics`: how many shaft harmonics are summed (default 10).
+    - `min_seconds`: shorter records are refused (default 8 s: on the CWRU records'
+      120 fault channels it was right on 114 at 10 s, 112 at 8 s, 99 at 5 s and 49 at
+      2 s, nearly every wrong one called reliable).
 
-    **Returns:** a `ShaftSpeedEstimate` with `range_hz` and `submultiple` set. Check
-    `reliable`. On the CWRU records (10 s, 12 kHz, default range), on which its settings
-    were chosen (in-sample), it is within 0.5 % of the shaft's speed on 117 of 122
-    channels (the drive-end, fan-end and base-plate sensors of 41 records), and locks on
-    0.2, 2 and 2.59 times the speed on the other 5, all of them called reliable
-    (`experiments/cwru_diagnosis.py --sections speed`; 4 of the 41 drive-end verdicts
-    change at the speed found). A guess, where one is known, is safer.
+    **Returns:** a `ShaftSpeedEstimate` with `range_hz` and `submultiple` set;
+    `shaft_hz` is NaN where no candidate's fundamental stands out. Check `reliable`: a
+    sub-multiple below the range is flagged as at its edge. It needs the shaft's own
+    lines: a record without them (a simulation of this package's model, which has no
+    unbalance) gives the strongest other series, e.g. BPFO, as the speed; lines of
+    looseness or rub at half the speed, with two more of their own odd harmonics, halve
+    it; a record whose strongest series is the mains' gives the mains frequency.
+
+    On the CWRU records (10 s, 12 kHz, default range), on which its settings were chosen
+    (in-sample), see `experiments/cwru_diagnosis.py --sections speed` and the README. A
+    guess, where one is known, is safer.
     """
     x = jnp.asarray(x, dtype=float)
-    if x.ndim != 1:
-        raise ValueError(f"x must be 1-D, got shape {x.shape}")
+    if x.ndim != 1 or x.shape[0] < 2:
+        raise ValueError(f"x must be 1-D with samples, got shape {x.shape}")
     if not (np.isfinite(fs) and fs > 0):
         raise ValueError(f"fs must be a positive number, got {fs}")
-    if not (isinstance(harmonics, int) and harmonics >= 2):
+    if isinstance(harmonics, bool) or not isinstance(harmonics, (int, np.integer)) \
+            or harmonics < 2:
         raise ValueError(f"harmonics must be an integer of at least 2, got {harmonics!r}")
+    harmonics = int(harmonics)
     n = x.shape[0]
     seconds = n / fs
+    if not seconds >= min_seconds:
+        raise ValueError(f"the record lasts {seconds:.3g} s; a shaft speed found without a "
+                         f"guess needs at least {min_seconds:g} s (shorter records lock on "
+                         "other line series: give the speed)")
     top_speed = (fs / 2 - _FLOOR_HZ - 2.0) / (harmonics * (1 + _REFINE))
+    need = _REVOLUTIONS / (seconds * (1 - _REFINE))  # 20 revolutions at the low end
     if range_hz is None:
-        range_hz = (max(5.0, 20.0 / seconds / (1 - _REFINE)), min(100.0, top_speed))
+        range_hz = (max(5.0, need * (1 + 1e-9)), min(100.0, top_speed))
         if range_hz[0] >= range_hz[1]:
             raise ValueError(
                 f"no speed range to search: {seconds:.3g} s at {fs:g} Hz holds 20 "
                 f"revolutions only above {range_hz[0] * 60:.4g} rpm, and its {harmonics} "
                 f"harmonics stay below fs/2 only under {top_speed * 60:.4g} rpm")
-    lo, hi = (float(v) for v in range_hz)
+    try:
+        lo, hi = (float(v) for v in range_hz)
+    except (TypeError, ValueError):
+        raise ValueError(f"range_hz must be (low, high) in Hz, got {range_hz!r}") from None
     if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
         raise ValueError(f"range_hz must be (low, high) with 0 < low < high, got {range_hz}")
     if hi > top_speed:
         raise ValueError(f"the {harmonics} harmonics of {hi * 60:g} rpm (the range's top) "
                          f"reach above fs/2 = {fs / 2:g} Hz: lower the range")
-    if seconds * lo * (1 - _REFINE) < 20:
-        raise ValueError(f"the record holds {seconds * lo:.3g} revolutions at {lo * 60:g} "
-                         "rpm (the range's low end); at least 20 are needed")
+    if lo < need:
+        raise ValueError(f"the record holds {seconds * lo * (1 - _REFINE):.3g} revolutions "
+                         f"at {lo * (1 - _REFINE) * 60:.4g} rpm (the range's low end, less "
+                         f"the refinement's {100 * _REFINE:g} %); at least 20 are needed")
     if not bool(jnp.all(jnp.isfinite(x))):
         raise ValueError("x holds NaN or inf")
+    if not float(jnp.std(x)) > 0:
+        raise ValueError("x is constant: it has no spectrum to find a speed in")
     df = fs / n
-    candidates = jnp.arange(lo, hi, df / (2 * harmonics))
+    # The grid reaches a third of the range's low end (at least 3 bins), where the
+    # sub-multiples of its lowest candidates lie; the best candidate is sought in range.
+    step = df / (2 * harmonics)
+    candidates = jnp.arange(max(lo / 3, 3 * df), hi, step)
     top_bin = int(np.ceil((harmonics * hi * (1 + _SUBMULTIPLE_TOLERANCE) + 1.0) / df))
     floor_bins = max(2, int(np.ceil(_FLOOR_HZ / df)))
-    coarse, m, valid = _find_core(x, df, candidates, harmonics, top_bin, floor_bins)
+    coarse, m, valid = _find_core(x, df, candidates, lo, harmonics, top_bin, floor_bins)
     coarse, m = float(coarse), int(m)
     if not bool(valid):  # no candidate's fundamental stands out: nothing to refine
-        return ShaftSpeedEstimate(shaft_hz=coarse, guess_hz=coarse, search=_REFINE,
+        return ShaftSpeedEstimate(shaft_hz=math.nan, guess_hz=math.nan, search=_REFINE,
                                   harmonic_power=jnp.zeros(harmonics), harmonics_found=(),
                                   at_search_edge=False, range_hz=(lo, hi), submultiple=m)
+    if coarse * (1 - _REFINE) * seconds < _REVOLUTIONS:  # a sub-multiple below the range
+        return ShaftSpeedEstimate(shaft_hz=coarse, guess_hz=coarse, search=_REFINE,
+                                  harmonic_power=jnp.zeros(harmonics), harmonics_found=(),
+                                  at_search_edge=True, range_hz=(lo, hi), submultiple=m)
     fine = estimate_shaft_speed(x, fs, coarse, search=_REFINE, harmonics=harmonics)
     edge = (fine.shaft_hz < lo * (1 + _REFINE) or fine.shaft_hz > hi * (1 - _REFINE))
     return ShaftSpeedEstimate(
         shaft_hz=fine.shaft_hz, guess_hz=coarse, search=_REFINE,
         harmonic_power=fine.harmonic_power, harmonics_found=fine.harmonics_found,
-        at_search_edge=fine.at_search_edge or edge, range_hz=(lo, hi), submultiple=m)
+        at_search_edge=edge, range_hz=(lo, hi), submultiple=m)
 
 
 def _running_median(power, half):
@@ -257,28 +295,26 @@ def _running_median(power, half):
 
 
 @eqx.filter_jit
-def _find_core(x, df, candidates, harmonics, top_bin, floor_bins):
-    """`(coarse speed, sub-multiple taken, whether any candidate had its fundamental)`."""
+def _find_core(x, df, candidates, lo, harmonics, top_bin, floor_bins):
+    """`(coarse speed, the sub-multiple taken (1, 2 or 3), whether the best candidate in
+    range had its fundamental)`."""
     xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
     power = (jnp.abs(jnp.fft.rfft(xw)) ** 2)[:top_bin]
     u = jnp.log(2.0) * power / _running_median(power, floor_bins)
     k = jnp.arange(1, harmonics + 1)
-
-    def lines(f):  # (S,) -> (S, K): u at each candidate's harmonics
-        idx = jnp.round(f[:, None] * k[None, :] / df).astype(int)
-        return u[jnp.clip(idx, 0, top_bin - 1)]
-
-    uu = lines(candidates)
+    idx = jnp.round(candidates[:, None] * k[None, :] / df).astype(int)
+    uu = u[jnp.clip(idx, 0, top_bin - 1)]  # (S, K): u at each candidate's harmonics
     score = jnp.sum(jnp.minimum(jnp.log1p(uu), _CAP), axis=-1)
     score = jnp.where(uu[:, 0] > _FOUND, score, -jnp.inf)
-    best = jnp.argmax(score)
+    best = jnp.argmax(jnp.where(candidates >= lo, score, -jnp.inf))
+    valid = jnp.isfinite(score[best]) & (candidates[best] >= lo)
     f0 = candidates[best]
-    f, taken = f0, 1
+    f, taken = f0, jnp.ones((), int)
     for m in (3, 2):  # the half wins where both qualify
         near = jnp.abs(candidates / (f0 / m) - 1) < _SUBMULTIPLE_TOLERANCE
         sub = jnp.argmax(jnp.where(near, score, -jnp.inf))
-        own = (k % m) != 0  # harmonics of f/m that are not harmonics of f
-        count = jnp.sum((uu[sub] > _FOUND) & own)
-        ok = jnp.any(near) & jnp.isfinite(score[sub]) & (count >= 2)
+        own = (k % m) != 0  # harmonics of f0/m that are not harmonics of f0
+        count = jnp.sum((uu[sub] > _FOUND) & own)  # the fundamental is one of them
+        ok = jnp.any(near) & jnp.isfinite(score[sub]) & (count >= _OWN)
         f, taken = jnp.where(ok, candidates[sub], f), jnp.where(ok, m, taken)
-    return f, taken, jnp.isfinite(score[best])
+    return f, taken, valid

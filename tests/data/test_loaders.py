@@ -218,6 +218,10 @@ def test_cwru_fan_end_fault_reads_the_fan_end_sensor_by_default(tmp_path):
     scipy.io.savemat(drive, {"X105_DE_time": de, "X105_FE_time": fe,
                              "X105RPM": np.array([[1797.0]])})
     assert jb.load_recording(drive).channel == "DE"
+    lone = tmp_path / "12k_Fan_End_IR007_1_279.mat"
+    scipy.io.savemat(lone, {"X279_DE_time": de, "X279RPM": np.array([[1772.0]])})
+    with pytest.raises(ValueError, match="no FE channel .*channel 'DE' reads the drive-end"):
+        jb.load_cwru(lone)
 
 
 def test_fetch_registry_is_every_cwru_record_the_experiments_read(data_dir):

@@ -189,18 +189,66 @@ def test_without_a_guess_cwru_fan_end_sensor_gives_the_shaft_not_twice(data_dir)
 
 def test_without_a_guess_bad_arguments_are_named():
     x = _series(29.0, [0.1] * 10, seconds=5.0)
+    with pytest.raises(ValueError, match="needs at least 8 s"):
+        jb.find_shaft_speed(x, FS)
     with pytest.raises(ValueError, match="0 < low < high"):
-        jb.find_shaft_speed(x, FS, (60.0, 30.0))
+        jb.find_shaft_speed(x, FS, (60.0, 30.0), min_seconds=0)
     with pytest.raises(ValueError, match="lower the range"):
-        jb.find_shaft_speed(x, FS, (10.0, 700.0))
+        jb.find_shaft_speed(x, FS, (10.0, 700.0), min_seconds=0)
     with pytest.raises(ValueError, match="at least 20 are needed"):
-        jb.find_shaft_speed(x[:6000], FS, (10.0, 50.0))
+        jb.find_shaft_speed(x[:6000], FS, (10.0, 50.0), min_seconds=0)
     with pytest.raises(ValueError, match="no speed range to search"):
-        jb.find_shaft_speed(x[:400], 2000.0)  # 0.2 s: 20 turns need 6000 rpm
+        jb.find_shaft_speed(x[:400], 2000.0, min_seconds=0)  # 0.2 s: 20 turns: 6000 rpm
     with pytest.raises(ValueError, match="NaN"):
-        jb.find_shaft_speed(np.where(np.arange(x.size) == 5, np.nan, x), FS)
+        jb.find_shaft_speed(np.where(np.arange(x.size) == 5, np.nan, x), FS, min_seconds=0)
 
 
+def test_without_a_guess_the_refinement_does_not_drift_onto_a_nearby_line():
+    # A 59.12 Hz series (harmonics 2-10 of 29.56 Hz: the data cannot tell them apart) with
+    # a strong mains line at 60 Hz, 1.5 % away, searched in 50-66.7 Hz: the series, not
+    # the one line, gives the speed.
+    t = np.arange(120_000) / FS
+    rng = np.random.default_rng(3)
+    x = sum(0.1 * np.cos(2 * np.pi * k * 29.56 * t + rng.uniform(0, 6.3)) for k in range(2, 11))
+    x = x + 0.5 * np.cos(2 * np.pi * 60.0 * t) + rng.normal(size=t.size)
+    est = jb.find_shaft_speed(x, FS, (50.0, 66.7))
+    assert est.shaft_hz == pytest.approx(2 * 29.56, abs=0.01) and est.reliable
+
+
+def test_without_a_guess_a_strong_comb_at_three_times_the_speed_gives_the_third():
+    # Harmonics 3, 6, ..., 30 of 11.3 Hz strong, the others weak: the capped sum is
+    # highest at 33.9 Hz; its third's own harmonics (1, 2, 4, 5, 7, ...) are there, its
+    # half's fundamental (16.95 Hz) is not.
+    est = jb.find_shaft_speed(_series(11.3, [0.3 if k % 3 == 0 else 0.05
+                                             for k in range(1, 31)]), FS)
+    assert est.submultiple == 3 and est.reliable
+    assert est.shaft_hz == pytest.approx(11.3, abs=0.01)
+
+
+def test_without_a_guess_weak_half_order_lines_do_not_halve_the_speed():
+    # 30 Hz with 10 harmonics, plus looseness-like lines at 0.5 and 1.5 times (u ~ 30):
+    # the half has its fundamental and one more own harmonic, not the two more required.
+    t = np.arange(120_000) / FS
+    x = _series(30.0, [0.1] * 10) + sum(0.04 * np.cos(2 * np.pi * f * t) for f in (15, 45))
+    est = jb.find_shaft_speed(x, FS)
+    assert est.submultiple == 1 and est.shaft_hz == pytest.approx(30.0, abs=0.01)
+
+
+def test_without_a_guess_a_speed_below_the_range_is_flagged():
+    # A 4 Hz shaft searched over 5-100 Hz: the best candidate in range is 8 Hz, whose half
+    # (below the range) has its own odd harmonics; it is taken, and flagged at the edge.
+    est = jb.find_shaft_speed(_series(4.0, [0.1] * 20), FS)
+    assert est.shaft_hz == pytest.approx(4.0, abs=0.01) and est.submultiple == 2
+    assert est.at_search_edge and not est.reliable
+
+
+def test_without_a_guess_constant_and_empty_records_are_refused():
+    with pytest.raises(ValueError, match="constant"):
+        jb.find_shaft_speed(np.zeros(120_000), FS)
+    with pytest.raises(ValueError, match="1-D with samples"):
+        jb.find_shaft_speed(np.zeros(0), FS)
+    with pytest.raises(ValueError, match=r"range_hz must be \(low, high\)"):
+        jb.find_shaft_speed(_series(29.0, [0.1] * 10), FS, (10.0,))
 def test_cli_finds_the_speed_of_a_file_without_one_or_a_nominal_speed(data_dir, tmp_path,
                                                                       capsys):
     # The same inner-race record as an .npz without rpm (no CWRU name, no nominal speed):
