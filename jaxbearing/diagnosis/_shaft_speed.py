@@ -169,8 +169,8 @@ def _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search):
         at_search_edge=bool(best < edge or best >= candidates.shape[0] - edge))
 
 
-# The coarse search's settings, fixed on the CWRU records' three sensors before the
-# default range was set (an exploration of 2026-12-24, in-sample; see `find_shaft_speed`).
+# The coarse search's settings, chosen on the CWRU records' three sensors (in-sample: an
+# exploration of 2026-12-24, then `_OWN` and the grid below the range after the review).
 _CAP = math.log1p(100.0)  # each harmonic counts at most as much as u = 100
 _FOUND = 10.0  # u above which a harmonic counts as present (~4.5e-5 per bin by chance)
 _SUBMULTIPLE_TOLERANCE = 0.003  # a sub-multiple is searched within +-0.3 % of f/m
