@@ -223,7 +223,7 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
         key=key, propagation=cases[0]["propagation"],
         nows=[float(c["cols"]["t_elapsed_nominal_s"][-1]) for c in cases],
         num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
-        now_fraction=now_fraction)
+        now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.9))
     out = []
     for post, th in zip(posts, series):
         pct = jb.percentiles(post.rul)
@@ -426,12 +426,15 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
          candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
-         indicators=INDICATORS) -> dict:
+         indicators=INDICATORS, target_accept: float = 0.9) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
-    cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS}
+    if not 0 < target_accept < 1:
+        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS,
+           "target_accept": target_accept}
     if quick:
         cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))
         bearings = bearings or ["Bearing1_4", "Bearing3_3"]
@@ -685,10 +688,14 @@ if __name__ == "__main__":
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 test bearings, 1 truncation point, few samples "
                         "(also SMOKE_TEST=1)")
+    p.add_argument("--target-accept", type=float, default=0.9,
+                   help="NUTS target acceptance of the two-stage units (default 0.9, the "
+                        "README's run; 0.99 removed the divergences on 9 of the 11 test "
+                        "bearings in a check of 2026-12-24, at 2.4x the time)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
              protocol_run=not a.no_protocol, cut_row=not a.no_cut_row,
-             indicators=tuple(a.indicators))
+             indicators=tuple(a.indicators), target_accept=a.target_accept)
     print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them
