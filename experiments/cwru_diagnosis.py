@@ -416,7 +416,7 @@ def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
     before this table was first made."""
     t0 = time.perf_counter()
     rows = []
-    for path, rec, x_de, _, info in recs:
+    for path, rec, _, _, info in recs:
         true_hz = rec.shaft_hz
         if abs(info["rpm_from_signal_off_percent"]) > 1.0 and info["rpm_from_signal_reliable"]:
             true_hz = info["rpm_from_signal"] / 60.0
@@ -640,8 +640,8 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
            + ", ".join(f"{v:.4f}" for v in sorted(ratios)) + ". On the 6205, "
            + ", ".join(f"{k} = {float(v / (2 * g.bsf_order)):.4f} x 2 BSF"
                        for k, v in near.items())
-           + ": inside the ball family's +-3 % search, so its significance on an "
-           "outer-race record is the race fault's own sidebands."]
+           + ": inside the ball family's +-3 % search, so on an outer-race record the "
+           "ball family's significance can be the race fault's own sidebands."]
     print("other sensors, band search", flush=True)
     sensor_md, sensor_result = sensor_sections(recs, candidates[default])
     md += sensor_md
