@@ -690,8 +690,8 @@ if __name__ == "__main__":
                         "(also SMOKE_TEST=1)")
     p.add_argument("--target-accept", type=float, default=0.9,
                    help="NUTS target acceptance of the two-stage units (default 0.9, the "
-                        "README's run; 0.99 removed the divergences on 9 of the 11 test "
-                        "bearings in a check of 2026-12-24, at 2.4x the time)")
+                        "README's run; 0.99 left none on 10 of the 11 test bearings in a "
+                        "check of 2026-12-24, at 2.4x the time)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
