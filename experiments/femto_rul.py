@@ -223,7 +223,7 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
         key=key, propagation=cases[0]["propagation"],
         nows=[float(c["cols"]["t_elapsed_nominal_s"][-1]) for c in cases],
         num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
-        now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.9))
+        now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99))
     out = []
     for post, th in zip(posts, series):
         pct = jb.percentiles(post.rul)
@@ -426,7 +426,7 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
          candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
-         indicators=INDICATORS, target_accept: float = 0.9) -> dict:
+         indicators=INDICATORS, target_accept: float = 0.99) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
@@ -688,10 +688,11 @@ if __name__ == "__main__":
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 test bearings, 1 truncation point, few samples "
                         "(also SMOKE_TEST=1)")
-    p.add_argument("--target-accept", type=float, default=0.9,
-                   help="NUTS target acceptance of the two-stage units (default 0.9, the "
-                        "README's run; 0.99 left none on 10 of the 11 test bearings in a "
-                        "check of 2026-12-24, at 2.4x the time)")
+    p.add_argument("--target-accept", type=float, default=0.99,
+                   help="NUTS target acceptance of the two-stage units (default 0.99, the "
+                        "README's run: no divergence on the 11 test bearings, 17 of 144 "
+                        "leave-one-out cases with some; at 0.9, 8 of 11 and most cases "
+                        "diverged, in 0.4x the time)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
