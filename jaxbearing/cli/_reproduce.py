@@ -75,8 +75,8 @@ def _out_data(out, data, quick):
 
 def _femto(out, data, quick):
     # The full run as the README's table: the leave-one-bearing-out protocol chooses the
-    # shape and the truncation model (about 50 min on one core, 3 GB), no simulation of
-    # the previous method.
+    # indicator, the shape and the truncation model (about 60 min on one core at the
+    # default NUTS target acceptance 0.99, 3 GB), no simulation of the previous method.
     return (["--features", str(data / _FEMTO), "--out", str(out / "results.json")]
             + (["--quick"] if quick else ["--no-previous"]))
 
@@ -112,7 +112,7 @@ EXPERIMENTS = (
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
                (), _out_data, (80, 300)),  # falls back to the shipped copy
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
-               "baselines", (_FEMTO,), _femto, (340, 3000)),
+               "baselines", (_FEMTO,), _femto, (400, 3600)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
                (_IMS, _FEMTO), _ims, (75, 900)),
     Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
