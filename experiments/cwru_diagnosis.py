@@ -406,10 +406,11 @@ def sensor_sections(recs, settings):
     return md, result
 
 
-def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
+def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA"), verdicts=None):
     """`(markdown lines, results)`: `jb.find_shaft_speed` (no guess, default range) on
     every record's three sensors against the shaft's speed, and the drive-end records
-    diagnosed at the speed found against their verdicts at the file's rpm. The shaft's
+    diagnosed at the speed found against their verdicts at the file's rpm (`verdicts`,
+    record name -> fault, where the caller has them; else diagnosed here). The shaft's
     speed is the file's rpm, or where the shaft harmonics near the nominal speed put it
     more than 1 % away (OR007@12_1), that estimate. The coarse search's settings were
     chosen on these same channels (in-sample); its default range (300-6000 rpm) was set
@@ -442,8 +443,9 @@ def speed_without_a_guess(recs, settings, channels=("DE", "FE", "BA")):
                                            settings).fault
                 except ValueError:  # e.g. lines too near 0 Hz at a fifth of the speed
                     at_found = "refused"
-                at_file = jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing),
-                                      settings).fault
+                at_file = (verdicts[path.name] if verdicts else
+                           jb.diagnose(x, fs, rec.shaft_hz, jb.get_bearing(rec.bearing),
+                                       settings).fault)
                 row |= {"verdict_at_found_speed": at_found, "verdict_at_file_rpm": at_file}
             rows.append(row)
     refused = [f"{r['record']} {r['channel']}" for r in rows if "refused" in r]
@@ -646,7 +648,8 @@ def main(*, data=pathlib.Path("../shared/data"), out=pathlib.Path("out/cwru_diag
     sensor_md, sensor_result = sensor_sections(recs, candidates[default])
     md += sensor_md
     print("shaft speed without a guess", flush=True)
-    speed_md, speed_result = speed_without_a_guess(recs, candidates[default])
+    speed_md, speed_result = speed_without_a_guess(
+        recs, candidates[default], verdicts={r["record"]: r["predicted"] for r in rows})
     md += speed_md
     write_text(out / "diagnosis.md", "\n".join(md) + "\n")
 
