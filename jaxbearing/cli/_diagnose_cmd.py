@@ -136,17 +136,19 @@ def run(args) -> int:
                          f"diagnosis needs at least {need:.3g} s (a FEMTO snapshot is 0.1 s)")
     angle = _angle(args, rec, fs)
     rpm = rpm_source = estimate = None
+    blind = False  # the speed was found in the record without a guess
     try:  # the diagnosis's refusals name the file
         if angle is not None:
             result = jb.diagnose_order_domain(rec.signal, fs, angle, geometry, settings)
             rpm = result.shaft_hz * 60.0
         else:
             rpm, rpm_source, estimate = _shaft_rpm(args, rec, fs)
+            blind = estimate is not None and estimate.range_hz is not None
             result = jb.diagnose(rec.signal, fs, rpm / 60.0, geometry, settings)
     except ValueError as err:
         name = args.file.name
         text = str(err) if str(err).startswith(name) else f"{name}: {err}"
-        if rpm_source == "signal" and estimate is not None and estimate.range_hz:
+        if blind:
             text += (f" (the {rpm:.1f} rpm were found in the record without a guess and may "
                      "be another line series': pass --rpm)")
         raise ValueError(text) from None
@@ -165,7 +167,6 @@ def run(args) -> int:
         edge = result.evidence[result.fault]["at_search_edge"]
         confirmed = (angle is None and estimate is not None and estimate.reliable
                      and abs(estimate.shaft_hz * 60.0 / rpm - 1) < 0.005)
-        blind = rpm_source == "signal" and estimate is not None and estimate.range_hz
         if edge:
             why = "at the edge of the +-3 % speed search, so the call is suspect"
         elif blind:
@@ -212,8 +213,8 @@ def run(args) -> int:
         if angle is None:
             source = {"option": "--rpm", "file": "the file's",
                       "signal": "from the record's shaft harmonics, "
-                      + ("found without a guess" if estimate is not None and estimate.range_hz
-                         else "near the nominal speed")}[rpm_source]
+                      + ("found without a guess" if blind else "near the nominal speed")
+                      }[rpm_source]
             print(f"at {rpm:.1f} rpm ({source}); channel {rec.channel}; geometry {bearing}")
         print(f"p-values (significant below alpha/3 = {result.alpha / 3:.3g}): "
               + ", ".join(f"{k} {_p(v)}" for k, v in result.p_values.items())

@@ -143,10 +143,15 @@ def estimate_shaft_speed(x, fs: float, guess_hz: float, search: float = 0.10,
     return _estimate(x, df, candidates, harmonics, floor_bins, guess_hz, search)
 
 
+def _power_spectrum(x):
+    """The Hann-windowed power spectrum of the mean-removed record (both searches')."""
+    xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
+    return jnp.abs(jnp.fft.rfft(xw)) ** 2
+
+
 @eqx.filter_jit
 def _estimate_core(x, df, candidates, harmonics, floor_bins):
-    xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
-    power = jnp.abs(jnp.fft.rfft(xw)) ** 2
+    power = _power_spectrum(x)
     score, u = _harmonic_sum(power, df, candidates, harmonics, floor_bins)
     # The score is piecewise constant: the centre of the best plateau around the argmax.
     first = jnp.argmax(score)
@@ -298,8 +303,7 @@ def _running_median(power, half):
 def _find_core(x, df, candidates, lo, harmonics, top_bin, floor_bins):
     """`(coarse speed, the sub-multiple taken (1, 2 or 3), whether the best candidate in
     range had its fundamental)`."""
-    xw = (x - jnp.mean(x)) * jnp.hanning(x.shape[0])
-    power = (jnp.abs(jnp.fft.rfft(xw)) ** 2)[:top_bin]
+    power = _power_spectrum(x)[:top_bin]
     u = jnp.log(2.0) * power / _running_median(power, floor_bins)
     k = jnp.arange(1, harmonics + 1)
     idx = jnp.round(candidates[:, None] * k[None, :] / df).astype(int)
@@ -307,7 +311,7 @@ def _find_core(x, df, candidates, lo, harmonics, top_bin, floor_bins):
     score = jnp.sum(jnp.minimum(jnp.log1p(uu), _CAP), axis=-1)
     score = jnp.where(uu[:, 0] > _FOUND, score, -jnp.inf)
     best = jnp.argmax(jnp.where(candidates >= lo, score, -jnp.inf))
-    valid = jnp.isfinite(score[best]) & (candidates[best] >= lo)
+    valid = jnp.isfinite(score[best])  # every in-range score -inf: no fundamental
     f0 = candidates[best]
     f, taken = f0, jnp.ones((), int)
     for m in (3, 2):  # the half wins where both qualify
