@@ -86,12 +86,14 @@ def rig_prior(femto: jb.TwoStagePrior, age: float) -> jb.TwoStagePrior:
 
 def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int = 0,
          draws: int = 500, chains: int = 4, propagation: str = "exponential",
-         quick: bool = SMOKE_TEST, plot: bool = True) -> dict:
+         quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
-    cfg = {"draws": draws, "chains": chains, "depth": 8}
+    if not 0 < target_accept < 1:
+        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept}
     if quick:
         cfg.update(draws=100, chains=2, depth=6)
         fractions = (0.8, 0.95)
@@ -109,7 +111,8 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
             post = jb.run_two_stage(t, h, prior=prior, key=next(keys),
                                     propagation=jb.Propagation(propagation), now=now,
                                     num_samples=cfg["draws"], num_warmup=cfg["draws"],
-                                    num_chains=cfg["chains"], max_tree_depth=cfg["depth"])
+                                    num_chains=cfg["chains"], max_tree_depth=cfg["depth"],
+                                    target_accept=cfg["target_accept"])
         pct = jb.percentiles(post.rul)
         actual = end - now
         draws = prior.sample(next(keys), 20_000)
@@ -172,8 +175,12 @@ if __name__ == "__main__":
                    help="NUTS draws (and warm-up steps) per chain (default: %(default)s)")
     p.add_argument("--propagation", choices=("exponential", "paris"), default="exponential",
                    help="shape of the rise (default: %(default)s)")
+    p.add_argument("--target-accept", type=float, default=0.99,
+                   help="NUTS target acceptance of the bearing's fits (default: "
+                        "%(default)s)")
     p.add_argument("--quick", action="store_true", help="smoke size (also SMOKE_TEST=1)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
-             propagation=a.propagation, quick=a.quick or SMOKE_TEST)
+             propagation=a.propagation, quick=a.quick or SMOKE_TEST,
+             target_accept=a.target_accept)
     print(json.dumps({k: s[k] for k in ("phm_score", "rows")}, indent=2, default=float))

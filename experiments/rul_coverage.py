@@ -85,7 +85,7 @@ def history(key, prior, design):
     return {"t": t, "h": np.exp(y), "now": now, "true_rul": life - now, "key": k5, **p}
 
 
-def run_design(design, prior, keys, histories, draws, chains):
+def run_design(design, prior, keys, histories, draws, chains, target_accept):
     units = []
     while len(units) < histories:
         h = history(next(keys), prior, "independent" if design == "independent"
@@ -97,7 +97,7 @@ def run_design(design, prior, keys, histories, draws, chains):
         [h["t"] for h in units], [h["h"] for h in units], prior=prior,
         key=next(keys), nows=[h["now"] for h in units],
         num_samples=draws, num_warmup=draws, num_chains=chains, smoothing=STEP / 2,
-        now_fraction=FRACTION if design == "fraction" else None)
+        now_fraction=FRACTION if design == "fraction" else None, target_accept=target_accept)
     rows = []
     for h, post in zip(units, posts):
         r = post.rul
@@ -125,12 +125,14 @@ def run_design(design, prior, keys, histories, draws, chains):
 
 def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int = 0,
          out=pathlib.Path("out/rul_coverage"), quick: bool = SMOKE_TEST,
-         designs=DESIGNS) -> dict:
+         designs=DESIGNS, target_accept: float = 0.99) -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if quick:
         histories, draws, chains, designs = 6, 100, 2, designs[:1]
+    if not 0 < target_accept < 1:
+        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
     unknown = sorted(set(designs) - set(DESIGNS))
     if unknown:
         raise ValueError(f"unknown designs {unknown}; choose from {DESIGNS}")
@@ -141,11 +143,14 @@ def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int =
         keys = iter(jax.random.split(jax.random.key(seed + (design == "independent")),
                                      8 * histories))
         start = time.perf_counter()
-        results[design] = run_design(design, prior, keys, histories, draws, chains)
+        results[design] = run_design(design, prior, keys, histories, draws, chains,
+                                     target_accept)
         results[design]["seconds"] = time.perf_counter() - start
         write_text(out / "results.json", json.dumps(
-            {"designs": results, "draws": draws, "chains": chains}, indent=2))
+            {"designs": results, "draws": draws, "chains": chains,
+             "target_accept": target_accept}, indent=2))
     summary = {"designs": results, "draws": draws, "chains": chains,
+               "target_accept": target_accept,
                "seconds": time.perf_counter() - t0}
     write_text(out / "results.json", json.dumps(summary, indent=2))
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
@@ -178,10 +183,14 @@ if __name__ == "__main__":
                    help="output folder (default: %(default)s)")
     p.add_argument("--designs", nargs="+", choices=DESIGNS, default=list(DESIGNS),
                    help="how now is chosen, and the model of it (default: all)")
+    p.add_argument("--target-accept", type=float, default=0.99,
+                   help="NUTS target acceptance (default: %(default)s; at 0.9 most "
+                        "histories diverged)")
     p.add_argument("--quick", action="store_true", help="smoke size (also SMOKE_TEST=1)")
     a = p.parse_args()
     s = main(histories=a.histories, draws=a.samples, seed=a.seed, out=a.out,
-             quick=a.quick or SMOKE_TEST, designs=tuple(a.designs))
+             quick=a.quick or SMOKE_TEST, designs=tuple(a.designs),
+             target_accept=a.target_accept)
     print(json.dumps({d: {k: r[k] for k in ("histories", "interval_5_95", "interval_25_75",
                                             "with_divergences", "seconds")}
                       for d, r in s["designs"].items()}, indent=2))

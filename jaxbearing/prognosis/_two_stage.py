@@ -251,7 +251,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                   propagation: Propagation = Propagation(), now: float | None = None,
                   alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
                   num_chains: int = 4, smoothing: float | None = None,
-                  target_accept: float = 0.9, max_tree_depth: int = 10,
+                  target_accept: float = 0.99, max_tree_depth: int = 10,
                   progress: bool = False, chain_method: str = "vectorized",
                   now_fraction: tuple[float, float] | None = None) -> TwoStagePosterior:
     """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
@@ -260,8 +260,11 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     (a test that goes on), so its failure lies beyond (right censoring). Chains start
     from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
     divergences, or when the chains' mean log densities differ by more than 2 nats (a
-    missed mode). `chain_method`: `"vectorized"` (default), `"parallel"` (a chain per
-    device) or `"sequential"`, as NumPyro runs them.
+    missed mode). `target_accept` is 0.99 by default: at 0.9, NUTS's step size was too
+    large for the smoothed hinge at the onset (divergences on 8 of the 11 FEMTO test
+    bearings, on 152-162 of 200 synthetic histories per coverage design; at 0.99 on 0 of
+    11), for about 1.4 times the run time. `chain_method`: `"vectorized"` (default),
+    `"parallel"` (a chain per device) or `"sequential"`, as NumPyro runs them.
 
     `now_fraction` `(lo, hi)`: where `now` is not independent of the unit's life, because
     the record was cut at a fraction of it uniform on `[lo, hi]` (a benchmark that

@@ -43,7 +43,7 @@ def _pad(series, length):
 def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propagation(),
                         nows=None, alive: bool = True, num_samples: int = 1000,
                         num_warmup: int = 1000, num_chains: int = 4, smoothing=None,
-                        target_accept: float = 0.9, max_tree_depth: int = 10,
+                        target_accept: float = 0.99, max_tree_depth: int = 10,
                         now_fraction: tuple[float, float] | None = None,
                         chunk: int | None = None) -> list[TwoStagePosterior]:
     """`run_two_stage` for many units at once.
@@ -52,7 +52,7 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     - `prior`: one `TwoStagePrior` for all, or one per unit (same coordinates).
     - `nows`: each unit's "now", or one for all (default: each unit's last time).
     - `smoothing`: a number or one per unit (default: half each unit's median step).
-    - `now_fraction`, `alive`: as in `run_two_stage`, for every unit.
+    - `now_fraction`, `alive`, `target_accept`: as in `run_two_stage`, for every unit.
     - `chunk`: units per call of the program. Every chunk is padded to the longest
       history and to `chunk` units, so all share the program this call compiles. The
       chains of a chunk advance in lockstep, each NUTS step as long as its longest tree:
