@@ -28,7 +28,9 @@
 #    one program); RUL per draw = onset +
 #    propagation - now. A bearing that is still flat gets the time to onset plus the
 #    propagation time. `rul_s` is the Bayes action of the challenge's score.
-# 4. Protocol: the indicator (above), the propagation shape (exponential or Paris) and
+# 4. Protocol: the indicator (above), the propagation shape (exponential, Paris, or
+#    since 2026-12-24 the Paris-law spall through each operating condition's simulated
+#    RMS map, `paris-physics`, on the RMS only) and
 #    the truncation model (censored, or a cut at a uniformly random point of the life)
 #    are chosen together by leave-one-bearing-out on the learning bearings, each
 #    truncated at 50, 70 and 90 % of its life (their RULs are known); only then are the
@@ -80,7 +82,10 @@ SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entr
             "h_spectral_kurtosis_max", "h_env_bpfo_db", "h_env_bpfi_db", "v_band_96_104k")
 SPECTRAL_CSV = "femto_snapshot_spectral_features.csv"
 FRACTIONS = (0.5, 0.7, 0.9)  # truncation points of the leave-one-bearing-out protocol
-CANDIDATES = ("exponential", "paris")
+# "paris-physics": the Paris-law spall through each operating condition's simulated RMS
+# map (`jb.PhysicsLinkedIndicator`, calibrated to the population's level at failure);
+# for the RMS indicator only, the quantity the map simulates.
+CANDIDATES = ("exponential", "paris", "paris-physics")
 # How the model reads "now": right censoring (a unit monitored at a time independent of
 # its life), or a cut at a uniformly random point of its life (now_fraction=(0, 1)).
 TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
@@ -124,6 +129,34 @@ def physics_indicator(key, smoke, rpm=1800.0, load_n=4000.0):
     return deg, jb.PhysicsLinkedIndicator.from_degradation(deg, "rms")
 
 
+def physics_maps(bearings, key, smoke):
+    """One uncalibrated physics map per operating condition of `bearings` (FEMTO's
+    three speeds and loads)."""
+    conditions = {condition_of(c): c for c in bearings.values()}
+    keys = jax.random.split(key, len(conditions))
+    maps = {}
+    for k, (cond, cols) in zip(keys, sorted(conditions.items())):
+        rpm, kn = operating(cols)
+        maps[cond] = physics_indicator(k, smoke, rpm, 1000.0 * kn)[1]
+    return maps
+
+
+def shape_of(kind, units, column, maps=None):
+    """The `jb.Propagation` of candidate `kind` for a population of `units`: one shape,
+    or for "paris-physics" one per condition, each condition's map calibrated to the
+    units' median level at failure (of the RMS `column`)."""
+    if kind != "paris-physics":
+        return jb.Propagation(kind)
+    if column != "h_rms_g" or maps is None:
+        raise ValueError("paris-physics needs the RMS indicator and the physics maps")
+    level = float(np.median([indicator(c, column)[1][-1] for c in units.values()]))
+    shapes = {}
+    for cond in {condition_of(c) for c in units.values()}:
+        g = maps[cond].calibrated(level)
+        shapes[cond] = jb.Propagation("paris", observe=g, a0=A0, af=g.failure_size)
+    return shapes
+
+
 def fit_learning(learning, series, maps):
     """Least-squares Paris fit (m, ln C) of each learning bearing's indicator `(t, h)`
     in `series` (same order as `learning`) through its condition's map in `maps`."""
@@ -164,13 +197,8 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
     since 2026-12-24; from one point before)."""
     series = [indicator(c) for c in learning.values()]
     level_at_failure = float(np.median([h[-1] for _, h in series]))
-    # One physics map per operating condition (FEMTO's three speeds and loads).
-    conditions = {condition_of(c): c for c in {**learning, **test}.values()}
-    maps = {}
-    for cond, cols in sorted(conditions.items()):
-        rpm, kn = operating(cols)
-        _, ind = physics_indicator(next(keys), smoke, rpm, 1000.0 * kn)
-        maps[cond] = ind.calibrated(level_at_failure)
+    maps = {c: m.calibrated(level_at_failure)
+            for c, m in physics_maps({**learning, **test}, next(keys), smoke).items()}
     fits = fit_learning(learning, series, maps)
     rate = jb.ParisPriors(rate_at=A0)
     for f in fits.values():
@@ -200,13 +228,14 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
                  "learning_fits": fits}
 
 
-def fit_population(learning: dict, propagation, key, cfg, column="h_rms_g"):
+def fit_population(learning: dict, propagation, key, cfg, column="h_rms_g", maps=None):
     series = [indicator(c, column) for c in learning.values()]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
         pop = jb.fit_population([t for t, _ in series], [h for _, h in series],
                                 [condition_of(c) for c in learning.values()], key=key,
-                                units=list(learning), propagation=jb.Propagation(propagation),
+                                units=list(learning),
+                                propagation=shape_of(propagation, learning, column, maps),
                                 num_samples=cfg["draws"], num_warmup=cfg["draws"],
                                 num_chains=cfg["chains"], max_tree_depth=cfg["depth"])
     return pop, [str(w.message) for w in caught]
@@ -216,14 +245,23 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
     """RUL distributions (s) of several bearings at once (`jb.run_two_stage_batch`):
     each case a dict with its rows `cols` (up to "now") and its `prior` (a population
     predictive); `now_fraction`: the records were cut at that fraction of their lives.
-    Returns one `(row, posterior, (t, h))` per case."""
+    Returns one `(row, posterior, (t, h))` per case. Cases of one propagation share a
+    batch (one per condition where each has its own map)."""
     series = [indicator(c["cols"], column) for c in cases]
-    posts = jb.run_two_stage_batch(
-        [t for t, _ in series], [h for _, h in series], prior=[c["prior"] for c in cases],
-        key=key, propagation=cases[0]["propagation"],
-        nows=[float(c["cols"]["t_elapsed_nominal_s"][-1]) for c in cases],
-        num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
-        now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99))
+    groups = {}
+    for i, c in enumerate(cases):
+        groups.setdefault(id(c["propagation"]), []).append(i)
+    posts = [None] * len(cases)
+    for g, (k, idx) in zip(jax.random.split(key, len(groups)), groups.items()):
+        batch = jb.run_two_stage_batch(
+            [series[i][0] for i in idx], [series[i][1] for i in idx],
+            prior=[cases[i]["prior"] for i in idx], key=key if len(groups) == 1 else g,
+            propagation=cases[idx[0]]["propagation"],
+            nows=[float(cases[i]["cols"]["t_elapsed_nominal_s"][-1]) for i in idx],
+            num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
+            now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99))
+        for i, post in zip(idx, batch):
+            posts[i] = post
     out = []
     for post, th in zip(posts, series):
         pct = jb.percentiles(post.rul)
@@ -253,7 +291,7 @@ def label_of(column, propagation, truncation):
 
 
 def leave_one_out(learning, propagation, keys, cfg, column="h_rms_g",
-                  truncations=tuple(TRUNCATIONS)):
+                  truncations=tuple(TRUNCATIONS), maps=None):
     """Leave-one-bearing-out on the learning bearings: each is predicted at the
     truncation points `cfg["fractions"]` from a population of the other five (fitted on
     the indicator `column`), under each truncation model (one population serves them
@@ -262,12 +300,13 @@ def leave_one_out(learning, propagation, keys, cfg, column="h_rms_g",
     cases = []
     for held in cfg.get("held_out") or learning:
         others = {b: c for b, c in learning.items() if b != held}
-        pop, _ = fit_population(others, propagation, next(keys), cfg, column)
+        pop, _ = fit_population(others, propagation, next(keys), cfg, column, maps)
         life = float(learning[held]["t_elapsed_nominal_s"][-1])
         for frac in cfg["fractions"]:
             cols = truncated(learning[held], frac)
             now = float(cols["t_elapsed_nominal_s"][-1])
-            cases.append({"cols": cols, "propagation": pop.propagation,
+            cases.append({"cols": cols,
+                          "propagation": pop.propagation_for(condition_of(cols)),
                           "prior": pop.prior_for(condition_of(cols), key=next(keys)),
                           "meta": {"bearing": held, "fraction": frac, "now_s": now,
                                    "actual_rul_s": life - now}})
@@ -460,13 +499,23 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     # 2. The protocol: the indicator, the propagation shape and the truncation model
     # chosen together by leave-one-bearing-out. Each candidate's cases are written as
     # they complete (a long run keeps its work).
+    # The physics candidate draws from a key stream of its own (its maps too), so that
+    # adding it leaves the other candidates' and the test bearings' draws as they were.
+    physics_keys = iter(jax.random.split(jax.random.fold_in(jax.random.key(seed), 1), 64))
+    maps = (physics_maps({**learning, **test}, next(physics_keys), quick)
+            if "paris-physics" in candidates else None)
     protocol = {}
     if protocol_run:
-        for column in columns:
-            for c in candidates:
-                protocol.update(leave_one_out(learning, c, keys, cfg, column))
-                write_text(folder / "protocol.json",
-                           json.dumps(protocol, indent=2, default=float))
+        runs = [(col, c) for col in columns for c in candidates if c != "paris-physics"]
+        if maps is not None:  # the maps simulate the RMS: on the RMS only
+            runs += [("h_rms_g", "paris-physics")] if "h_rms_g" in columns else []
+        if not runs:
+            raise ValueError("paris-physics runs on the RMS (h_rms_g), not among the "
+                             f"indicators {columns}")
+        for column, c in runs:
+            stream = physics_keys if c == "paris-physics" else keys
+            protocol.update(leave_one_out(learning, c, stream, cfg, column, maps=maps))
+            write_text(folder / "protocol.json", json.dumps(protocol, indent=2, default=float))
         best = protocol[max(protocol, key=lambda c: protocol[c]["score"])]
         column, chosen, truncation = best["indicator"], best["propagation"], best["truncation"]
     else:  # fixed beforehand, not chosen: the RMS, the first shape, censored
@@ -474,8 +523,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     other = next(tr for tr in TRUNCATIONS if tr != truncation)
 
     # 3. The test bearings, once, with the chosen indicator, shape and truncation model.
-    pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg, column)
-    cases = [{"cols": cols, "propagation": pop.propagation,
+    pop, pop_warnings = fit_population(learning, chosen, next(keys), cfg, column, maps)
+    cases = [{"cols": cols, "propagation": pop.propagation_for(condition_of(cols)),
               "prior": pop.prior_for(condition_of(cols), key=next(keys))}
              for cols in test.values()]
     results, details = {}, {}
@@ -487,7 +536,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
                          "actual_rul_s": jb.FEMTO_TEST_RUL_S[name],
                          "last_indicator": float(h[-1])}
         if plot:
-            _plot_bearing(folder / f"{name}.png", name, t, h, post, pop.propagation,
+            _plot_bearing(folder / f"{name}.png", name, t, h, post,
+                          pop.propagation_for(condition_of(cols)),
                           results[name], details[name], column)
 
     # 4. Baselines on the same bearings.
@@ -677,7 +727,9 @@ if __name__ == "__main__":
                    help="skip the leave-one-bearing-out choice of the shape (about 45 min); "
                         "the first candidate is used and the report says so")
     p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
-                   help="propagation shapes the protocol chooses from (default: both)")
+                   help="propagation shapes the protocol chooses from; paris-physics: the "
+                        "Paris law through each condition's simulated RMS map, on the RMS "
+                        "only (default: all three)")
     p.add_argument("--indicators", nargs="+", default=list(INDICATORS),
                    help="indicator columns the protocol chooses from; 'best' is the "
                         "spectral table's best-ranked rising column on the learning bearings "

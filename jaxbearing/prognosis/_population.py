@@ -20,6 +20,12 @@ $\mathcal N(\ln \tilde E, 1.5^2)$ and that of $\ln D$ is $\mathcal N(\ln(0.1 \ti
 $\ln\sigma$); the mean of $\ln A$ is $\mathcal N(0, 1)$, of $\ln\sigma$
 $\mathcal N(\ln 0.05, 1)$, of $m$ $\mathcal N(2, 1.5^2)$.
 
+`propagation` is one `Propagation` for every unit, or one per condition (a mapping from
+condition label to `Propagation`, all of one kind): e.g. the Paris law through each
+operating condition's own physics-linked indicator, whose simulated RMS-versus-spall
+curve depends on the speed and load. `Population.propagation_for(condition)` gives a
+unit of that condition its own.
+
 `Population.prior_for(condition)` draws the predictive of a new unit (hyperparameters
 from the posterior, then a unit from them) and moment-matches a multivariate Normal to
 it: a Normal summary of a heavier-tailed mixture, kept with its draws.
@@ -41,11 +47,13 @@ from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_pa
 
 
 def population_model(t, y, mask, ends, condition, n_conditions, *,
-                     propagation: Propagation, smoothing: float, median_life: float):
+                     propagation, smoothing: float, median_life: float):
     """NumPyro model of padded unit histories `t`, `y` `(units, K)` (`mask` marks the
-    observations), lives `ends` and condition indices `condition` `(units,)`."""
+    observations), lives `ends` and condition indices `condition` `(units,)`.
+    `propagation`: one `Propagation`, or a tuple of one per condition index."""
     n = ends.shape[0]
-    paris = propagation.kind == "paris"
+    shapes = propagation if isinstance(propagation, tuple) else (propagation,)
+    paris = shapes[0].kind == "paris"
     mu_on = numpyro.sample("mu_onset", dist.Normal(np.log(median_life), 1.5))
     sd_on = numpyro.sample("sd_onset", dist.HalfNormal(1.0))
     mu_du = numpyro.sample("mu_duration", dist.Normal(np.log(0.1 * median_life), 1.5))
@@ -81,11 +89,13 @@ def population_model(t, y, mask, ends, condition, n_conditions, *,
     numpyro.deterministic("noise", noise)
     numpyro.deterministic("m", m)
 
-    def one(ti, on, du, ri, be, mi):
-        return latent_path(ti, onset=on, duration=du, rise=ri, beta=be, m=mi,
-                           propagation=propagation, smoothing=smoothing)
+    def one(ti, ci, on, du, ri, be, mi):
+        branches = [lambda shape=shape: latent_path(
+            ti, onset=on, duration=du, rise=ri, beta=be, m=mi, propagation=shape,
+            smoothing=smoothing) for shape in shapes]
+        return branches[0]() if len(shapes) == 1 else jax.lax.switch(ci, branches)
 
-    mean, u = jax.vmap(one)(t, onset, duration, rise, beta, m)
+    mean, u = jax.vmap(one)(t, condition, onset, duration, rise, beta, m)
     scale = noise[:, None] * (1.0 + jnp.exp(log_kappa) * u)
     numpyro.sample("obs", dist.StudentT(NU, mean, scale).mask(mask).to_event(2), obs=y)
 
@@ -99,6 +109,8 @@ class Population:
     - `units`, `conditions`: the units' names and the condition labels (in the order of
       `condition_offset`); `lives`: each unit's life.
     - `summary` (hyperparameters), `divergences`, `warnings`.
+    - `propagation`: the shape of the rise (the first condition's where each condition
+      has its own: `by_condition`, and `propagation_for`).
     """
 
     propagation: Propagation
@@ -109,6 +121,17 @@ class Population:
     summary: dict
     divergences: int
     warnings: list
+    by_condition: dict | None = None
+
+    def propagation_for(self, condition) -> Propagation:
+        """The shape of the rise of a unit under `condition` (the population's one
+        shape, or that condition's own)."""
+        if self.by_condition is None:
+            return self.propagation
+        if condition not in self.by_condition:
+            raise ValueError(f"condition {condition!r} has no propagation of its own "
+                             f"(have {tuple(self.by_condition)})")
+        return self.by_condition[condition]
 
     def prior_for(self, condition=None, *, key, draws_per_sample: int = 4,
                   beta: tuple[float, float] = (0.0, 0.5)) -> TwoStagePrior:
@@ -148,13 +171,15 @@ class Population:
 
 
 def fit_population(times, indicators, conditions, *, key, units=None,
-                   propagation: Propagation = Propagation(), num_samples: int = 1000,
+                   propagation=Propagation(), num_samples: int = 1000,
                    num_warmup: int = 1000, num_chains: int = 4, smoothing: float | None = None,
                    target_accept: float = 0.95, max_tree_depth: int = 10,
                    progress: bool = False, chain_method: str = "vectorized") -> Population:
     """Posterior of the population model from run-to-failure units: `times[i]`,
     `indicators[i]` (normalised to the unit's healthy level, > 0; the last observation
-    is the failure) and `conditions[i]` (any hashable label). `chain_method`:
+    is the failure) and `conditions[i]` (any hashable label). `propagation`: one
+    `Propagation`, or a mapping from every condition label to its own (one kind).
+    `chain_method`:
     `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`."""
     check_key("key", key)
     n = len(times)
@@ -171,13 +196,24 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     if smoothing is None:
         smoothing = float(np.median(np.concatenate([np.diff(t) for t, _ in series]))) / 2
     cond = np.array([labels.index(c) for c in conditions])
+    by_condition, shapes = None, propagation
+    if not isinstance(propagation, Propagation):
+        by_condition = dict(propagation)
+        missing = [c for c in labels if c not in by_condition]
+        if missing or not all(isinstance(p, Propagation) for p in by_condition.values()):
+            raise ValueError(f"propagation must be a Propagation or map every condition "
+                             f"{labels} to one; missing {missing}")
+        if len({p.kind for p in by_condition.values()}) != 1:
+            raise ValueError("the conditions' propagations must share one kind")
+        shapes = tuple(by_condition[c] for c in labels)
+        propagation = shapes[0]
     kernel = NUTS(population_model, target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
                   init_strategy=init_to_median(num_samples=15))
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
                 num_chains=num_chains, chain_method=check_chain_method(chain_method),
                 progress_bar=progress)
     mcmc.run(key, jnp.asarray(t_pad), jnp.asarray(y_pad), jnp.asarray(mask),
-             jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=propagation,
+             jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=shapes,
              smoothing=smoothing, median_life=float(np.median(ends)),
              extra_fields=("diverging",))
     grouped = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
@@ -198,4 +234,5 @@ def fit_population(times, indicators, conditions, *, key, units=None,
                       stacklevel=2)
     flat = {k: v.reshape((-1,) + v.shape[2:]) for k, v in grouped.items()}
     names = tuple(units) if units is not None else tuple(f"unit{i}" for i in range(n))
-    return Population(propagation, flat, names, labels, ends, stats, divergences, notes)
+    return Population(propagation, flat, names, labels, ends, stats, divergences, notes,
+                      by_condition)

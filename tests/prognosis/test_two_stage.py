@@ -2,6 +2,7 @@
 propagation shape against the Paris law's closed form, the latent path's limits, the
 posterior on synthetic histories with a known truth, censoring, and bad input."""
 
+import dataclasses
 import warnings
 
 import jax
@@ -350,6 +351,54 @@ def test_population_life_split_factor_integrates_to_the_density_of_the_life():
                                   * stats.lognorm.pdf(life - tau, sd_du, scale=np.exp(mu_du)),
                                   tau)
     assert integral == pytest.approx(density, rel=1e-4)
+
+
+def test_a_propagation_per_condition_gives_each_unit_its_own_conditions_shape(getkey):
+    # The population density with one shape per condition must equal, unit by unit, the
+    # density with that unit's condition's shape alone: a unit masked out contributes
+    # nothing, so the remaining unit's term is compared exactly.
+    from numpyro import handlers
+
+    x = np.linspace(0.0, 3e-3, 7)
+    curve = jb.MonotoneInterpolant.fit(x, 1.0 + 500.0 * x**1.5)
+    physics = jb.Propagation("paris", observe=curve, a0=1e-5, af=3e-3)
+    plain = jb.Propagation("paris")
+    t = np.tile(np.linspace(100.0, 2000.0, 20), (2, 1))
+    y = np.tile(np.linspace(0.0, 1.2, 20) ** 2, (2, 1))
+    first_only = np.array([[True] * 20, [False] * 20])
+
+    def obs(propagation, condition):
+        model = handlers.seed(jb.prognosis.population_model, 0)  # the same draws each time
+        trace = handlers.trace(model).get_trace(
+            t, y, first_only, np.array([2000.0, 2000.0]), np.array(condition), 2,
+            propagation=propagation, smoothing=50.0, median_life=2000.0)
+        return float(trace["obs"]["fn"].log_prob(trace["obs"]["value"]))
+
+    both = (plain, physics)
+    assert obs(both, [0, 1]) == pytest.approx(obs(plain, [0, 1]), rel=1e-12)
+    assert obs(both, [1, 0]) == pytest.approx(obs(physics, [1, 0]), rel=1e-12)
+    assert abs(obs(physics, [0, 1]) - obs(plain, [0, 1])) > 1.0  # the shapes differ
+
+    times, inds = [], []
+    for onset, duration in [(4000.0, 800.0), (6000.0, 600.0), (5000.0, 900.0)]:
+        t1, h1 = _history(getkey(), onset, duration, 1.2, 0.05, stop=onset + duration)
+        times.append(t1)
+        inds.append(h1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        pop = jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
+                                propagation={"a": physics, "b": plain},
+                                num_samples=30, num_warmup=30, num_chains=1)
+    assert pop.propagation_for("a") is physics and pop.propagation_for("b") is plain
+    assert pop.prior_for("b", key=getkey()).names == plain.names
+    with pytest.raises(ValueError, match="missing \\['b'\\]"):
+        jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
+                          propagation={"a": physics})
+    with pytest.raises(ValueError, match="share one kind"):
+        jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
+                          propagation={"a": physics, "b": jb.Propagation()})
+    single = dataclasses.replace(pop, by_condition=None)  # one shape for all
+    assert single.propagation_for("b") is single.propagation
 
 
 def test_paris_population_and_prior_carry_the_exponent(getkey):
