@@ -108,7 +108,9 @@ class Population:
       `noise`, `m`, `beta`, `share`: `(draws, units)`), chains flattened.
     - `units`, `conditions`: the units' names and the condition labels (in the order of
       `condition_offset`); `lives`: each unit's life.
-    - `summary` (hyperparameters), `divergences`, `warnings`.
+    - `summary` (hyperparameters), `divergences`, `warnings`; `chain_log_density`:
+      each chain's mean log density (chains more than 2 nats apart sit in different
+      modes: a warning says so).
     - `propagation`: the shape of the rise (the first condition's where each condition
       has its own: `by_condition`, and `propagation_for`).
     """
@@ -122,6 +124,7 @@ class Population:
     divergences: int
     warnings: list
     by_condition: dict | None = None
+    chain_log_density: tuple = ()
 
     def propagation_for(self, condition) -> Propagation:
         """The shape of the rise of a unit under `condition` (the population's one
@@ -215,7 +218,7 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     mcmc.run(key, jnp.asarray(t_pad), jnp.asarray(y_pad), jnp.asarray(mask),
              jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=shapes,
              smoothing=smoothing, median_life=float(np.median(ends)),
-             extra_fields=("diverging",))
+             extra_fields=("diverging", "potential_energy"))
     grouped = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
     hyper = [k for k in grouped if k.startswith(("mu_", "sd_")) or k == "log_kappa"]
     stats = summary({k: grouped[k] for k in hyper}, group_by_chain=True)
@@ -229,10 +232,15 @@ def fit_population(times, indicators, conditions, *, key, units=None,
         notes.append(f"r_hat of a unit's propagation share is {worst:.3f} (> 1.01)")
     if divergences:
         notes.append(f"{divergences} divergent transitions")
+    energy = np.asarray(mcmc.get_extra_fields(group_by_chain=True)["potential_energy"])
+    chain_lp = tuple(float(v) for v in -energy.mean(axis=1))
+    if len(chain_lp) > 1 and max(chain_lp) - min(chain_lp) > 2.0:
+        notes.append(f"chains' mean log densities differ by "
+                     f"{max(chain_lp) - min(chain_lp):.1f} nats: a chain sits in another mode")
     for note in notes:
         warnings.warn(f"NUTS diagnostics (population): {note}", RuntimeWarning,
                       stacklevel=2)
     flat = {k: v.reshape((-1,) + v.shape[2:]) for k, v in grouped.items()}
     names = tuple(units) if units is not None else tuple(f"unit{i}" for i in range(n))
     return Population(propagation, flat, names, labels, ends, stats, divergences, notes,
-                      by_condition)
+                      by_condition, chain_lp)

@@ -308,6 +308,9 @@ def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
                                 num_chains=2)
     onsets = np.median(pop.samples["onset"], axis=0)
     np.testing.assert_allclose(onsets, [o for o, _ in truth], atol=300.0)
+    # One mode here: the two chains' mean log densities agree within the warning's 2 nats.
+    assert len(pop.chain_log_density) == 2
+    assert abs(np.subtract(*pop.chain_log_density)) < 2.0
     np.testing.assert_allclose(pop.lives, [o + d for o, d in truth])
     prior = pop.prior_for("a", key=getkey())
     assert prior.names == jb.Propagation().names
@@ -390,6 +393,7 @@ def test_a_propagation_per_condition_gives_each_unit_its_own_conditions_shape(ge
                                 propagation={"a": physics, "b": plain},
                                 num_samples=30, num_warmup=30, num_chains=1)
     assert pop.propagation_for("a") is physics and pop.propagation_for("b") is plain
+    assert len(pop.chain_log_density) == 1 and np.isfinite(pop.chain_log_density[0])
     assert pop.prior_for("b", key=getkey()).names == plain.names
     with pytest.raises(ValueError, match="missing \\['b'\\]"):
         jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
