@@ -24,6 +24,9 @@ def main(argv=None):
     ap.add_argument("--draws", type=int, default=300, help="draws and warm-up per chain")
     ap.add_argument("--chunks", type=int, nargs="+", default=[1, 4, 16])
     ap.add_argument("--cores", type=int, default=1)
+    ap.add_argument("--target-accept", type=float, default=0.99,
+                    help="NUTS target acceptance (default: the library's, %(default)s; "
+                         "BENCHMARKS.md's table was measured at 0.9, the default then)")
     args = ap.parse_args(argv)
     pin_cores(args.cores)
     import jax
@@ -46,7 +49,7 @@ def main(argv=None):
         if h is not None:
             units.append(h)
     run = {"num_samples": args.draws, "num_warmup": args.draws, "num_chains": 4,
-           "smoothing": 50.0}
+           "smoothing": 50.0, "target_accept": args.target_accept}
 
     t0 = time.perf_counter()
     single = []
@@ -76,6 +79,7 @@ def main(argv=None):
     base = rows["run_two_stage, per unit"]["seconds"]
     summary = {
         "units": args.units, "draws": args.draws, "warmup": args.draws, "chains": 4,
+        "target_accept": args.target_accept,
         "rows": rows,
         "ratios": {k: base / v["seconds"] for k, v in rows.items() if "batch" in k},
         "median_relative_difference_of_rul_medians": agreement,
