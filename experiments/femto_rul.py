@@ -76,6 +76,7 @@ from jaxbearing._outputs import save_figure, write_text  # noqa: E402
 SMOKE_TEST = os.environ.get("SMOKE_TEST") == "1"
 BLOCK = 10  # snapshots per indicator value (100 s)
 A0 = 1e-5  # m: initial spall of the Paris law
+PHYSICS_STREAM = 10**6  # fold_in tag of paris-physics's keys (> 512: no main key's index)
 HORIZON_S = 100_000.0  # RULs are capped here (3.6x the longest learning life)
 FEATURES = ("h_rms_g", "v_rms_g", "h_kurtosis", "h_crest_factor", "h_skewness", "h_p2p_g")
 SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entropy",
@@ -129,16 +130,26 @@ def physics_indicator(key, smoke, rpm=1800.0, load_n=4000.0):
     return deg, jb.PhysicsLinkedIndicator.from_degradation(deg, "rms")
 
 
-def physics_maps(bearings, key, smoke):
+def physics_maps(bearings, keys, smoke):
     """One uncalibrated physics map per operating condition of `bearings` (FEMTO's
-    three speeds and loads)."""
+    three speeds and loads; known inputs, not labels), a key from the iterator `keys`
+    for each, in the conditions' order."""
     conditions = {condition_of(c): c for c in bearings.values()}
-    keys = jax.random.split(key, len(conditions))
     maps = {}
-    for k, (cond, cols) in zip(keys, sorted(conditions.items())):
+    for cond, cols in sorted(conditions.items()):
         rpm, kn = operating(cols)
-        maps[cond] = physics_indicator(k, smoke, rpm, 1000.0 * kn)[1]
+        maps[cond] = physics_indicator(next(keys), smoke, rpm, 1000.0 * kn)[1]
     return maps
+
+
+def key_streams(seed):
+    """The run's two key streams: the main one (every candidate but paris-physics, the
+    test bearings, the baselines) and paris-physics's own (its maps and leave-one-out),
+    folded in with a tag no split of the main stream reaches, so that adding the
+    physics candidate leaves every other draw as it was."""
+    root = jax.random.key(seed)
+    return (iter(jax.random.split(root, 512)),
+            iter(jax.random.split(jax.random.fold_in(root, PHYSICS_STREAM), 64)))
 
 
 def shape_of(kind, units, column, maps=None):
@@ -198,7 +209,7 @@ def previous_method(learning, test, keys, *, draws, chains, smoke):
     series = [indicator(c) for c in learning.values()]
     level_at_failure = float(np.median([h[-1] for _, h in series]))
     maps = {c: m.calibrated(level_at_failure)
-            for c, m in physics_maps({**learning, **test}, next(keys), smoke).items()}
+            for c, m in physics_maps({**learning, **test}, keys, smoke).items()}
     fits = fit_learning(learning, series, maps)
     rate = jb.ParisPriors(rate_at=A0)
     for f in fits.values():
@@ -246,11 +257,13 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
     each case a dict with its rows `cols` (up to "now") and its `prior` (a population
     predictive); `now_fraction`: the records were cut at that fraction of their lives.
     Returns one `(row, posterior, (t, h))` per case. Cases of one propagation share a
-    batch (one per condition where each has its own map)."""
+    batch: one for a shape without a map, one per map (per condition and population)
+    for paris-physics."""
     series = [indicator(c["cols"], column) for c in cases]
     groups = {}
     for i, c in enumerate(cases):
-        groups.setdefault(id(c["propagation"]), []).append(i)
+        p = c["propagation"]  # equal shapes without a map share a batch (and the key)
+        groups.setdefault((p.kind, id(p.observe), p.a0, p.af), []).append(i)
     posts = [None] * len(cases)
     for g, (k, idx) in zip(jax.random.split(key, len(groups)), groups.items()):
         batch = jb.run_two_stage_batch(
@@ -478,7 +491,17 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
         cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))
         bearings = bearings or ["Bearing1_4", "Bearing3_3"]
         candidates = candidates[:1]
-    keys = iter(jax.random.split(jax.random.key(seed), 512))
+    unknown = sorted(set(candidates) - set(CANDIDATES))
+    if unknown or not candidates:
+        raise ValueError(f"candidates must be among {CANDIDATES}, got {candidates!r}")
+    physics = "paris-physics" in (candidates if protocol_run else candidates[:1])
+    if physics and "h_rms_g" not in indicators:
+        raise ValueError("paris-physics runs on the RMS: put h_rms_g among the indicators "
+                         f"(got {list(indicators)})")
+    if not protocol_run and physics and indicators[0] != "h_rms_g":
+        raise ValueError("--no-protocol uses the first indicator and candidate: "
+                         "paris-physics needs h_rms_g first")
+    keys, physics_keys = key_streams(seed)
     learning, test = jb.femto_split(jb.load_femto_features(features))
     if bearings:
         unknown = sorted(set(bearings) - set(test))
@@ -499,19 +522,13 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     # 2. The protocol: the indicator, the propagation shape and the truncation model
     # chosen together by leave-one-bearing-out. Each candidate's cases are written as
     # they complete (a long run keeps its work).
-    # The physics candidate draws from a key stream of its own (its maps too), so that
-    # adding it leaves the other candidates' and the test bearings' draws as they were.
-    physics_keys = iter(jax.random.split(jax.random.fold_in(jax.random.key(seed), 1), 64))
-    maps = (physics_maps({**learning, **test}, next(physics_keys), quick)
-            if "paris-physics" in candidates else None)
+    # The physics candidate draws from its own key stream (`key_streams`), its maps too;
+    # it runs last, on the RMS only (the quantity its maps simulate).
+    maps = physics_maps({**learning, **test}, physics_keys, quick) if physics else None
     protocol = {}
     if protocol_run:
         runs = [(col, c) for col in columns for c in candidates if c != "paris-physics"]
-        if maps is not None:  # the maps simulate the RMS: on the RMS only
-            runs += [("h_rms_g", "paris-physics")] if "h_rms_g" in columns else []
-        if not runs:
-            raise ValueError("paris-physics runs on the RMS (h_rms_g), not among the "
-                             f"indicators {columns}")
+        runs += [("h_rms_g", "paris-physics")] if physics else []
         for column, c in runs:
             stream = physics_keys if c == "paris-physics" else keys
             protocol.update(leave_one_out(learning, c, stream, cfg, column, maps=maps))

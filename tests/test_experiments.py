@@ -230,6 +230,60 @@ def test_degradation_hi_smoke(tmp_path, monkeypatch):
         assert (tmp_path / name).stat().st_size > 0
 
 
+def test_femto_rul_physics_key_stream_shares_no_key_with_the_main_stream():
+    import jax
+
+    module = _load("femto_rul")
+    main, physics = (list(s) for s in module.key_streams(0))
+
+    def data(k):
+        return tuple(np.asarray(jax.random.key_data(k)).ravel().tolist())
+
+    # The main stream is the one every run before paris-physics drew from.
+    assert [data(k) for k in main] == [data(k) for k in
+                                       jax.random.split(jax.random.key(0), 512)]
+    # Neither a main key nor the halves `prior_for` splits it into is a physics key.
+    reached = {data(k) for k in main} | {data(c) for k in main for c in jax.random.split(k)}
+    assert not reached & {data(k) for k in physics}
+
+
+def test_femto_rul_shapes_without_a_map_share_one_batch_and_maps_get_their_own(monkeypatch):
+    import types
+
+    import jax
+
+    import jaxbearing as jb
+
+    module = _load("femto_rul")
+    calls = []
+
+    def fake_batch(ts, hs, *, prior, key, propagation, nows, **kw):
+        calls.append((len(ts), propagation, np.asarray(jax.random.key_data(key)).tolist()))
+        return [types.SimpleNamespace(rul=np.array([1.0, 2.0]), now=n, divergences=0,
+                                      samples={"onset": np.array([0.0, 1.0])},
+                                      chain_log_density=[0.0], warnings=[]) for n in nows]
+
+    monkeypatch.setattr(jb, "run_two_stage_batch", fake_batch)
+    t = np.arange(1.0, 41.0) * 10.0
+    cols = {"t_elapsed_nominal_s": t, "h_rms_g": np.linspace(1.0, 2.0, t.size)}
+    cfg = {"draws": 10, "chains": 1}
+    key = jax.random.key(3)
+    # Six populations' equal exponential shapes (distinct objects): one batch, the key.
+    cases = [{"cols": cols, "prior": None, "propagation": jb.Propagation()} for _ in range(6)]
+    assert len(module.predict(cases, key, cfg)) == 6
+    assert len(calls) == 1 and calls[0][0] == 6
+    assert calls[0][2] == np.asarray(jax.random.key_data(key)).tolist()
+    # Two maps: a batch each, in the cases' order, keys split from the one given.
+    calls.clear()
+    x = np.linspace(0.0, 3e-3, 7)
+    shapes = [jb.Propagation("paris", observe=jb.MonotoneInterpolant.fit(x, 1.0 + c * x**1.5),
+                             a0=1e-5, af=3e-3) for c in (500.0, 900.0)]
+    cases = [{"cols": cols, "prior": None, "propagation": shapes[i]} for i in (0, 1, 0)]
+    rows = module.predict(cases, key, cfg)
+    assert [n for n, _, _ in calls] == [2, 1] and [p for _, p, _ in calls] == shapes
+    assert calls[0][2] != calls[1][2] and len(rows) == 3
+
+
 @pytest.mark.slow
 def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
     import json

@@ -33,13 +33,14 @@ it: a Normal summary of a heavier-tailed mixture, kept with its draws.
 
 import dataclasses
 import warnings
+from collections.abc import Mapping
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import numpyro
 import numpyro.distributions as dist
-from numpyro.diagnostics import summary
+from numpyro.diagnostics import effective_sample_size, summary
 from numpyro.infer import MCMC, NUTS, init_to_median
 
 from .._checks import check_chain_method, check_key
@@ -53,6 +54,8 @@ def population_model(t, y, mask, ends, condition, n_conditions, *,
     `propagation`: one `Propagation`, or a tuple of one per condition index."""
     n = ends.shape[0]
     shapes = propagation if isinstance(propagation, tuple) else (propagation,)
+    if len(shapes) not in (1, n_conditions):  # lax.switch would clamp the index
+        raise ValueError(f"need 1 or {n_conditions} propagations, got {len(shapes)}")
     paris = shapes[0].kind == "paris"
     mu_on = numpyro.sample("mu_onset", dist.Normal(np.log(median_life), 1.5))
     sd_on = numpyro.sample("sd_onset", dist.HalfNormal(1.0))
@@ -109,8 +112,9 @@ class Population:
     - `units`, `conditions`: the units' names and the condition labels (in the order of
       `condition_offset`); `lives`: each unit's life.
     - `summary` (hyperparameters), `divergences`, `warnings`; `chain_log_density`:
-      each chain's mean log density (chains more than 2 nats apart sit in different
-      modes: a warning says so).
+      each chain's mean log density (chains more than 2 nats and six standard errors
+      apart sit in different modes: a warning says so; the chains start near the prior
+      median, not dispersed, so a mode they all miss stays unseen).
     - `propagation`: the shape of the rise (the first condition's where each condition
       has its own: `by_condition`, and `propagation_for`).
     """
@@ -201,11 +205,17 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     cond = np.array([labels.index(c) for c in conditions])
     by_condition, shapes = None, propagation
     if not isinstance(propagation, Propagation):
+        if not isinstance(propagation, Mapping):
+            raise ValueError(f"propagation must be a Propagation or a mapping from "
+                             f"condition to Propagation, got {type(propagation).__name__}")
         by_condition = dict(propagation)
         missing = [c for c in labels if c not in by_condition]
-        if missing or not all(isinstance(p, Propagation) for p in by_condition.values()):
-            raise ValueError(f"propagation must be a Propagation or map every condition "
-                             f"{labels} to one; missing {missing}")
+        if missing:
+            raise ValueError(f"propagation maps no shape to the conditions {missing} "
+                             f"(have {list(by_condition)})")
+        wrong = [c for c, p in by_condition.items() if not isinstance(p, Propagation)]
+        if wrong:
+            raise ValueError(f"propagation of conditions {wrong} is not a Propagation")
         if len({p.kind for p in by_condition.values()}) != 1:
             raise ValueError("the conditions' propagations must share one kind")
         shapes = tuple(by_condition[c] for c in labels)
@@ -232,11 +242,18 @@ def fit_population(times, indicators, conditions, *, key, units=None,
         notes.append(f"r_hat of a unit's propagation share is {worst:.3f} (> 1.01)")
     if divergences:
         notes.append(f"{divergences} divergent transitions")
-    energy = np.asarray(mcmc.get_extra_fields(group_by_chain=True)["potential_energy"])
-    chain_lp = tuple(float(v) for v in -energy.mean(axis=1))
-    if len(chain_lp) > 1 and max(chain_lp) - min(chain_lp) > 2.0:
-        notes.append(f"chains' mean log densities differ by "
-                     f"{max(chain_lp) - min(chain_lp):.1f} nats: a chain sits in another mode")
+    # Chains whose mean log densities differ by more than 2 nats and by more than six
+    # Monte Carlo standard errors of a chain's mean (the density of ~40 coordinates
+    # spreads over several nats, so 2 nats alone would flag chance) sit in other modes.
+    lp = -np.asarray(mcmc.get_extra_fields(group_by_chain=True)["potential_energy"])
+    chain_lp = tuple(float(v) for v in lp.mean(axis=1))
+    if len(chain_lp) > 1:
+        ess = max(float(effective_sample_size(lp)), 1.0)
+        se = float(np.mean(lp.std(axis=1))) / np.sqrt(ess / len(chain_lp))
+        spread = max(chain_lp) - min(chain_lp)
+        if spread > max(2.0, 6.0 * se):
+            notes.append(f"chains' mean log densities differ by {spread:.1f} nats "
+                         f"({spread / se:.0f} standard errors): a chain sits in another mode")
     for note in notes:
         warnings.warn(f"NUTS diagnostics (population): {note}", RuntimeWarning,
                       stacklevel=2)

@@ -260,10 +260,10 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     (a test that goes on), so its failure lies beyond (right censoring). Chains start
     from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
     divergences, or when the chains' mean log densities differ by more than 2 nats (a
-    missed mode). `target_accept` is 0.99 by default: at 0.9, NUTS's step size was too
-    large for the smoothed hinge at the onset (divergences on 8 of the 11 FEMTO test
-    bearings, on 152-162 of 200 synthetic histories per coverage design; at 0.99 on 0 of
-    11), for about 1.4 times the run time. `chain_method`: `"vectorized"` (default),
+    missed mode). `target_accept` is 0.99 by default: at 0.9, NUTS diverged on 8 of the
+    11 FEMTO test bearings and on 152-162 of 200 synthetic histories in each coverage
+    analysis; at 0.99 on none of the 11 (17 of 144 leave-one-out cases still did), the
+    FEMTO study taking 59 min against 42. `chain_method`: `"vectorized"` (default),
     `"parallel"` (a chain per device) or `"sequential"`, as NumPyro runs them.
 
     `now_fraction` `(lo, hi)`: where `now` is not independent of the unit's life, because

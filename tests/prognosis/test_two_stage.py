@@ -2,7 +2,6 @@
 propagation shape against the Paris law's closed form, the latent path's limits, the
 posterior on synthetic histories with a known truth, censoring, and bad input."""
 
-import dataclasses
 import warnings
 
 import jax
@@ -356,10 +355,11 @@ def test_population_life_split_factor_integrates_to_the_density_of_the_life():
     assert integral == pytest.approx(density, rel=1e-4)
 
 
-def test_a_propagation_per_condition_gives_each_unit_its_own_conditions_shape(getkey):
+def test_a_propagation_per_condition_gives_each_unit_its_own_conditions_shape(getkey,
+                                                                           monkeypatch):
     # The population density with one shape per condition must equal, unit by unit, the
-    # density with that unit's condition's shape alone: a unit masked out contributes
-    # nothing, so the remaining unit's term is compared exactly.
+    # density with that unit's condition's shape alone (a unit masked out contributes
+    # nothing), and with both units observed the sum of the two.
     from numpyro import handlers
 
     x = np.linspace(0.0, 3e-3, 7)
@@ -367,42 +367,63 @@ def test_a_propagation_per_condition_gives_each_unit_its_own_conditions_shape(ge
     physics = jb.Propagation("paris", observe=curve, a0=1e-5, af=3e-3)
     plain = jb.Propagation("paris")
     t = np.tile(np.linspace(100.0, 2000.0, 20), (2, 1))
-    y = np.tile(np.linspace(0.0, 1.2, 20) ** 2, (2, 1))
-    first_only = np.array([[True] * 20, [False] * 20])
+    y = np.stack([np.linspace(0.0, 1.2, 20) ** 2, np.linspace(0.0, 1.0, 20) ** 3])
+    masks = {"first": np.array([[True] * 20, [False] * 20]),
+             "second": np.array([[False] * 20, [True] * 20]), "both": np.ones((2, 20), bool)}
 
-    def obs(propagation, condition):
+    def obs(propagation, condition, observed):
         model = handlers.seed(jb.prognosis.population_model, 0)  # the same draws each time
         trace = handlers.trace(model).get_trace(
-            t, y, first_only, np.array([2000.0, 2000.0]), np.array(condition), 2,
+            t, y, masks[observed], np.array([2000.0, 2000.0]), np.array(condition), 2,
             propagation=propagation, smoothing=50.0, median_life=2000.0)
         return float(trace["obs"]["fn"].log_prob(trace["obs"]["value"]))
 
     both = (plain, physics)
-    assert obs(both, [0, 1]) == pytest.approx(obs(plain, [0, 1]), rel=1e-12)
-    assert obs(both, [1, 0]) == pytest.approx(obs(physics, [1, 0]), rel=1e-12)
-    assert abs(obs(physics, [0, 1]) - obs(plain, [0, 1])) > 1.0  # the shapes differ
+    assert obs(both, [0, 1], "first") == pytest.approx(obs(plain, [0, 1], "first"), rel=1e-12)
+    assert obs(both, [1, 0], "first") == pytest.approx(obs(physics, [1, 0], "first"),
+                                                       rel=1e-12)
+    assert obs(both, [0, 1], "both") == pytest.approx(
+        obs(plain, [0, 1], "first") + obs(physics, [0, 1], "second"), rel=1e-12)
+    assert abs(obs(physics, [0, 1], "first") - obs(plain, [0, 1], "first")) > 1.0
+    assert abs(obs(physics, [0, 1], "second") - obs(plain, [0, 1], "second")) > 1.0
+    with pytest.raises(ValueError, match="need 1 or 2 propagations"):
+        obs((plain, physics, plain), [0, 1], "both")
 
+    # fit_population hands the model the shapes in the order of its condition indices.
     times, inds = [], []
     for onset, duration in [(4000.0, 800.0), (6000.0, 600.0), (5000.0, 900.0)]:
         t1, h1 = _history(getkey(), onset, duration, 1.2, 0.05, stop=onset + duration)
         times.append(t1)
         inds.append(h1)
+    conditions, shapes = ["b", "a", "a"], {"a": physics, "b": plain}  # "b" is index 0
+    seen = {}
+    real = jb.prognosis._population.population_model
+
+    def spy(t, y, mask, ends, condition, n_conditions, **kw):
+        seen.update(condition=np.asarray(condition), propagation=kw["propagation"])
+        return real(t, y, mask, ends, condition, n_conditions, **kw)
+
+    monkeypatch.setattr(jb.prognosis._population, "population_model", spy)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        pop = jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
-                                propagation={"a": physics, "b": plain},
+        pop = jb.fit_population(times, inds, conditions, key=getkey(), propagation=shapes,
                                 num_samples=30, num_warmup=30, num_chains=1)
+    assert [seen["propagation"][i] for i in seen["condition"]] == [shapes[c] for c in
+                                                                  conditions]
     assert pop.propagation_for("a") is physics and pop.propagation_for("b") is plain
     assert len(pop.chain_log_density) == 1 and np.isfinite(pop.chain_log_density[0])
-    assert pop.prior_for("b", key=getkey()).names == plain.names
-    with pytest.raises(ValueError, match="missing \\['b'\\]"):
-        jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
-                          propagation={"a": physics})
+    with pytest.raises(ValueError, match="no shape to the conditions \\['a'\\]"):
+        jb.fit_population(times, inds, conditions, key=getkey(), propagation={"b": plain})
     with pytest.raises(ValueError, match="share one kind"):
-        jb.fit_population(times, inds, ["a", "b", "b"], key=getkey(),
+        jb.fit_population(times, inds, conditions, key=getkey(),
                           propagation={"a": physics, "b": jb.Propagation()})
-    single = dataclasses.replace(pop, by_condition=None)  # one shape for all
-    assert single.propagation_for("b") is single.propagation
+    with pytest.raises(ValueError, match="or a mapping"):
+        jb.fit_population(times, inds, conditions, key=getkey(), propagation="paris")
+    with pytest.raises(ValueError, match="not a Propagation"):
+        jb.fit_population(times, inds, conditions, key=getkey(),
+                          propagation={"a": physics, "b": "paris"})
+    with pytest.raises(ValueError, match="has no propagation of its own"):
+        pop.propagation_for("c")
 
 
 def test_paris_population_and_prior_carry_the_exponent(getkey):
