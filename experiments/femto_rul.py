@@ -485,6 +485,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     folder.mkdir(parents=True, exist_ok=True)
     if not 0 < target_accept < 1:
         raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
+    if draws < 1 or chains < 1:
+        raise ValueError(f"--samples and --chains must be >= 1, got {draws} and {chains}")
     cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS,
            "target_accept": target_accept}
     if quick:
@@ -755,13 +757,14 @@ if __name__ == "__main__":
                    help="skip the row of the truncation model the protocol did not choose "
                         "(censored, or a cut at a uniformly random point of the life)")
     p.add_argument("--quick", action="store_true",
-                   help="smoke size: 2 test bearings, 1 truncation point, few samples "
-                        "(also SMOKE_TEST=1)")
+                   help="smoke size: 2 test bearings, 1 truncation point, the first "
+                        "candidate, 100 draws x 2 chains (overrides --samples, --chains and "
+                        "--candidates; also SMOKE_TEST=1)")
     p.add_argument("--target-accept", type=float, default=0.99,
                    help="NUTS target acceptance of the two-stage units (default 0.99, the "
                         "README's run: no divergence on the 11 test bearings, 17 of 144 "
                         "leave-one-out cases with some; at 0.9, 8 of 11 and most cases "
-                        "diverged, in 0.4x the time)")
+                        "diverged, in 0.7x the time: 42 against 59 min)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,

@@ -93,6 +93,8 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
     fractions = FRACTIONS
     if not 0 < target_accept < 1:
         raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
+    if draws < 1 or chains < 1:
+        raise ValueError(f"--samples and chains must be >= 1, got {draws} and {chains}")
     cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept}
     if quick:
         cfg.update(draws=100, chains=2, depth=6)
@@ -178,7 +180,9 @@ if __name__ == "__main__":
     p.add_argument("--target-accept", type=float, default=0.99,
                    help="NUTS target acceptance of the bearing's fits (default: "
                         "%(default)s)")
-    p.add_argument("--quick", action="store_true", help="smoke size (also SMOKE_TEST=1)")
+    p.add_argument("--quick", action="store_true",
+                   help="smoke size: 2 truncation points, 100 draws x 2 chains (overrides "
+                        "--samples; also SMOKE_TEST=1)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
              propagation=a.propagation, quick=a.quick or SMOKE_TEST,

@@ -133,6 +133,9 @@ def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int =
         histories, draws, chains, designs = 6, 100, 2, designs[:1]
     if not 0 < target_accept < 1:
         raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
+    if histories < 1 or draws < 1 or chains < 1:
+        raise ValueError(f"--histories, --samples and chains must be >= 1, got {histories}, "
+                         f"{draws} and {chains}")
     unknown = sorted(set(designs) - set(DESIGNS))
     if unknown:
         raise ValueError(f"unknown designs {unknown}; choose from {DESIGNS}")
@@ -186,7 +189,9 @@ if __name__ == "__main__":
     p.add_argument("--target-accept", type=float, default=0.99,
                    help="NUTS target acceptance (default: %(default)s; at 0.9 most "
                         "histories diverged)")
-    p.add_argument("--quick", action="store_true", help="smoke size (also SMOKE_TEST=1)")
+    p.add_argument("--quick", action="store_true",
+                   help="smoke size: 6 histories of the first design, 100 draws x 2 chains "
+                        "(overrides --histories, --samples and --designs; also SMOKE_TEST=1)")
     a = p.parse_args()
     s = main(histories=a.histories, draws=a.samples, seed=a.seed, out=a.out,
              quick=a.quick or SMOKE_TEST, designs=tuple(a.designs),

@@ -113,3 +113,15 @@ def check_chain_method(chain_method: str) -> str:
     if chain_method not in CHAIN_METHODS:
         raise ValueError(f"chain_method must be one of {CHAIN_METHODS}, got {chain_method!r}")
     return chain_method
+
+
+def check_nuts_settings(*, target_accept, num_samples, num_warmup, num_chains,
+                        max_tree_depth) -> None:
+    """NUTS's settings in their ranges, before anything compiles: a target acceptance
+    outside (0, 1) freezes the chains without a divergence to show it."""
+    if not 0 < target_accept < 1:
+        raise ValueError(f"target_accept must lie in (0, 1), got {target_accept!r}")
+    for name, v, low in (("num_samples", num_samples, 1), ("num_warmup", num_warmup, 0),
+                         ("num_chains", num_chains, 1), ("max_tree_depth", max_tree_depth, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")

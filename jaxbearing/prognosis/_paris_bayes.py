@@ -176,9 +176,14 @@ class Posterior:
 
 def nuts_notes(stats: dict, divergences: int) -> list[str]:
     """The sampler-health notes of a NUTS run: r-hat > 1.01, effective samples < 100 per
-    parameter (`stats`: numpyro's summary per name), any divergence."""
+    parameter (`stats`: numpyro's summary per name), either undefined (a chain that
+    never moved), any divergence."""
     notes = []
     for n, st in stats.items():
+        if not (np.isfinite(st["r_hat"]) and np.isfinite(st["n_eff"])):
+            notes.append(f"r_hat and effective samples of {n} are undefined: its chains "
+                         "did not move")
+            continue
         if st["r_hat"] > 1.01:
             notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
         if st["n_eff"] < 100:

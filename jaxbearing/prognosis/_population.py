@@ -43,7 +43,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import effective_sample_size, summary
 from numpyro.infer import MCMC, NUTS, init_to_median
 
-from .._checks import check_chain_method, check_key
+from .._checks import check_chain_method, check_key, check_nuts_settings
 from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
 
 
@@ -137,7 +137,9 @@ class Population:
             return self.propagation
         if condition not in self.by_condition:
             raise ValueError(f"condition {condition!r} has no propagation of its own "
-                             f"(have {tuple(self.by_condition)})")
+                             f"(have {tuple(self.by_condition)}); for a unit under a new "
+                             "condition choose one (e.g. the nearest condition's) and pass "
+                             "it to run_two_stage")
         return self.by_condition[condition]
 
     def prior_for(self, condition=None, *, key, draws_per_sample: int = 4,
@@ -146,7 +148,9 @@ class Population:
         `conditions`, or None for a condition not among them: a new offset is drawn),
         moment-matched to a multivariate Normal over `propagation.names`. The draws are
         kept (`TwoStagePrior.draws`): the predictive is a heavier-tailed mixture than the
-        Normal, whose tails set the RUL of a unit that is still flat."""
+        Normal, whose tails set the RUL of a unit that is still flat. The prior records
+        the condition's propagation (`TwoStagePrior.propagation`; none for a new
+        condition when each condition has its own), which `run_two_stage` then uses."""
         check_key("key", key)
         if condition is not None and condition not in self.conditions:
             raise ValueError(f"condition {condition!r} is not among the population's "
@@ -174,7 +178,9 @@ class Population:
         names = self.propagation.names
         x = np.stack([cols[c] for c in names], axis=1)
         cov = np.cov(x, rowvar=False) + 1e-9 * np.eye(len(names))
-        return TwoStagePrior(names, x.mean(axis=0), cov, beta, draws=x)
+        shape = (self.propagation_for(condition)
+                 if condition is not None or self.by_condition is None else None)
+        return TwoStagePrior(names, x.mean(axis=0), cov, beta, draws=x, propagation=shape)
 
 
 def fit_population(times, indicators, conditions, *, key, units=None,
@@ -185,10 +191,17 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     """Posterior of the population model from run-to-failure units: `times[i]`,
     `indicators[i]` (normalised to the unit's healthy level, > 0; the last observation
     is the failure) and `conditions[i]` (any hashable label). `propagation`: one
-    `Propagation`, or a mapping from every condition label to its own (one kind).
-    `chain_method`:
+    `Propagation`, or a mapping from every condition label to its own (one kind: only the
+    map and the spall sizes differ; the Paris exponent's population, `mu_m` and `sd_m`,
+    is shared by all conditions, and its Normal(2, 1.5) hyperprior does not keep m > 0).
+    `target_accept` 0.95 (the unit fits' default became 0.99 on 2026-12-24 after their
+    divergences; the population's setting was not re-examined); the chains start near
+    the prior median (`init_to_median`), not dispersed. `chain_method`:
     `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`."""
     check_key("key", key)
+    check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
+                        num_warmup=num_warmup, num_chains=num_chains,
+                        max_tree_depth=max_tree_depth)
     n = len(times)
     if n < 2 or len(indicators) != n or len(conditions) != n:
         raise ValueError(f"need >= 2 units with one times, indicator and condition each, got "
@@ -237,9 +250,11 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     notes = [f"r_hat of {k} is {v['r_hat']:.3f} (> 1.01)" for k, v in stats.items()
              if v["r_hat"] > 1.01]
     unit_stats = summary({"share": grouped["share"]}, group_by_chain=True)["share"]
-    worst = float(np.max(unit_stats["r_hat"]))
-    if worst > 1.01:  # a unit whose onset the chains place differently
-        notes.append(f"r_hat of a unit's propagation share is {worst:.3f} (> 1.01)")
+    r_units = np.asarray(unit_stats["r_hat"])
+    if np.max(r_units) > 1.01:  # a unit whose onset the chains place differently
+        worst = int(np.argmax(r_units))
+        name = units[worst] if units is not None else f"unit{worst}"
+        notes.append(f"r_hat of {name}'s propagation share is {r_units[worst]:.3f} (> 1.01)")
     if divergences:
         notes.append(f"{divergences} divergent transitions")
     # Chains whose mean log densities differ by more than 2 nats and by more than six

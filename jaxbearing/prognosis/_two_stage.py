@@ -35,7 +35,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import summary
 from numpyro.infer import MCMC, NUTS, init_to_sample
 
-from .._checks import check_chain_method, check_key
+from .._checks import check_chain_method, check_key, check_nuts_settings
 from ._paris_bayes import nuts_notes, validate_measurements
 
 
@@ -126,13 +126,16 @@ def unpack(z, names):
 class TwoStagePrior:
     """Multivariate Normal prior of the coordinates `names` (`Propagation.names`), in the
     time unit of the data, and a Normal `(loc, scale)` of the healthy log level `beta`.
-    `draws`: the population predictive draws it was moment-matched to, when it was."""
+    `draws`: the population predictive draws it was moment-matched to, when it was.
+    `propagation`: the shape it was drawn for, when known (`Population.prior_for` sets
+    it): `run_two_stage` then takes it when given none and refuses another."""
 
     names: tuple[str, ...]
     mean: np.ndarray
     cov: np.ndarray
     beta: tuple[float, float] = (0.0, 0.5)
     draws: np.ndarray | None = None
+    propagation: Propagation | None = None
 
     def __post_init__(self):
         mean, cov = np.asarray(self.mean, float), np.asarray(self.cov, float)
@@ -148,6 +151,9 @@ class TwoStagePrior:
             raise ValueError("prior covariance is not positive definite") from None
         if not self.beta[1] > 0:
             raise ValueError(f"beta prior scale must be > 0, got {self.beta[1]}")
+        if self.propagation is not None and (not isinstance(self.propagation, Propagation)
+                                             or self.propagation.names != tuple(self.names)):
+            raise ValueError("the prior's propagation must be a Propagation over its names")
 
     def sample(self, key, n: int) -> dict:
         """`n` draws of the physical values (`onset`, `duration`, `rise`, `noise`, `m`,
@@ -247,16 +253,48 @@ def check_now_fraction(now_fraction, alive: bool):
     return lo, hi
 
 
+def shape_key(propagation: Propagation) -> tuple:
+    """What makes two shapes the same: kind, map (by identity) and spall sizes."""
+    return (propagation.kind, id(propagation.observe), propagation.a0, propagation.af)
+
+
+def resolve_propagation(propagation, priors) -> Propagation:
+    """The shape a run uses: `propagation`, or when None the one the `priors` were drawn
+    for (else the exponential); refused where it is not a `Propagation`, differs from
+    the priors' own or does not span their coordinates."""
+    own = {shape_key(p.propagation): p.propagation for p in priors
+           if p.propagation is not None}
+    if propagation is None:
+        if len(own) > 1:
+            raise ValueError("the priors were drawn for different propagations: run the "
+                             "units of each apart")
+        propagation = next(iter(own.values()), Propagation())
+    elif not isinstance(propagation, Propagation):
+        raise ValueError(f"propagation must be a jb.Propagation, got "
+                         f"{type(propagation).__name__} {propagation!r}")
+    elif any(k != shape_key(propagation) for k in own):
+        raise ValueError("the prior was drawn for another propagation: pass "
+                         "propagation=population.propagation_for(condition), or leave it out")
+    for p in priors:
+        if p.names != propagation.names:
+            raise ValueError(f"the prior is over {p.names}, the {propagation.kind!r} "
+                             f"propagation over {propagation.names}: pass the shape the "
+                             "prior was made for (population.propagation_for(condition))")
+    return propagation
+
+
 def run_two_stage(t, h, *, prior: TwoStagePrior, key,
-                  propagation: Propagation = Propagation(), now: float | None = None,
+                  propagation: Propagation | None = None, now: float | None = None,
                   alive: bool = True, num_samples: int = 1000, num_warmup: int = 1000,
                   num_chains: int = 4, smoothing: float | None = None,
                   target_accept: float = 0.99, max_tree_depth: int = 10,
                   progress: bool = False, chain_method: str = "vectorized",
                   now_fraction: tuple[float, float] | None = None) -> TwoStagePosterior:
     """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
-    level, > 0) at times `t`. `now` (default `t[-1]`): the time the RUL counts from, e.g.
-    the last snapshot when `t` are block times. `alive`: the unit still runs at `now`
+    level, > 0) at times `t`. `propagation`: the shape of the rise (default: the one the
+    prior was drawn for, else exponential). `now` (default `t[-1]`): the time the RUL
+    counts from, e.g. the last snapshot when `t` are block times. `alive`: the unit still
+    runs at `now`
     (a test that goes on), so its failure lies beyond (right censoring). Chains start
     from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
     divergences, or when the chains' mean log densities differ by more than 2 nats (a
@@ -275,8 +313,12 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     `(0, 1)`: a cut at a uniformly random point of the life."""
     t, h = _check_series(t, h)
     check_key("key", key)
-    if not isinstance(prior, TwoStagePrior) or prior.names != propagation.names:
-        raise ValueError(f"prior must be a TwoStagePrior over {propagation.names}")
+    if not isinstance(prior, TwoStagePrior):
+        raise ValueError(f"prior must be a TwoStagePrior, got {type(prior).__name__}")
+    propagation = resolve_propagation(propagation, [prior])
+    check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
+                        num_warmup=num_warmup, num_chains=num_chains,
+                        max_tree_depth=max_tree_depth)
     now = float(t[-1]) if now is None else float(now)
     if not now >= t[-1]:
         raise ValueError(f"now = {now:g} lies before the last observation ({t[-1]:g})")

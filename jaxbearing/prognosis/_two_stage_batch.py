@@ -21,13 +21,14 @@ import numpy as np
 from numpyro.infer.hmc import hmc
 from numpyro.infer.util import log_density
 
-from .._checks import check_key
+from .._checks import check_key, check_nuts_settings
 from ._two_stage import (
     Propagation,
     TwoStagePosterior,
     TwoStagePrior,
     _check_series,
     check_now_fraction,
+    resolve_propagation,
     summarise,
     unit_model,
 )
@@ -40,7 +41,7 @@ def _pad(series, length):
     return t, y, mask
 
 
-def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propagation(),
+def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None = None,
                         nows=None, alive: bool = True, num_samples: int = 1000,
                         num_warmup: int = 1000, num_chains: int = 4, smoothing=None,
                         target_accept: float = 0.99, max_tree_depth: int = 10,
@@ -50,6 +51,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
 
     - `ts`, `hs`: sequences of each unit's times and indicator (lengths may differ).
     - `prior`: one `TwoStagePrior` for all, or one per unit (same coordinates).
+    - `propagation`: one shape for all (default: the one the priors were drawn for,
+      else exponential).
     - `nows`: each unit's "now", or one for all (default: each unit's last time).
     - `smoothing`: a number or one per unit (default: half each unit's median step).
     - `now_fraction`, `alive`, `target_accept`: as in `run_two_stage`, for every unit.
@@ -83,10 +86,12 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation = Propag
     if not jnp.issubdtype(key.dtype, jax.dtypes.prng_key):  # a legacy uint32 key
         key = jax.random.wrap_key_data(key)
     priors = [prior] * n if isinstance(prior, TwoStagePrior) else list(prior)
-    if len(priors) != n or not all(isinstance(p, TwoStagePrior) and
-                                   p.names == propagation.names for p in priors):
-        raise ValueError(f"prior must be a TwoStagePrior over {propagation.names}, or one "
-                         f"per unit ({n})")
+    if len(priors) != n or not all(isinstance(p, TwoStagePrior) for p in priors):
+        raise ValueError(f"prior must be a TwoStagePrior, or one per unit ({n})")
+    propagation = resolve_propagation(propagation, priors)
+    check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
+                        num_warmup=num_warmup, num_chains=num_chains,
+                        max_tree_depth=max_tree_depth)
     if nows is None:
         nows = [float(t[-1]) for t, _ in series]
     else:

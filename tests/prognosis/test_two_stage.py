@@ -2,6 +2,7 @@
 propagation shape against the Paris law's closed form, the latent path's limits, the
 posterior on synthetic histories with a known truth, censoring, and bad input."""
 
+import dataclasses
 import warnings
 
 import jax
@@ -444,6 +445,24 @@ def test_paris_population_and_prior_carry_the_exponent(getkey):
     assert np.all(np.isfinite(pop.samples["m"]))
 
 
+def test_a_run_without_a_propagation_takes_the_one_its_prior_was_drawn_for(getkey):
+    t, h = _history(getkey(), 1e9, 1000.0, 1.0, 0.05, stop=2000.0)
+    base = _prior(3000.0, 1000.0, 1.0, 0.05)
+    paris = jb.Propagation("paris")
+    prior = jb.TwoStagePrior(paris.names, np.append(base.mean[:4], [3.0, base.mean[4]]),
+                             np.diag([0.5, 0.5, 0.3, 0.3, 0.5, 0.3]) ** 2, propagation=paris)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        post = jb.run_two_stage(t, h, prior=prior, key=getkey(), num_samples=20,
+                                num_warmup=20, num_chains=1)
+    assert "m" in post.samples  # the Paris exponent: the prior's shape was used
+    from jaxbearing.prognosis._paris_bayes import nuts_notes
+
+    frozen = nuts_notes({"onset": {"r_hat": np.nan, "n_eff": np.nan}}, 0)
+    assert frozen == ["r_hat and effective samples of onset are undefined: its chains did "
+                      "not move"]
+
+
 def test_bad_input_is_refused_before_sampling(getkey):
     t, h = _history(getkey(), 1e9, 1000.0, 1.0, 0.05, stop=2000.0)
     prior = _prior(3000.0, 1000.0, 1.0, 0.05)
@@ -453,8 +472,32 @@ def test_bad_input_is_refused_before_sampling(getkey):
         jb.run_two_stage(t, -h, prior=prior, key=getkey())
     with pytest.raises(ValueError, match="before the last observation"):
         jb.run_two_stage(t, h, prior=prior, key=getkey(), now=t[-1] - 10)
-    with pytest.raises(ValueError, match="TwoStagePrior over"):
+    with pytest.raises(ValueError, match="the prior is over .*propagation_for"):
         jb.run_two_stage(t, h, prior=prior, key=getkey(), propagation=jb.Propagation("paris"))
+    with pytest.raises(ValueError, match="must be a jb.Propagation, got str"):
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), propagation="exponential")
+    for bad, phrase in (({"target_accept": 99}, "target_accept must lie in"),
+                        ({"target_accept": 0.0}, "target_accept must lie in"),
+                        ({"num_chains": 0}, "num_chains must be an integer >= 1"),
+                        ({"num_samples": 2.5}, "num_samples must be an integer")):
+        with pytest.raises(ValueError, match=phrase):
+            jb.run_two_stage(t, h, prior=prior, key=getkey(), **bad)
+        with pytest.raises(ValueError, match=phrase):
+            jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), **bad)
+    # A prior that knows its shape refuses another one.
+    x = np.linspace(0.0, 3e-3, 7)
+    physics = jb.Propagation("paris", observe=jb.MonotoneInterpolant.fit(x, 1.0 + 500 * x),
+                             a0=1e-5, af=3e-3)
+    names = physics.names
+    own = jb.TwoStagePrior(names, np.append(prior.mean[:4], [3.0, prior.mean[4]]),
+                           np.diag([0.5, 0.5, 0.3, 0.3, 0.5, 0.3]) ** 2, propagation=physics)
+    with pytest.raises(ValueError, match="drawn for another propagation"):
+        jb.run_two_stage(t, h, prior=own, key=getkey(), propagation=jb.Propagation("paris"))
+    with pytest.raises(ValueError, match="drawn for different propagations"):
+        jb.run_two_stage_batch([t, t], [h, h], key=getkey(), prior=[
+            own, dataclasses.replace(own, propagation=jb.Propagation("paris"))])
+    with pytest.raises(ValueError, match="propagation must be a Propagation over its names"):
+        dataclasses.replace(prior, propagation=physics)
     with pytest.raises(ValueError, match="positive definite"):
         jb.TwoStagePrior(prior.names, prior.mean, -np.eye(5))
     with pytest.raises(ValueError, match="'exponential' or 'paris'"):
