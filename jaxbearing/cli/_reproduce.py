@@ -112,11 +112,11 @@ EXPERIMENTS = (
     Experiment("paris_rul", "Paris-law RUL on the tutorial data: NUTS, MH, sequential update",
                (), _out_data, (80, 300)),  # falls back to the shipped copy
     Experiment("femto_rul", "FEMTO/PRONOSTIA test bearings: the two-stage model against the "
-               "baselines", (_FEMTO,), _femto, (400, 3600)),
+               "baselines", (_FEMTO,), _femto, (400, 4500)),
     Experiment("ims_rul", "IMS test 2 bearing 1: the two-stage RUL with the FEMTO population",
                (_IMS, _FEMTO), _ims, (75, 900)),
     Experiment("rul_coverage", "coverage of the RUL intervals on histories of a known prior",
-               (), _coverage, (100, 1300)),
+               (), _coverage, (100, 2400)),
 )
 
 
