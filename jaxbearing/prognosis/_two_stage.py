@@ -294,14 +294,14 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     level, > 0) at times `t`. `propagation`: the shape of the rise (default: the one the
     prior was drawn for, else exponential). `now` (default `t[-1]`): the time the RUL
     counts from, e.g. the last snapshot when `t` are block times. `alive`: the unit still
-    runs at `now`
-    (a test that goes on), so its failure lies beyond (right censoring). Chains start
-    from independent prior draws; warns when r-hat > 1.01, effective samples < 100, on
-    divergences, or when the chains' mean log densities differ by more than 2 nats (a
-    missed mode). `target_accept` is 0.99 by default: at 0.9, NUTS diverged on 8 of the
-    11 FEMTO test bearings and on 152-162 of 200 synthetic histories in each coverage
-    analysis; at 0.99 on none of the 11 (17 of 144 leave-one-out cases still did), the
-    FEMTO study taking 59 min against 42. `chain_method`: `"vectorized"` (default),
+    runs at `now` (a test that goes on), so its failure lies beyond (right censoring).
+    Chains start from independent prior draws; warns when r-hat > 1.01, effective
+    samples < 100, on divergences, or when the chains' mean log densities differ by more
+    than 2 nats (a missed mode). `target_accept` is 0.99 by default: at 0.9, NUTS
+    diverged on 8 of the 11 FEMTO test bearings and on 152-162 of 200 synthetic
+    histories in each coverage analysis; at 0.99 on none of the 11 and on 0-6 of 200
+    (17 of 144 FEMTO leave-one-out cases still did), the FEMTO study taking 59 min
+    against 42. `chain_method`: `"vectorized"` (default),
     `"parallel"` (a chain per device) or `"sequential"`, as NumPyro runs them.
 
     `now_fraction` `(lo, hi)`: where `now` is not independent of the unit's life, because
