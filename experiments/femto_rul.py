@@ -262,8 +262,8 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
     series = [indicator(c["cols"], column) for c in cases]
     groups = {}
     for i, c in enumerate(cases):
-        p = c["propagation"]  # equal shapes without a map share a batch (and the key)
-        groups.setdefault((p.kind, id(p.observe), p.a0, p.af), []).append(i)
+        # equal shapes without a map share a batch (and the key)
+        groups.setdefault(jb.prognosis.shape_key(c["propagation"]), []).append(i)
     posts = [None] * len(cases)
     for g, (k, idx) in zip(jax.random.split(key, len(groups)), groups.items()):
         batch = jb.run_two_stage_batch(

@@ -58,6 +58,7 @@ from ._two_stage import (
     TwoStagePrior as TwoStagePrior,
     latent_path as latent_path,
     run_two_stage as run_two_stage,
+    shape_key as shape_key,
     two_stage_model as two_stage_model,
 )
 from ._two_stage_batch import run_two_stage_batch as run_two_stage_batch
