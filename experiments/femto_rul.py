@@ -483,10 +483,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
-    if not 0 < target_accept < 1:
-        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
-    if draws < 1 or chains < 1:
-        raise ValueError(f"--samples and --chains must be >= 1, got {draws} and {chains}")
+    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
+                                     num_warmup=draws, num_chains=chains, max_tree_depth=8)
     cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS,
            "target_accept": target_accept}
     if quick:

@@ -91,10 +91,8 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
-    if not 0 < target_accept < 1:
-        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
-    if draws < 1 or chains < 1:
-        raise ValueError(f"--samples and chains must be >= 1, got {draws} and {chains}")
+    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
+                                     num_warmup=draws, num_chains=chains, max_tree_depth=8)
     cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept}
     if quick:
         cfg.update(draws=100, chains=2, depth=6)

@@ -131,11 +131,10 @@ def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int =
     out.mkdir(parents=True, exist_ok=True)
     if quick:
         histories, draws, chains, designs = 6, 100, 2, designs[:1]
-    if not 0 < target_accept < 1:
-        raise ValueError(f"target_accept must be in (0, 1), got {target_accept!r}")
-    if histories < 1 or draws < 1 or chains < 1:
-        raise ValueError(f"--histories, --samples and chains must be >= 1, got {histories}, "
-                         f"{draws} and {chains}")
+    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
+                                     num_warmup=draws, num_chains=chains, max_tree_depth=8)
+    if histories < 1:
+        raise ValueError(f"--histories must be >= 1, got {histories}")
     unknown = sorted(set(designs) - set(DESIGNS))
     if unknown:
         raise ValueError(f"unknown designs {unknown}; choose from {DESIGNS}")

@@ -368,3 +368,18 @@ def test_rul_coverage_smoke(tmp_path, monkeypatch):
     levels = [c["empirical"] for c in result["calibration"]]
     assert levels == sorted(levels)  # nested central intervals hold more
     assert (tmp_path / "calibration.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("name, data_arg", [("femto_rul", "features"), ("ims_rul", "ims"),
+                                            ("rul_coverage", None)])
+@pytest.mark.parametrize("bad, phrase", [({"target_accept": 1.5}, "target_accept must lie"),
+                                         ({"draws": 0}, "num_samples must be"),
+                                         ({"chains": 0}, "num_chains must be")])
+def test_rul_experiments_refuse_bad_nuts_settings_before_the_data(tmp_path, name, data_arg,
+                                                                  bad, phrase):
+    # The data path does not exist: a check made after the load would raise
+    # FileNotFoundError instead; rul_coverage has no data but would simulate first.
+    paths = {data_arg: tmp_path / "missing.csv"} if data_arg else {}
+    with pytest.raises(ValueError, match=phrase):
+        _load(name).main(out=tmp_path / "out.json" if name == "femto_rul" else tmp_path,
+                         **paths, **bad)

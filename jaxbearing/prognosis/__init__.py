@@ -4,6 +4,7 @@ RUL distributions and prognostic metrics.
 
 May import from `dynamics` and `signal`."""
 
+from .._checks import check_nuts_settings as check_nuts_settings
 from ._degradation import (
     Degradation as Degradation,
     make_spall as make_spall,
