@@ -272,7 +272,8 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
             propagation=cases[idx[0]]["propagation"],
             nows=[float(cases[i]["cols"]["t_elapsed_nominal_s"][-1]) for i in idx],
             num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
-            now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99))
+            now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99),
+            max_tree_depth=cfg.get("unit_depth", 10))
         for i, post in zip(idx, batch):
             posts[i] = post
     out = []
@@ -485,7 +486,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     folder.mkdir(parents=True, exist_ok=True)
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains, max_tree_depth=8)
-    cfg = {"draws": draws, "chains": chains, "depth": 8, "fractions": FRACTIONS,
+    # "depth": the population fit's NUTS tree depth; "unit_depth": the unit fits'
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10, "fractions": FRACTIONS,
            "target_accept": target_accept}
     if quick:
         cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))

@@ -206,6 +206,8 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     if n < 2 or len(indicators) != n or len(conditions) != n:
         raise ValueError(f"need >= 2 units with one times, indicator and condition each, got "
                          f"{len(times)}, {len(indicators)}, {len(conditions)}")
+    if units is not None and len(units) != n:
+        raise ValueError(f"units must name each of the {n} units, got {len(units)} names")
     series = [_check_series(t, h) for t, h in zip(times, indicators)]
     labels = tuple(dict.fromkeys(conditions))
     k_max = max(t.size for t, _ in series)
@@ -215,6 +217,8 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     ends = np.array([t[-1] for t, _ in series])
     if smoothing is None:
         smoothing = float(np.median(np.concatenate([np.diff(t) for t, _ in series]))) / 2
+    if not (np.isfinite(smoothing) and smoothing > 0):
+        raise ValueError(f"smoothing must be finite and > 0, got {smoothing!r}")
     cond = np.array([labels.index(c) for c in conditions])
     by_condition, shapes = None, propagation
     if not isinstance(propagation, Propagation):

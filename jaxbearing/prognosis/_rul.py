@@ -127,6 +127,8 @@ def percentiles(values, qs=(5, 50, 95)) -> dict[str, float]:
 
 def relative_accuracy(true_rul: float, predicted_rul: float) -> float:
     """RA $= 1 - |r^* - \\hat r| / r^*$."""
+    check_positive("true_rul", true_rul)
+    check_finite("predicted_rul", predicted_rul)
     return 1.0 - abs(true_rul - predicted_rul) / true_rul
 
 
@@ -134,7 +136,11 @@ def alpha_lambda(true_rul: float, rul_distribution, alpha: float = 0.2,
                  beta: float = 0.5) -> dict:
     """alpha-lambda accuracy: the share of the RUL distribution within
     $[(1-\\alpha) r^*, (1+\\alpha) r^*]$, and whether it reaches `beta`."""
-    r = np.asarray(rul_distribution)
+    check_positive("true_rul", true_rul)
+    r = np.asarray(rul_distribution, dtype=float).ravel()
+    if r.size == 0 or not np.all(np.isfinite(r)):
+        raise ValueError("the RUL distribution must be non-empty and finite (cap "
+                         "never-failing samples at a horizon first)")
     mass = float(np.mean((r >= (1 - alpha) * true_rul) & (r <= (1 + alpha) * true_rul)))
     return {"alpha": alpha, "beta": beta, "probability_mass": mass, "passed": mass >= beta}
 
@@ -164,6 +170,8 @@ def phm2012_score(actual_rul, predicted_rul) -> dict:
         if actual.shape != predicted.shape or actual.ndim != 1:
             raise ValueError(f"actual and predicted RUL must be 1-D of one length, got "
                              f"{actual.shape} and {predicted.shape}")
+    if actual.size == 0:
+        raise ValueError("no units to score (empty RUL)")
     if not (np.all(np.isfinite(actual)) and np.all(np.isfinite(predicted))):
         raise ValueError("RUL values contain NaN or inf")
     if np.any(actual <= 0):
@@ -191,6 +199,8 @@ def phm2012_point_estimate(rul_distribution, *, horizon: float | None = None,
     if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r < 0):
         raise ValueError("the RUL distribution must be non-empty, finite and >= 0 "
                          "(cap never-failing samples at a horizon first)")
+    if horizon is not None:
+        check_positive("horizon", horizon)
     pool = r if horizon is None else r[r < horizon]
     if pool.size == 0:
         return float(horizon)

@@ -67,12 +67,20 @@ class Propagation:
         if self.kind not in ("exponential", "paris"):
             raise ValueError(f"propagation must be 'exponential' or 'paris', got "
                              f"{self.kind!r}")
-        if self.observe is not None:
+        if self.observe is None:
+            if self.a0 is not None or self.af is not None:
+                raise ValueError("spall sizes a0/af are used only with an observe map "
+                                 f"(got a0={self.a0!r}, af={self.af!r} without one)")
+        else:
             if self.kind != "paris":
                 raise ValueError("an observe map needs the 'paris' propagation")
             if not (self.a0 and self.af and 0 < self.a0 < self.af):
                 raise ValueError(f"an observe map needs spall sizes 0 < a0 < af, got "
                                  f"a0={self.a0!r}, af={self.af!r}")
+            g0, gf = (float(self.observe(jnp.asarray(float(a)))) for a in (self.a0, self.af))
+            if not (np.isfinite(g0) and np.isfinite(gf) and 0 < g0 < gf):
+                raise ValueError(f"the observe map must be positive and rise from a0 to af, "
+                                 f"got {g0:g} at a0 and {gf:g} at af")
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -149,8 +157,10 @@ class TwoStagePrior:
             np.linalg.cholesky(cov)
         except np.linalg.LinAlgError:
             raise ValueError("prior covariance is not positive definite") from None
-        if not self.beta[1] > 0:
-            raise ValueError(f"beta prior scale must be > 0, got {self.beta[1]}")
+        if len(self.beta) != 2 or not (np.all(np.isfinite(np.asarray(self.beta, float)))
+                                       and self.beta[1] > 0):
+            raise ValueError(f"beta prior must be a finite (loc, scale) with scale > 0, got "
+                             f"{self.beta!r}")
         if self.propagation is not None and (not isinstance(self.propagation, Propagation)
                                              or self.propagation.names != tuple(self.names)):
             raise ValueError("the prior's propagation must be a Propagation over its names")
@@ -320,11 +330,13 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                         num_warmup=num_warmup, num_chains=num_chains,
                         max_tree_depth=max_tree_depth)
     now = float(t[-1]) if now is None else float(now)
+    if not np.isfinite(now):
+        raise ValueError(f"now must be finite, got {now:g}")
     if not now >= t[-1]:
         raise ValueError(f"now = {now:g} lies before the last observation ({t[-1]:g})")
     w = float(np.median(np.diff(t))) / 2 if smoothing is None else float(smoothing)
-    if not w > 0:
-        raise ValueError(f"smoothing must be > 0, got {w}")
+    if not (np.isfinite(w) and w > 0):
+        raise ValueError(f"smoothing must be finite and > 0, got {w}")
     now_fraction = check_now_fraction(now_fraction, alive)
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)

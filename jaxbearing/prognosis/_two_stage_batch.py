@@ -102,6 +102,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
         raise ValueError(f"nows must have one value per unit ({n}), or one for all, got "
                          f"{len(nows)}")
     for i, ((t, _), now) in enumerate(zip(series, nows)):
+        if not np.isfinite(now):
+            raise ValueError(f"unit {i}: now must be finite, got {now:g}")
         if not now >= t[-1]:
             raise ValueError(f"unit {i}: now = {now:g} lies before its last observation "
                              f"({t[-1]:g})")
@@ -113,8 +115,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
             raise ValueError(f"smoothing must be one number or one per unit ({n}), got "
                              f"{w.size} values")
         w = list(np.broadcast_to(w, (n,)))
-    if not all(v > 0 for v in w):
-        raise ValueError(f"smoothing must be > 0, got {w}")
+    if not all(np.isfinite(v) and v > 0 for v in w):
+        raise ValueError(f"smoothing must be finite and > 0, got {w}")
     now_fraction = check_now_fraction(now_fraction, alive)
     for name, v in (("num_samples", num_samples), ("num_warmup", num_warmup),
                     ("num_chains", num_chains)):

@@ -508,6 +508,56 @@ def test_bad_input_is_refused_before_sampling(getkey):
         jb.fit_population([t], [h], ["a"], key=getkey())
 
 
+
+def test_infinite_or_inconsistent_settings_are_refused_before_sampling(getkey):
+    # Each of these ran before: `now = inf` froze the batch's chains (median RUL 0, every
+    # transition divergent), `smoothing = inf` gave a number, a constant map a NaN shape,
+    # a falling map a rising one, a wrong number of unit names mislabelled the units.
+    t, h = _history(getkey(), 1e9, 1000.0, 1.0, 0.05, stop=2000.0)
+    prior = _prior(3000.0, 1000.0, 1.0, 0.05)
+    for kw, phrase in (({"now": np.inf}, "now must be finite"),
+                       ({"smoothing": np.inf}, "smoothing must be finite")):
+        with pytest.raises(ValueError, match=phrase):
+            jb.run_two_stage(t, h, prior=prior, key=getkey(), **kw)
+    with pytest.raises(ValueError, match="unit 1: now must be finite"):
+        jb.run_two_stage_batch([t, t], [h, h], prior=prior, key=getkey(),
+                               nows=[t[-1], np.inf])
+    with pytest.raises(ValueError, match="smoothing must be finite"):
+        jb.run_two_stage_batch([t, t], [h, h], prior=prior, key=getkey(), smoothing=np.inf)
+    with pytest.raises(ValueError, match="units must name each of the 2 units"):
+        jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), units=["X"])
+    with pytest.raises(ValueError, match="smoothing must be finite"):
+        jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), smoothing=np.inf)
+    # (a MonotoneInterpolant refuses such data itself; a plain function is not checked)
+    for g in (lambda a: 1.0 + 0.0 * a, lambda a: 2.0 - 300.0 * a, lambda a: a - 1.0):
+        with pytest.raises(ValueError, match="must be positive and rise from a0 to af"):
+            jb.Propagation("paris", observe=g, a0=1e-5, af=3e-3)
+    with pytest.raises(ValueError, match="used only with an observe map"):
+        jb.Propagation("paris", a0=3e-3, af=1e-5)
+    for beta in ((np.nan, 0.5), (np.inf, 0.5), (0.0, np.inf), (0.0, 0.0)):
+        with pytest.raises(ValueError, match="beta prior must be a finite"):
+            dataclasses.replace(prior, beta=beta)
+
+
+def test_prognostic_metrics_refuse_what_has_no_score():
+    with pytest.raises(ValueError, match="no units to score"):
+        jb.phm2012_score([], [])
+    with pytest.raises(ValueError, match="no units to score"):
+        jb.phm2012_score({}, {})
+    for horizon in (np.nan, -1.0, 0.0):
+        with pytest.raises(ValueError, match="horizon must be"):
+            jb.phm2012_point_estimate([1.0, 2.0], horizon=horizon)
+    with pytest.raises(ValueError, match="non-empty and finite"):
+        jb.prognosis.alpha_lambda(10.0, [])
+    with pytest.raises(ValueError, match="non-empty and finite"):
+        jb.prognosis.alpha_lambda(10.0, [9.0, np.nan])
+    for true in (0.0, -5.0):
+        with pytest.raises(ValueError, match="true_rul must be > 0"):
+            jb.prognosis.relative_accuracy(true, 1.0)
+    # and the values they give are the formulas'
+    assert jb.prognosis.relative_accuracy(10.0, 8.0) == pytest.approx(0.8, abs=1e-15)
+    assert jb.prognosis.alpha_lambda(10.0, [7.0, 8.0, 11.0, 12.5])["probability_mass"] == 0.5
+
 def test_block_average_aligned_on_the_end_keeps_the_last_sample():
     x = np.arange(33.0)
     t = 10.0 * x
