@@ -365,8 +365,13 @@ def test_rul_coverage_smoke(tmp_path, monkeypatch):
     assert result["histories"] == 6
     for row in result["rows"]:
         assert 0.0 <= row["pit"] <= 1.0 and row["true_rul"] > 0
-    levels = [c["empirical"] for c in result["calibration"]]
-    assert levels == sorted(levels)  # nested central intervals hold more
+    # Two computations of the 90 % interval's coverage agree: the calibration curve's
+    # (from each draw set's PIT) and the table's (from the 5 % and 95 % quantiles); they
+    # may differ only where a truth sits within one draw of a quantile.
+    curve = {round(c["level"], 2): c["empirical"] for c in result["calibration"]}
+    inside = [0.05 - 1e-3 <= r["pit"] <= 0.95 + 1e-3 for r in result["rows"]]
+    assert curve[0.9] == pytest.approx(np.mean(inside), abs=1e-12)
+    assert result["interval_5_95"]["coverage"] == pytest.approx(curve[0.9], abs=1 / 6 + 1e-9)
     assert (tmp_path / "calibration.png").stat().st_size > 0
 
 

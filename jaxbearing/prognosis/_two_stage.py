@@ -11,10 +11,13 @@ healthy level, at times $t_k$. The latent path:
 - $\ln h(t) = \beta + A\,u(s)$: $\beta$ the healthy level, $A = \ln(L / b)$ the rise
   from it to the level $L$ at failure, $u$ the shape of the rise (`Propagation`).
 
-Failure is the latent path reaching $L$, at $T_f = \tau + D$ exactly: the RUL of a draw
-is $T_f - t_{now}$ (0 when already past), with no evaluation grid and no measurement
-noise in it, and every draw fails (its percentiles are unconditional). A unit whose
-indicator is still flat gets its RUL from the time to onset plus the propagation time.
+Failure is at $T_f = \tau + D$, where $x = D$ without the smoothing; the smoothed path
+reaches $L$ a little earlier, at $\tau + w \ln(e^{D/w} - 1) \approx \tau + D - w e^{-D/w}$
+(0.46 $w$ early when $D = w$, below 0.003 $w$ when $D > 6 w$; FEMTO's $w$ is half a
+100 s block). The RUL of a draw is $T_f - t_{now}$ (0 when already past), with no
+evaluation grid and no measurement noise in it, and every draw fails (its percentiles
+are unconditional). A unit whose indicator is still flat gets its RUL from the time to
+onset plus the propagation time.
 
 Measurement noise belongs to the observations: Student-t ($\nu$ = 5; FEMTO's indicators
 jump) of scale $\sigma (1 + \kappa u)$, growing with the indicator.
