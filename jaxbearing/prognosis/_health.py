@@ -140,10 +140,11 @@ def rank_indicators(indicators: dict, t=None, *, window: int = 5) -> list[dict]:
 
 def block_average(x, t, size: int, *, align: str = "start"):
     """Means of consecutive blocks of `size` samples of `x`, stamped with the time of each
-    block's last sample. `align="start"`: blocks from the first sample, an incomplete
-    final block dropped; `align="end"`: blocks end at the last sample, an incomplete first
-    block dropped (a prognosis then counts from the last sample, not the last complete
-    block)."""
+    block's last sample. Returns `(times, means)`: times first, as `run_two_stage` and
+    `fit_population` take them (the reverse of the arguments' order). `align="start"`:
+    blocks from the first sample, an incomplete final block dropped; `align="end"`: blocks
+    end at the last sample, an incomplete first block dropped (a prognosis then counts
+    from the last sample, not the last complete block)."""
     x = _check_sequence(x)
     t = np.asarray(t, dtype=float)
     if t.shape != x.shape or x.ndim != 1:

@@ -152,6 +152,10 @@ class Population:
         the condition's propagation (`TwoStagePrior.propagation`; none for a new
         condition when each condition has its own), which `run_two_stage` then uses."""
         check_key("key", key)
+        if (isinstance(draws_per_sample, bool) or not isinstance(draws_per_sample, int)
+                or draws_per_sample < 1):
+            raise ValueError(f"draws_per_sample must be an integer >= 1, got "
+                             f"{draws_per_sample!r}")
         if condition is not None and condition not in self.conditions:
             raise ValueError(f"condition {condition!r} is not among the population's "
                              f"{self.conditions}; pass None for a new condition")
@@ -209,6 +213,14 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     if units is not None and len(units) != n:
         raise ValueError(f"units must name each of the {n} units, got {len(units)} names")
     series = [_check_series(t, h) for t, h in zip(times, indicators)]
+    for i, (_, h) in enumerate(series):
+        rise = float(h[-1] / np.median(h[: max(1, h.size // 2)]))
+        if rise < 1.5:
+            name = units[i] if units is not None else f"unit{i}"
+            warnings.warn(f"{name} ends at {rise:.2f}x its healthy level (the median of its "
+                          "first half): fit_population takes each unit's last observation "
+                          "as its failure; a unit that did not fail does not belong here",
+                          UserWarning, stacklevel=2)
     labels = tuple(dict.fromkeys(conditions))
     k_max = max(t.size for t, _ in series)
     t_pad = np.stack([np.pad(t, (0, k_max - t.size), mode="edge") for t, _ in series])

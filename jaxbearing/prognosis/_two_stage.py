@@ -149,6 +149,7 @@ class TwoStagePrior:
     propagation: Propagation | None = None
 
     def __post_init__(self):
+        object.__setattr__(self, "names", tuple(self.names))  # a list compares unequal
         mean, cov = np.asarray(self.mean, float), np.asarray(self.cov, float)
         k = len(self.names)
         if mean.shape != (k,) or cov.shape != (k, k):
@@ -252,6 +253,27 @@ def _check_series(t, h):
                                                        "observed)"))
 
 
+def check_scales(t, h, now, prior, unit: str = "the unit") -> None:
+    """Warn where the data and the prior seem to be in different units: a record 100x
+    shorter or longer than the prior's median onset (times in hours against a prior in
+    seconds), or a healthy log level 4 prior standard deviations from `prior.beta` (an
+    indicator not normalised to its healthy level). Neither is an error: a new unit can
+    be young, and a unit can start worn."""
+    onset = float(np.exp(prior.mean[prior.names.index("log_onset")]))
+    ratio = onset / max(float(now), float(np.median(np.diff(t))))
+    if not 0.01 <= ratio <= 100:
+        warnings.warn(f"{unit}: the prior's median onset ({onset:.4g}) is {ratio:.3g}x the "
+                      f"record's age ({float(now):.4g}): are the times in the prior's unit?",
+                      UserWarning, stacklevel=3)
+    healthy = float(np.median(np.log(h[: max(1, h.size // 2)])))
+    loc, scale = prior.beta
+    if abs(healthy - loc) > 4 * scale:
+        warnings.warn(f"{unit}: the indicator's healthy level is {np.exp(healthy):.3g}, "
+                      f"{abs(healthy - loc) / scale:.1f} prior standard deviations from the "
+                      f"prior's {np.exp(loc):.3g}: is it normalised to its healthy level "
+                      f"(jb.normalise_to_healthy)?", UserWarning, stacklevel=3)
+
+
 def check_now_fraction(now_fraction, alive: bool):
     """`(lo, hi)` as floats with 0 <= lo < hi <= 1 (or None); a cut needs `alive`."""
     if now_fraction is None:
@@ -290,9 +312,12 @@ def resolve_propagation(propagation, priors) -> Propagation:
                          "propagation=population.propagation_for(condition), or leave it out")
     for p in priors:
         if p.names != propagation.names:
+            hint = ("propagation=jb.Propagation('paris') (or the prior's own shape, "
+                    "population.propagation_for(condition))" if "m" in p.names else
+                    "the shape the prior was made for "
+                    "(population.propagation_for(condition))")
             raise ValueError(f"the prior is over {p.names}, the {propagation.kind!r} "
-                             f"propagation over {propagation.names}: pass the shape the "
-                             "prior was made for (population.propagation_for(condition))")
+                             f"propagation over {propagation.names}: pass {hint}")
     return propagation
 
 
@@ -341,6 +366,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     if not (np.isfinite(w) and w > 0):
         raise ValueError(f"smoothing must be finite and > 0, got {w}")
     now_fraction = check_now_fraction(now_fraction, alive)
+    check_scales(t, h, now, prior)
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,

@@ -28,6 +28,7 @@ from ._two_stage import (
     TwoStagePrior,
     _check_series,
     check_now_fraction,
+    check_scales,
     resolve_propagation,
     summarise,
     unit_model,
@@ -107,6 +108,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
         if not now >= t[-1]:
             raise ValueError(f"unit {i}: now = {now:g} lies before its last observation "
                              f"({t[-1]:g})")
+    for i, ((t, h), now, p) in enumerate(zip(series, nows, priors)):
+        check_scales(t, h, now, p, unit=f"unit {i}")
     if smoothing is None:
         w = [float(np.median(np.diff(t))) / 2 for t, _ in series]
     else:

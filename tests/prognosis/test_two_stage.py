@@ -323,6 +323,9 @@ def test_population_recovers_the_units_onsets_and_predicts_a_new_unit(getkey):
     assert np.isfinite(new.summary()["log_onset"]["sd"])
     with pytest.raises(ValueError, match="not among the population"):
         pop.prior_for("c", key=getkey())
+    for bad in (0, -1, 2.5):
+        with pytest.raises(ValueError, match="draws_per_sample must be an integer >= 1"):
+            pop.prior_for("a", key=getkey(), draws_per_sample=bad)
 
 
 def test_population_life_split_factor_integrates_to_the_density_of_the_life():
@@ -526,8 +529,10 @@ def test_infinite_or_inconsistent_settings_are_refused_before_sampling(getkey):
         jb.run_two_stage_batch([t, t], [h, h], prior=prior, key=getkey(), smoothing=np.inf)
     with pytest.raises(ValueError, match="units must name each of the 2 units"):
         jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), units=["X"])
-    with pytest.raises(ValueError, match="smoothing must be finite"):
-        jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), smoothing=np.inf)
+    with warnings.catch_warnings():  # (these units never rose: warned, see below)
+        warnings.simplefilter("ignore", UserWarning)
+        with pytest.raises(ValueError, match="smoothing must be finite"):
+            jb.fit_population([t, t], [h, h], ["a", "a"], key=getkey(), smoothing=np.inf)
     # (a MonotoneInterpolant refuses such data itself; a plain function is not checked)
     for g in (lambda a: 1.0 + 0.0 * a, lambda a: 2.0 - 300.0 * a, lambda a: a - 1.0):
         with pytest.raises(ValueError, match="must be positive and rise from a0 to af"):
@@ -538,6 +543,42 @@ def test_infinite_or_inconsistent_settings_are_refused_before_sampling(getkey):
         with pytest.raises(ValueError, match="beta prior must be a finite"):
             dataclasses.replace(prior, beta=beta)
 
+
+
+def test_data_in_another_unit_than_the_prior_is_warned_and_names_are_tuples(getkey):
+    # Times in hours against a prior in seconds, or an indicator not normalised to its
+    # healthy level, ran silently before (a median RUL of 9180 "hours" for a 0.22 h truth).
+    t, h = _history(getkey(), 1e9, 1000.0, 1.0, 0.05, stop=2000.0)
+    prior = _prior(3000.0, 1000.0, 1.0, 0.05)
+    fast = {"num_samples": 5, "num_warmup": 5, "num_chains": 1}
+    cases = ((t / 3600.0, h, "median onset .* the record's age"),
+             (t, 20.0 * h, r"healthy level is 20\.\d, 6\.0 prior standard deviations"))
+    for tt, hh, phrase in cases:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            with pytest.warns(UserWarning, match=phrase):
+                jb.run_two_stage(tt, hh, prior=prior, key=getkey(), **fast)
+            with pytest.warns(UserWarning, match="unit 1: .*" + phrase):
+                jb.run_two_stage_batch([t, tt], [h, hh], prior=prior, key=getkey(), **fast)
+    with warnings.catch_warnings():  # and data in the prior's unit pass without one
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.simplefilter("error", UserWarning)
+        jb.run_two_stage(t, h, prior=prior, key=getkey(), **fast)
+    # A unit that never rose is not a failure (warned before the fit: the infinite
+    # smoothing then stops it, so that no sampler compiles here).
+    rising = _history(getkey(), 500.0, 1500.0, 1.0, 0.05, stop=2000.0)[1]
+    with pytest.warns(UserWarning, match="B ends at 1.0.x its healthy level") as caught:
+        with pytest.raises(ValueError, match="smoothing must be finite"):
+            jb.fit_population([t, t], [rising, h], ["a", "a"], key=getkey(),
+                              units=["A", "B"], smoothing=np.inf)
+    assert len(caught) == 1  # and not the one that rose
+    # A list of names is the tuple `Propagation.names` is.
+    listed = jb.TwoStagePrior(list(prior.names), prior.mean, prior.cov)
+    assert listed.names == jb.Propagation().names
+    with pytest.raises(ValueError, match=r"pass propagation=jb.Propagation\('paris'\)"):
+        names = jb.Propagation("paris").names
+        jb.run_two_stage(t, h, key=getkey(), prior=jb.TwoStagePrior(
+            names, np.append(prior.mean[:4], [3.0, prior.mean[4]]), np.eye(6) * 0.1))
 
 def test_prognostic_metrics_refuse_what_has_no_score():
     with pytest.raises(ValueError, match="no units to score"):
