@@ -564,3 +564,36 @@ def test_rul_warns_on_a_fixed_a0_above_the_first_measurement(capsys, tmp_path, d
     largest = np.loadtxt(csv, delimiter=",", skiprows=1)[:, 1].max()
     assert_one_line_error(capsys, ["rul", "--csv", csv, "--threshold", "0.05", "--a0",
                                    repr(1.01 * float(largest))], "above every measurement")
+
+
+@pytest.mark.parametrize("header, sep, phrases", [
+    ("cycles;crack_m", ";", ("no column 'cycles'", "separated by commas")),
+    ("cycles\tcrack_m", "\t", ("no column 'cycles'", "separated by commas")),
+    ("crack_m,load", ",", ("no column 'cycles'", "--cycle-column and --value-column")),
+])
+def test_rul_csv_of_another_layout_says_what_to_change(tmp_path, capsys, header, sep,
+                                                       phrases):
+    rows = "\n".join(f"{c}{sep}{a:.5f}" for c, a in TUTORIAL_ROWS)
+    (tmp_path / "other.csv").write_text(header + "\n" + rows + "\n")
+    assert_one_line_error(capsys, ["rul", "--csv", tmp_path / "other.csv", "--threshold",
+                                   "0.05"], *phrases)
+
+
+def test_rul_csv_with_spaces_after_the_commas_is_read(files):
+    from jaxbearing.cli._rul_cmd import read_columns
+
+    rows = "\n".join(f"{c}, {a:.5f}" for c, a in TUTORIAL_ROWS)
+    (files / "spaced.csv").write_text("cycles, crack_m\n" + rows + "\n")
+    xs, ys = read_columns(files / "spaced.csv", "cycles", "crack_m")
+    assert xs == [float(c) for c, _ in TUTORIAL_ROWS]
+    assert ys == [float(f"{a:.5f}") for _, a in TUTORIAL_ROWS]
+
+
+def test_rul_csv_nan_names_its_line_and_a_folder_is_not_a_file(files, capsys):
+    rows = [f"{c},{a:.5f}" for c, a in TUTORIAL_ROWS]
+    rows[3] = "300,nan"
+    (files / "nan.csv").write_text("cycles,crack_m\n" + "\n".join(rows) + "\n")
+    assert_one_line_error(capsys, ["rul", "--csv", files / "nan.csv", "--threshold", "0.05"],
+                          "nan.csv, line 5: NaN or inf")
+    assert_one_line_error(capsys, ["rul", "--csv", files, "--threshold", "0.05"],
+                          "is a folder, not a file")

@@ -3,6 +3,7 @@
 import csv
 import io
 import json
+import math
 import pathlib
 import sys
 import warnings
@@ -17,7 +18,9 @@ NOISE_PRIOR = (1e-3, 1e-5)  # m: the tutorial's
 def add_arguments(p):
     p.add_argument("--csv", type=pathlib.Path, required=True, help="measurements (CSV)")
     p.add_argument("--cycle-column", default="cycles",
-                   help="column of load cycles (default: cycles)")
+                   help="column of load cycles, counted from the crack's start: the law "
+                        "grows the crack from a0 at cycle 0, and the RUL counts from the "
+                        "last row (default: cycles)")
     p.add_argument("--value-column", default="crack_m",
                    help="column of crack size in m (default: crack_m; the Paris law's C "
                         "and the priors are in m)")
@@ -64,10 +67,17 @@ def read_columns(path: pathlib.Path, x_col: str, y_col: str):
                       "row is used as it stands", stacklevel=2)
     with io.StringIO(text, newline="") as fh:
         reader = csv.DictReader(fh)
-        fields = reader.fieldnames or []
+        fields = [f.strip() for f in reader.fieldnames or []]  # "cycles, crack_m" too
+        reader.fieldnames = fields
         for col in (x_col, y_col):
             if col not in fields:
-                raise ValueError(f"{path.name}: no column {col!r} (columns: {', '.join(fields)})")
+                hint = ""
+                if len(fields) == 1 and any(c in fields[0] for c in ";\t "):
+                    hint = "; one column read: the columns must be separated by commas"
+                elif x_col in fields or y_col in fields:
+                    hint = "; --cycle-column and --value-column name the columns"
+                raise ValueError(f"{path.name}: no column {col!r} (columns: "
+                                 f"{', '.join(fields)}){hint}")
         xs, ys = [], []
         for i, row in enumerate(reader, start=2):
             if None in row or None in row.values():
@@ -78,6 +88,8 @@ def read_columns(path: pathlib.Path, x_col: str, y_col: str):
                 ys.append(float(row[y_col]))
             except (TypeError, ValueError):
                 raise ValueError(f"{path.name}, line {i}: not a number") from None
+            if not (math.isfinite(xs[-1]) and math.isfinite(ys[-1])):
+                raise ValueError(f"{path.name}, line {i}: NaN or inf")
     return xs, ys
 
 

@@ -70,6 +70,8 @@ def read_text(path) -> str:
     """The text of a CSV-like file; `ValueError` naming the file when it is empty or not
     text (a binary `.mat` given as `--csv`, say)."""
     path = pathlib.Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a folder, not a file")
     if not path.is_file():
         raise FileNotFoundError(f"no such file: {path}")
     raw = path.read_bytes()
