@@ -726,7 +726,11 @@ def _plot_population(path, learning, pop, column):
 
 
 if __name__ == "__main__":
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] if __doc__ else None)
+    p = argparse.ArgumentParser(description=(
+        "RUL of the 11 FEMTO / PRONOSTIA test bearings (IEEE PHM 2012) with the two-stage "
+        "population model: the leave-one-bearing-out choice on the six learning bearings, "
+        "then the test bearings once, with the baselines. Data from $JAXBEARING_DATA "
+        "(default ../shared/data)."))
     p.add_argument("--features", type=pathlib.Path, default=DEFAULT_CSV,
                    help="FEMTO per-snapshot feature table (femto_snapshot_features.csv); "
                         "the spectral table is read from beside it (default: %(default)s)")

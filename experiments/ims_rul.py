@@ -163,7 +163,9 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description="RUL of IMS test 2 bearing 1 with the "
-                                            "two-stage model")
+                                            "two-stage model, its prior from the FEMTO "
+                                            "learning bearings. Data from $JAXBEARING_DATA "
+                                            "(default ../shared/data).")
     p.add_argument("--ims", type=pathlib.Path, default=IMS,
                    help="folder of the IMS test 2 Day_*.csv tables (default: %(default)s)")
     p.add_argument("--features", type=pathlib.Path, default=FEMTO,
@@ -173,6 +175,7 @@ if __name__ == "__main__":
     p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: %(default)s)")
     p.add_argument("--samples", type=int, default=500,
                    help="NUTS draws (and warm-up steps) per chain (default: %(default)s)")
+    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default: %(default)s)")
     p.add_argument("--propagation", choices=("exponential", "paris"), default="exponential",
                    help="shape of the rise (default: %(default)s)")
     p.add_argument("--target-accept", type=float, default=0.99,
@@ -180,9 +183,9 @@ if __name__ == "__main__":
                         "%(default)s)")
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 truncation points, 100 draws x 2 chains (overrides "
-                        "--samples; also SMOKE_TEST=1)")
+                        "--samples and --chains; also SMOKE_TEST=1)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
-             propagation=a.propagation, quick=a.quick or SMOKE_TEST,
+             chains=a.chains, propagation=a.propagation, quick=a.quick or SMOKE_TEST,
              target_accept=a.target_accept)
     print(json.dumps({k: s[k] for k in ("phm_score", "rows")}, indent=2, default=float))

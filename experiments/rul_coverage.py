@@ -180,6 +180,7 @@ if __name__ == "__main__":
                    help="synthetic histories (default: %(default)s)")
     p.add_argument("--samples", type=int, default=300,
                    help="NUTS draws (and warm-up) per chain (default: %(default)s)")
+    p.add_argument("--chains", type=int, default=4, help="NUTS chains (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="PRNG seed (default: %(default)s)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("out/rul_coverage"),
                    help="output folder (default: %(default)s)")
@@ -190,9 +191,10 @@ if __name__ == "__main__":
                         "histories diverged)")
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 6 histories of the first design, 100 draws x 2 chains "
-                        "(overrides --histories, --samples and --designs; also SMOKE_TEST=1)")
+                        "(overrides --histories, --samples, --chains and --designs; also "
+                        "SMOKE_TEST=1)")
     a = p.parse_args()
-    s = main(histories=a.histories, draws=a.samples, seed=a.seed, out=a.out,
+    s = main(histories=a.histories, draws=a.samples, chains=a.chains, seed=a.seed, out=a.out,
              quick=a.quick or SMOKE_TEST, designs=tuple(a.designs),
              target_accept=a.target_accept)
     print(json.dumps({d: {k: r[k] for k in ("histories", "interval_5_95", "interval_25_75",
