@@ -597,3 +597,18 @@ def test_rul_csv_nan_names_its_line_and_a_folder_is_not_a_file(files, capsys):
                           "nan.csv, line 5: NaN or inf")
     assert_one_line_error(capsys, ["rul", "--csv", files, "--threshold", "0.05"],
                           "is a folder, not a file")
+
+
+def test_rul_says_when_most_paths_have_already_failed(files, capsys, monkeypatch):
+    # A threshold just above the last measurement: most latent paths have crossed it
+    # already. Said on stderr and in the JSON, not only as a median RUL of 0.
+    def rul_samples(samples, now, threshold, dsigma, **kw):
+        return np.where(np.arange(100) < 70, 0.0, 250.0)
+
+    monkeypatch.setattr(jb, "rul_samples", rul_samples)
+    rc, err, out = run_cli(capsys, "rul", "--csv", files / "crack.csv", "--threshold", "0.016",
+                           "--samples", "10", "--chains", "1", "--a0", "0.01", "--json")
+    assert rc == 0
+    assert json.loads(out)["diagnostics"]["already_failed_fraction"] == 0.7
+    assert any("70% of the posterior's paths have already crossed --threshold 0.016" in e
+               for e in err), err

@@ -163,6 +163,8 @@ def run(args) -> int:
             "min_n_eff": min(v["n_eff"] for v in post.summary.values()),
             "warnings": post.warnings, "chains": args.chains, "samples_per_chain": args.samples,
             "never_failing_fraction": float(np.mean(~np.isfinite(rul))),
+            # paths already past the threshold at the last measurement (RUL 0)
+            "already_failed_fraction": float(np.mean(rul <= 0)),
             "wall_s": post.seconds_with_compile,
         },
         "noise_in_prediction": bool(args.noisy_path),
@@ -174,6 +176,13 @@ def run(args) -> int:
         print(f"RUL at cycle {now:g}: median {p['50']:.0f} cycles (90 % interval "
               f"{p['5']:.0f}-{p['95']:.0f}); r_hat max {out['diagnostics']['max_r_hat']:.3f}, "
               f"{post.divergences} divergences")
-    for note in post.warnings:  # on stderr, as every warning of the tools
+    failed = out["diagnostics"]["already_failed_fraction"]
+    notes = list(post.warnings)
+    if failed > 0.5:
+        notes.append(f"{failed:.0%} of the posterior's paths have already crossed "
+                     f"--threshold {args.threshold:g} at cycle {now:g} (RUL 0): the "
+                     f"threshold lies within the measurements' noise of the last one "
+                     f"({crack[-1]:g})")
+    for note in notes:  # on stderr, as every warning of the tools
         print(f"jaxbearing rul: warning: {note}", file=sys.stderr)
     return 0
