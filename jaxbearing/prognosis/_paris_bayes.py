@@ -185,7 +185,7 @@ def nuts_notes(stats: dict, divergences: int) -> list[str]:
                          "did not move")
             continue
         if st["r_hat"] > 1.01:
-            notes.append(f"r_hat of {n} is {st['r_hat']:.3f} (> 1.01): chains disagree")
+            notes.append(f"r_hat of {n} is {st['r_hat']:.4f} (> 1.01): chains disagree")
         if st["n_eff"] < 100:
             notes.append(f"effective samples of {n}: {st['n_eff']:.0f} (< 100)")
     if divergences:

@@ -44,6 +44,7 @@ from numpyro.diagnostics import effective_sample_size, summary
 from numpyro.infer import MCMC, NUTS, init_to_median
 
 from .._checks import check_chain_method, check_key, check_nuts_settings
+from ._paris_bayes import nuts_notes
 from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
 
 
@@ -263,14 +264,14 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     stats = summary({k: grouped[k] for k in hyper}, group_by_chain=True)
     stats = {k: {q: float(v) for q, v in stats[k].items()} for k in hyper}
     divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()["diverging"])))
-    notes = [f"r_hat of {k} is {v['r_hat']:.3f} (> 1.01)" for k, v in stats.items()
-             if v["r_hat"] > 1.01]
+    notes = nuts_notes(stats, 0)  # r-hat, effective samples (the divergences below)
     unit_stats = summary({"share": grouped["share"]}, group_by_chain=True)["share"]
     r_units = np.asarray(unit_stats["r_hat"])
     if np.max(r_units) > 1.01:  # a unit whose onset the chains place differently
         worst = int(np.argmax(r_units))
         name = units[worst] if units is not None else f"unit{worst}"
-        notes.append(f"r_hat of {name}'s propagation share is {r_units[worst]:.3f} (> 1.01)")
+        notes.append(f"r_hat of {name}'s propagation share is {r_units[worst]:.4f} (> 1.01): "
+                     "the chains place its onset differently")
     if divergences:
         notes.append(f"{divergences} divergent transitions")
     # Chains whose mean log densities differ by more than 2 nats and by more than six
