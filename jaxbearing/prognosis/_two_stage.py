@@ -260,7 +260,8 @@ def check_scales(t, h, now, prior, unit: str = "the unit") -> None:
     indicator not normalised to its healthy level). Neither is an error: a new unit can
     be young, and a unit can start worn."""
     onset = float(np.exp(prior.mean[prior.names.index("log_onset")]))
-    ratio = onset / max(float(now), float(np.median(np.diff(t))))
+    age = float(now)
+    ratio = onset / age if age > 0 else 1.0  # a unit observed only at age 0: no scale
     if not 0.01 <= ratio <= 100:
         warnings.warn(f"{unit}: the prior's median onset ({onset:.4g}) is {ratio:.3g}x the "
                       f"record's age ({float(now):.4g}): are the times in the prior's unit?",
