@@ -484,11 +484,12 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
-    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
-                                     num_warmup=draws, num_chains=chains, max_tree_depth=8)
     # "depth": the population fit's NUTS tree depth; "unit_depth": the unit fits'
     cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10, "fractions": FRACTIONS,
            "target_accept": target_accept}
+    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
+                                     num_warmup=draws, num_chains=chains,
+                                     max_tree_depth=cfg["depth"])
     if quick:
         cfg.update(draws=100, chains=2, depth=6, fractions=(0.7,), held_out=("Bearing3_1",))
         bearings = bearings or ["Bearing1_4", "Bearing3_3"]

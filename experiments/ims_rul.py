@@ -91,9 +91,10 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
-    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
-                                     num_warmup=draws, num_chains=chains, max_tree_depth=8)
     cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept}
+    jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
+                                     num_warmup=draws, num_chains=chains,
+                                     max_tree_depth=cfg["depth"])
     if quick:
         cfg.update(draws=100, chains=2, depth=6)
         fractions = (0.8, 0.95)

@@ -102,13 +102,12 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
     if len(nows) != n:
         raise ValueError(f"nows must have one value per unit ({n}), or one for all, got "
                          f"{len(nows)}")
-    for i, ((t, _), now) in enumerate(zip(series, nows)):
+    for i, ((t, h), now, p) in enumerate(zip(series, nows, priors)):
         if not np.isfinite(now):
             raise ValueError(f"unit {i}: now must be finite, got {now:g}")
         if not now >= t[-1]:
             raise ValueError(f"unit {i}: now = {now:g} lies before its last observation "
                              f"({t[-1]:g})")
-    for i, ((t, h), now, p) in enumerate(zip(series, nows, priors)):
         check_scales(t, h, now, p, unit=f"unit {i}")
     if smoothing is None:
         w = [float(np.median(np.diff(t))) / 2 for t, _ in series]
