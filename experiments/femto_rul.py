@@ -90,6 +90,13 @@ CANDIDATES = ("exponential", "paris", "paris-physics")
 # How the model reads "now": right censoring (a unit monitored at a time independent of
 # its life), or a cut at a uniformly random point of its life (now_fraction=(0, 1)).
 TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
+# The population fit's sampler (`jb.fit_population`): "gibbs", NUTS with the units'
+# propagation shares moved by Metropolis-within-Gibbs and chains from dispersed prior
+# draws (the library's default since 2026-12-25); "nuts", NUTS alone from the prior
+# median (the sampler before; its chains agreed with each other and missed a region
+# ~21 nats higher in the six learning bearings' posterior).
+SAMPLERS = {"gibbs": {"share_cells": 512, "init": "prior"},
+            "nuts": {"share_cells": None, "init": "median"}}
 BANDS = 16  # 0.8 kHz bands of the spectral table (0-12.8 kHz), per channel
 # The indicators the protocol chooses from: the horizontal RMS (which the physics links to
 # the spall) and "best", the spectral table's best-ranked rising column on the learning
@@ -248,7 +255,8 @@ def fit_population(learning: dict, propagation, key, cfg, column="h_rms_g", maps
                                 units=list(learning),
                                 propagation=shape_of(propagation, learning, column, maps),
                                 num_samples=cfg["draws"], num_warmup=cfg["draws"],
-                                num_chains=cfg["chains"], max_tree_depth=cfg["depth"])
+                                num_chains=cfg["chains"], max_tree_depth=cfg["depth"],
+                                **SAMPLERS[cfg.get("population_sampler", "gibbs")])
     return pop, [str(w.message) for w in caught]
 
 
@@ -479,14 +487,18 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          seed: int = 0, draws: int = 500, chains: int = 4, bearings=None,
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
          candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
-         indicators=INDICATORS, target_accept: float = 0.99) -> dict:
+         indicators=INDICATORS, target_accept: float = 0.99,
+         population_sampler: str = "gibbs") -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
     # "depth": the population fit's NUTS tree depth; "unit_depth": the unit fits'
     cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10, "fractions": FRACTIONS,
-           "target_accept": target_accept}
+           "target_accept": target_accept, "population_sampler": population_sampler}
+    if population_sampler not in SAMPLERS:
+        raise ValueError(f"population_sampler must be one of {tuple(SAMPLERS)}, got "
+                         f"{population_sampler!r}")
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])
@@ -770,10 +782,15 @@ if __name__ == "__main__":
                         "README's run: no divergence on the 11 test bearings, 17 of 144 "
                         "leave-one-out cases with some; at 0.9, 8 of 11 and most cases "
                         "diverged, in 0.7x the time: 42 against 59 min)")
+    p.add_argument("--population-sampler", choices=tuple(SAMPLERS), default="gibbs",
+                   help="the population fit's sampler: gibbs (default; shares moved by "
+                        "Metropolis-within-Gibbs, dispersed starts) or nuts (NUTS alone "
+                        "from the prior median: the README's FEMTO table of 2026-12-24)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
              protocol_run=not a.no_protocol, cut_row=not a.no_cut_row,
-             indicators=tuple(a.indicators), target_accept=a.target_accept)
+             indicators=tuple(a.indicators), target_accept=a.target_accept,
+             population_sampler=a.population_sampler)
     print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them

@@ -86,12 +86,16 @@ def rig_prior(femto: jb.TwoStagePrior, age: float) -> jb.TwoStagePrior:
 
 def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int = 0,
          draws: int = 500, chains: int = 4, propagation: str = "exponential",
-         quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99) -> dict:
+         quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99,
+         population_sampler: str = "gibbs") -> dict:
     jax.config.update("jax_enable_x64", True)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
-    cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept}
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept,
+           "population_sampler": population_sampler}
+    if population_sampler not in ("gibbs", "nuts"):
+        raise ValueError(f"population_sampler must be gibbs or nuts, got {population_sampler!r}")
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])
@@ -185,8 +189,11 @@ if __name__ == "__main__":
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 truncation points, 100 draws x 2 chains (overrides "
                         "--samples and --chains; also SMOKE_TEST=1)")
+    p.add_argument("--population-sampler", choices=("gibbs", "nuts"), default="gibbs",
+                   help="the FEMTO population fit's sampler (femto_rul.py's SAMPLERS; nuts: "
+                        "the README's IMS result of 2026-12-24)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
              chains=a.chains, propagation=a.propagation, quick=a.quick or SMOKE_TEST,
-             target_accept=a.target_accept)
+             target_accept=a.target_accept, population_sampler=a.population_sampler)
     print(json.dumps({k: s[k] for k in ("phm_score", "rows")}, indent=2, default=float))

@@ -26,12 +26,19 @@ operating condition's own physics-linked indicator, whose simulated RMS-versus-s
 curve depends on the speed and load. `Population.propagation_for(condition)` gives a
 unit of that condition its own.
 
+The sampler: NUTS moves every latent value but the units' propagation shares; each
+share is moved by Metropolis-within-Gibbs (`share_update`: an independence proposal
+from the unit's conditional density evaluated on a grid of logit f, then a local
+random-walk step), so that a unit whose onset has two distant modes (an abrupt late
+rise, or a slow one from early on) is sampled in both. Chains start from prior draws.
+
 `Population.prior_for(condition)` draws the predictive of a new unit (hyperparameters
 from the posterior, then a unit from them) and moment-matches a multivariate Normal to
 it: a Normal summary of a heavier-tailed mixture, kept with its draws.
 """
 
 import dataclasses
+import functools
 import warnings
 from collections.abc import Mapping
 
@@ -41,7 +48,7 @@ import numpy as np
 import numpyro
 import numpyro.distributions as dist
 from numpyro.diagnostics import effective_sample_size, summary
-from numpyro.infer import MCMC, NUTS, init_to_median
+from numpyro.infer import MCMC, NUTS, HMCGibbs, init_to_median, init_to_sample
 
 from .._checks import check_chain_method, check_key, check_nuts_settings
 from ._paris_bayes import nuts_notes
@@ -54,44 +61,63 @@ def population_model(t, y, mask, ends, condition, n_conditions, *,
     observations), lives `ends` and condition indices `condition` `(units,)`.
     `propagation`: one `Propagation`, or a tuple of one per condition index."""
     n = ends.shape[0]
+    shapes = _shapes(propagation, n_conditions)
+    paris = shapes[0].kind == "paris"
+    z = {
+        "mu_onset": numpyro.sample("mu_onset", dist.Normal(np.log(median_life), 1.5)),
+        "sd_onset": numpyro.sample("sd_onset", dist.HalfNormal(1.0)),
+        "mu_duration": numpyro.sample("mu_duration",
+                                      dist.Normal(np.log(0.1 * median_life), 1.5)),
+        "sd_duration": numpyro.sample("sd_duration", dist.HalfNormal(1.0)),
+        "sd_condition": numpyro.sample("sd_condition", dist.HalfNormal(0.5)),
+        "condition_offset": numpyro.sample(
+            "condition_offset", dist.Normal(0.0, 1.0).expand([n_conditions, 2]).to_event(2)),
+        "mu_rise": numpyro.sample("mu_rise", dist.Normal(0.0, 1.0)),
+        "sd_rise": numpyro.sample("sd_rise", dist.HalfNormal(0.5)),
+        "mu_noise": numpyro.sample("mu_noise", dist.Normal(np.log(0.05), 1.0)),
+        "sd_noise": numpyro.sample("sd_noise", dist.HalfNormal(0.5)),
+        "log_kappa": numpyro.sample("log_kappa", dist.Normal(0.0, 1.5)),
+    }
+    if paris:
+        z["mu_m"] = numpyro.sample("mu_m", dist.Normal(2.0, 1.5))
+        z["sd_m"] = numpyro.sample("sd_m", dist.HalfNormal(1.0))
+
+    f = numpyro.sample("share", dist.Uniform(0.0, 1.0).expand([n]).to_event(1))
+    z["eps"] = numpyro.sample("eps", dist.Normal(0.0, 1.0).expand([n, 3]).to_event(2))
+    z["beta"] = numpyro.sample("beta", dist.Normal(0.0, 0.5).expand([n]).to_event(1))
+    split, mean, scale, values = _unit_terms(f, z, t, ends, condition, shapes=shapes,
+                                             smoothing=smoothing)
+    numpyro.factor("life_split", jnp.sum(split))
+    for name in ("onset", "duration", "rise", "noise", "m"):
+        numpyro.deterministic(name, values[name])
+    numpyro.sample("obs", dist.StudentT(NU, mean, scale).mask(mask).to_event(2), obs=y)
+
+
+def _shapes(propagation, n_conditions):
     shapes = propagation if isinstance(propagation, tuple) else (propagation,)
     if len(shapes) not in (1, n_conditions):  # lax.switch would clamp the index
         raise ValueError(f"need 1 or {n_conditions} propagations, got {len(shapes)}")
-    paris = shapes[0].kind == "paris"
-    mu_on = numpyro.sample("mu_onset", dist.Normal(np.log(median_life), 1.5))
-    sd_on = numpyro.sample("sd_onset", dist.HalfNormal(1.0))
-    mu_du = numpyro.sample("mu_duration", dist.Normal(np.log(0.1 * median_life), 1.5))
-    sd_du = numpyro.sample("sd_duration", dist.HalfNormal(1.0))
-    sd_c = numpyro.sample("sd_condition", dist.HalfNormal(0.5))
-    delta = numpyro.sample("condition_offset",
-                           dist.Normal(0.0, 1.0).expand([n_conditions, 2]).to_event(2))
-    mu_rise = numpyro.sample("mu_rise", dist.Normal(0.0, 1.0))
-    sd_rise = numpyro.sample("sd_rise", dist.HalfNormal(0.5))
-    mu_noise = numpyro.sample("mu_noise", dist.Normal(np.log(0.05), 1.0))
-    sd_noise = numpyro.sample("sd_noise", dist.HalfNormal(0.5))
-    log_kappa = numpyro.sample("log_kappa", dist.Normal(0.0, 1.5))
-    if paris:
-        mu_m = numpyro.sample("mu_m", dist.Normal(2.0, 1.5))
-        sd_m = numpyro.sample("sd_m", dist.HalfNormal(1.0))
+    return shapes
 
-    f = numpyro.sample("share", dist.Uniform(0.0, 1.0).expand([n]).to_event(1))
-    eps = numpyro.sample("eps", dist.Normal(0.0, 1.0).expand([n, 3]).to_event(2))
-    beta = numpyro.sample("beta", dist.Normal(0.0, 0.5).expand([n]).to_event(1))
+
+def _unit_terms(f, z, t, ends, condition, *, shapes, smoothing):
+    """The terms of the population density that involve the units' shares `f` `(units,)`,
+    given every other latent value `z` (by site name): each unit's life-split factor
+    `(units,)`, the mean and scale of its observations `(units, K)`, and its named
+    values (`onset`, `duration`, `rise`, `noise`, `m`)."""
+    n = ends.shape[0]
+    delta, sd_c, eps = jnp.asarray(z["condition_offset"]), z["sd_condition"], z["eps"]
     duration = f * ends
     onset = ends - duration
     log_on, log_du = jnp.log(onset), jnp.log(duration)
-    numpyro.factor("life_split", jnp.sum(
-        dist.Normal(mu_on + sd_c * delta[condition, 0], sd_on).log_prob(log_on)
-        + dist.Normal(mu_du + sd_c * delta[condition, 1], sd_du).log_prob(log_du)
-        - log_du - jnp.log1p(-f)))
-    rise = jnp.exp(mu_rise + sd_rise * eps[:, 0])
-    noise = jnp.exp(mu_noise + sd_noise * eps[:, 1])
-    m = mu_m + sd_m * eps[:, 2] if paris else 2.0 * jnp.ones(n)
-    numpyro.deterministic("onset", onset)
-    numpyro.deterministic("duration", duration)
-    numpyro.deterministic("rise", rise)
-    numpyro.deterministic("noise", noise)
-    numpyro.deterministic("m", m)
+    split = (dist.Normal(z["mu_onset"] + sd_c * delta[condition, 0],
+                         z["sd_onset"]).log_prob(log_on)
+             + dist.Normal(z["mu_duration"] + sd_c * delta[condition, 1],
+                           z["sd_duration"]).log_prob(log_du)
+             - log_du - jnp.log1p(-f))
+    rise = jnp.exp(z["mu_rise"] + z["sd_rise"] * eps[:, 0])
+    noise = jnp.exp(z["mu_noise"] + z["sd_noise"] * eps[:, 1])
+    m = z["mu_m"] + z["sd_m"] * eps[:, 2] if "mu_m" in z else 2.0 * jnp.ones(n)
 
     def one(ti, ci, on, du, ri, be, mi):
         branches = [lambda shape=shape: latent_path(
@@ -99,9 +125,67 @@ def population_model(t, y, mask, ends, condition, n_conditions, *,
             smoothing=smoothing) for shape in shapes]
         return branches[0]() if len(shapes) == 1 else jax.lax.switch(ci, branches)
 
-    mean, u = jax.vmap(one)(t, condition, onset, duration, rise, beta, m)
-    scale = noise[:, None] * (1.0 + jnp.exp(log_kappa) * u)
-    numpyro.sample("obs", dist.StudentT(NU, mean, scale).mask(mask).to_event(2), obs=y)
+    mean, u = jax.vmap(one)(t, condition, onset, duration, rise, z["beta"], m)
+    scale = noise[:, None] * (1.0 + jnp.exp(z["log_kappa"]) * u)
+    values = {"onset": onset, "duration": duration, "rise": rise, "noise": noise, "m": m}
+    return split, mean, scale, values
+
+
+INITS = {"prior": init_to_sample, "median": init_to_median(num_samples=15)}
+SHARE_LOGIT_RANGE = 12.0  # the share moves cover logit(f) in [-12, 12]: f in [6e-6, 1 - 6e-6]
+
+
+def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, smoothing):
+    r"""One Metropolis-within-Gibbs update of every unit's propagation share, exact for the
+    population density (a `numpyro.infer.HMCGibbs` update; NUTS moves the rest).
+
+    Each unit's conditional density of $v = \mathrm{logit} f$ given the other latent
+    values is evaluated at the centres of `cells` equal cells covering
+    $|v| \le$ `SHARE_LOGIT_RANGE`; the proposal is piecewise constant, proportional to
+    those values (a cell drawn by its weight, then a point uniformly in it), independent
+    of the current share, and accepted with the Metropolis-Hastings ratio. So a unit's
+    share can jump between distant modes of its onset in one step, which NUTS, moving
+    continuously, does not do. A share outside the covered range (a start there) is
+    always moved into it. A random-walk Metropolis step of a quarter cell follows."""
+    t, y, mask, ends, condition = data
+    n = ends.shape[0]
+    half = SHARE_LOGIT_RANGE
+    width = 2.0 * half / cells
+    centres = -half + width * (jnp.arange(cells) + 0.5)
+
+    def log_conditional(v):  # (units,) log density of each unit's logit share
+        f = jax.nn.sigmoid(v)
+        split, mean, scale, _ = _unit_terms(f, hmc_sites, t, ends, condition, shapes=shapes,
+                                            smoothing=smoothing)
+        obs = jnp.sum(jnp.where(mask, dist.StudentT(NU, mean, scale).log_prob(y), 0.0), axis=1)
+        return split + obs + jax.nn.log_sigmoid(v) + jax.nn.log_sigmoid(-v)
+
+    grid = jax.vmap(lambda c: log_conditional(jnp.full(n, c)))(centres)  # (cells, units)
+    grid = jnp.where(jnp.isnan(grid), -jnp.inf, grid)
+    log_p = grid - jax.scipy.special.logsumexp(grid, axis=0)
+    k_cell, k_pos, k_accept = jax.random.split(rng_key, 3)
+    cell = jax.random.categorical(k_cell, log_p.T)  # (units,)
+    v_new = centres[cell] + width * (jax.random.uniform(k_pos, (n,)) - 0.5)
+    f_old = gibbs_sites["share"]
+    v_old = jnp.log(f_old) - jnp.log1p(-f_old)
+    old_cell = jnp.clip(jnp.floor((v_old + half) / width).astype(int), 0, cells - 1)
+    units = jnp.arange(n)
+    log_ratio = (log_conditional(v_new) - log_conditional(v_old)
+                 + log_p[old_cell, units] - log_p[cell, units])
+    log_ratio = jnp.where(jnp.abs(v_old) <= half, log_ratio, jnp.inf)
+    v = _metropolis(k_accept, v_old, v_new, log_ratio)
+    # Then a local random-walk step (a quarter cell): a peak narrower than a cell, which
+    # the piecewise-constant proposal seldom leaves, still moves.
+    k_step, k_accept = jax.random.split(k_accept)
+    v_step = v + 0.25 * width * jax.random.normal(k_step, (n,))
+    log_ratio = jnp.where(jnp.abs(v_step) <= half,
+                          log_conditional(v_step) - log_conditional(v), -jnp.inf)
+    return {"share": jax.nn.sigmoid(_metropolis(k_accept, v, v_step, log_ratio))}
+
+
+def _metropolis(key, old, new, log_ratio):
+    log_ratio = jnp.where(jnp.isnan(log_ratio), -jnp.inf, log_ratio)
+    return jnp.where(jnp.log(jax.random.uniform(key, old.shape)) < log_ratio, new, old)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,9 +197,11 @@ class Population:
     - `units`, `conditions`: the units' names and the condition labels (in the order of
       `condition_offset`); `lives`: each unit's life.
     - `summary` (hyperparameters), `divergences`, `warnings`; `chain_log_density`:
-      each chain's mean log density (chains more than 2 nats and six standard errors
-      apart sit in different modes: a warning says so; the chains start near the prior
-      median, not dispersed, so a mode they all miss stays unseen).
+      each chain's mean log density, in the sampler's coordinates (chains more than 2
+      nats and six standard errors apart sit in different modes: a warning says so). With
+      the default dispersed starts and share moves, a mode of a unit's onset that one
+      chain misses shows in its share's r-hat; with `init="median"` and
+      `share_cells=None` a mode that all chains miss stays unseen.
     - `propagation`: the shape of the rise (the first condition's where each condition
       has its own: `by_condition`, and `propagation_for`).
     """
@@ -192,7 +278,8 @@ def fit_population(times, indicators, conditions, *, key, units=None,
                    propagation=Propagation(), num_samples: int = 1000,
                    num_warmup: int = 1000, num_chains: int = 4, smoothing: float | None = None,
                    target_accept: float = 0.95, max_tree_depth: int = 10,
-                   progress: bool = False, chain_method: str = "vectorized") -> Population:
+                   progress: bool = False, chain_method: str = "vectorized",
+                   share_cells: int | None = 512, init: str = "prior") -> Population:
     """Posterior of the population model from run-to-failure units: `times[i]`,
     `indicators[i]` (normalised to the unit's healthy level, > 0; the last observation
     is the failure) and `conditions[i]` (any hashable label). `propagation`: one
@@ -200,13 +287,26 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     map and the spall sizes differ; the Paris exponent's population, `mu_m` and `sd_m`,
     is shared by all conditions, and its Normal(2, 1.5) hyperprior does not keep m > 0).
     `target_accept` 0.95 (the unit fits' default became 0.99 on 2026-12-24 after their
-    divergences; the population's setting was not re-examined); the chains start near
-    the prior median (`init_to_median`), not dispersed. `chain_method`:
-    `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`."""
+    divergences; the population's setting was not re-examined). `chain_method`:
+    `"vectorized"` (default), `"parallel"` (a chain per device) or `"sequential"`.
+
+    The sampler: NUTS for every latent value but the units' propagation shares, which
+    `share_update` moves (Metropolis-within-Gibbs, `numpyro.infer.HMCGibbs`) with a
+    proposal over `share_cells` cells of logit f in [-12, 12], so that a unit's onset can
+    jump between modes; `share_cells=None`: NUTS for all (the sampler before 2026-12-25,
+    whose chains could stay in different modes of one unit's onset). `init`: `"prior"`
+    (each chain starts from its own prior draw: dispersed, so r-hat can see chains in
+    different modes) or `"median"` (every chain near the prior median, as before
+    2026-12-25)."""
     check_key("key", key)
     check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
                         num_warmup=num_warmup, num_chains=num_chains,
                         max_tree_depth=max_tree_depth)
+    if share_cells is not None and (isinstance(share_cells, bool)
+                                    or not isinstance(share_cells, int) or share_cells < 2):
+        raise ValueError(f"share_cells must be an integer >= 2 or None, got {share_cells!r}")
+    if init not in INITS:
+        raise ValueError(f"init must be one of {tuple(INITS)}, got {init!r}")
     n = len(times)
     if n < 2 or len(indicators) != n or len(conditions) != n:
         raise ValueError(f"need >= 2 units with one times, indicator and condition each, got "
@@ -250,20 +350,31 @@ def fit_population(times, indicators, conditions, *, key, units=None,
             raise ValueError("the conditions' propagations must share one kind")
         shapes = tuple(by_condition[c] for c in labels)
         propagation = shapes[0]
-    kernel = NUTS(population_model, target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
-                  init_strategy=init_to_median(num_samples=15))
+    data = tuple(jnp.asarray(a) for a in (t_pad, y_pad, mask, ends, cond))
+    kernel = NUTS(population_model, target_accept_prob=target_accept,
+                  max_tree_depth=max_tree_depth, init_strategy=INITS[init])
+    fields = ("diverging", "potential_energy")
+    if share_cells is not None:
+        kernel = HMCGibbs(kernel, gibbs_fn=functools.partial(
+            share_update, data=data, cells=share_cells,
+            shapes=_shapes(shapes, len(labels)), smoothing=smoothing), gibbs_sites=["share"])
+        fields = ("hmc_state.diverging", "hmc_state.potential_energy")
+    method = check_chain_method(chain_method)
+    if share_cells is not None and method == "vectorized":
+        method = jax.vmap  # HMCGibbs takes one key per chain: vmapped chains instead
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,
-                num_chains=num_chains, chain_method=check_chain_method(chain_method),
-                progress_bar=progress)
-    mcmc.run(key, jnp.asarray(t_pad), jnp.asarray(y_pad), jnp.asarray(mask),
-             jnp.asarray(ends), jnp.asarray(cond), len(labels), propagation=shapes,
-             smoothing=smoothing, median_life=float(np.median(ends)),
-             extra_fields=("diverging", "potential_energy"))
+                num_chains=num_chains, chain_method=method, progress_bar=progress)
+    with warnings.catch_warnings():
+        # vmapped chains: NumPyro's sample loop asks XLA to reuse a buffer that a vmapped
+        # loop cannot give; XLA copies it instead and says so (harmless)
+        warnings.filterwarnings("ignore", message="Some donated buffers were not usable")
+        mcmc.run(key, *data, len(labels), propagation=shapes,
+                 smoothing=smoothing, median_life=float(np.median(ends)), extra_fields=fields)
     grouped = {k: np.asarray(v) for k, v in mcmc.get_samples(group_by_chain=True).items()}
     hyper = [k for k in grouped if k.startswith(("mu_", "sd_")) or k == "log_kappa"]
     stats = summary({k: grouped[k] for k in hyper}, group_by_chain=True)
     stats = {k: {q: float(v) for q, v in stats[k].items()} for k in hyper}
-    divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()["diverging"])))
+    divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()[fields[0]])))
     notes = nuts_notes(stats, 0)  # r-hat, effective samples (the divergences below)
     unit_stats = summary({"share": grouped["share"]}, group_by_chain=True)["share"]
     r_units = np.asarray(unit_stats["r_hat"])
@@ -277,7 +388,7 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     # Chains whose mean log densities differ by more than 2 nats and by more than six
     # Monte Carlo standard errors of a chain's mean (the density of ~40 coordinates
     # spreads over several nats, so 2 nats alone would flag chance) sit in other modes.
-    lp = -np.asarray(mcmc.get_extra_fields(group_by_chain=True)["potential_energy"])
+    lp = -np.asarray(mcmc.get_extra_fields(group_by_chain=True)[fields[1]])
     chain_lp = tuple(float(v) for v in lp.mean(axis=1))
     if len(chain_lp) > 1:
         ess = max(float(effective_sample_size(lp)), 1.0)
