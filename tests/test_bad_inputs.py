@@ -612,3 +612,29 @@ def test_rul_says_when_most_paths_have_already_failed(files, capsys, monkeypatch
     assert json.loads(out)["diagnostics"]["already_failed_fraction"] == 0.7
     assert any("70% of the posterior's paths have already crossed --threshold 0.016" in e
                for e in err), err
+
+
+def test_rul_counts_from_now_and_writes_its_json(files, capsys, monkeypatch, tmp_path):
+    # --now moves the present past the last measurement of crack.csv: the RUL
+    # draws are asked from that cycle, and --out writes the same object as --json prints.
+    seen = {}
+
+    def rul_samples(samples, now, threshold, dsigma, **kw):
+        seen["now"] = now
+        return np.full(100, 250.0)
+
+    monkeypatch.setattr(jb, "rul_samples", rul_samples)
+    path = tmp_path / "new" / "rul.json"
+    last = float(np.loadtxt(files / "crack.csv", delimiter=",", skiprows=1)[-1, 0])
+    rc, err, out = run_cli(capsys, "rul", "--csv", files / "crack.csv", "--threshold", "0.05",
+                           "--samples", "10", "--chains", "1", "--a0", "0.01", "--json",
+                           "--now", f"{last + 200:g}", "--out", path)
+    assert rc == 0
+    assert seen["now"] == last + 200
+    printed = json.loads(out)
+    assert printed["current_cycle"] == last + 200
+    assert json.loads(path.read_text()) == printed
+    assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold", "0.05",
+                                   "--now", f"{last - 1:g}"], "is before the last measurement")
+    assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold", "0.05",
+                                   "--out", tmp_path / "rul.txt"], "must end in .json")

@@ -52,7 +52,12 @@ def add_arguments(p):
                         "crack crossing the threshold, exact and grid-free)")
     p.add_argument("--no-noise", action="store_true",
                    help="the latent crossing (the default; kept for scripts that pass it)")
+    p.add_argument("--now", type=float, default=None, metavar="CYCLE",
+                   help="count the RUL from this cycle, at or after the last measurement "
+                        "(default: the last measurement's cycle)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", type=pathlib.Path, default=None,
+                   help="also write the JSON object to this .json file")
     p.add_argument("--progress", action="store_true",
                    help="show the sampler's progress bar even when stderr is not a terminal "
                         "(default: shown on a terminal)")
@@ -106,6 +111,14 @@ def run(args) -> int:
     if crack[-1] >= args.threshold:
         raise ValueError(f"the last measurement {crack[-1]:g} already reaches the threshold "
                          f"{args.threshold:g}")
+    if args.out is not None:  # before the sampling: a path that cannot be written fails now
+        from .._outputs import prepare_output
+
+        prepare_output(args.out, suffixes=(".json",), what="--out")
+    now = float(cycles[-1]) if args.now is None else args.now
+    if not (math.isfinite(now) and now >= cycles[-1]):
+        raise ValueError(f"--now {now:g} is before the last measurement (cycle {cycles[-1]:g}): "
+                         "the RUL counts from a cycle at or after it")
     a0 = args.a0  # None: inferred
     if a0 is None and args.a0_prior >= crack.max():
         raise ValueError(f"--a0-prior {args.a0_prior:g} is at or above every measurement "
@@ -139,7 +152,6 @@ def run(args) -> int:
                            progress=args.progress or sys.stderr.isatty(),
                            priors=jb.ParisPriors(a0=(float(np.log(args.a0_prior)), 0.25),
                                                  noise=noise))
-    now = float(cycles[-1])
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
                          noise=args.noisy_path)
     finite = rul[np.isfinite(rul)]
@@ -169,6 +181,10 @@ def run(args) -> int:
         },
         "noise_in_prediction": bool(args.noisy_path),
     }
+    if args.out is not None:
+        from .._outputs import write_text
+
+        write_text(args.out, json.dumps(out, indent=2) + "\n")
     if args.json:
         print(json.dumps(out))
     else:
