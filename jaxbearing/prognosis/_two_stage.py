@@ -393,11 +393,12 @@ def summarise(z, beta, diverging, potential_energy, names, now) -> TwoStagePoste
     """A `TwoStagePosterior` from draws grouped by chain: `z` `(chains, draws, k)`,
     `beta`, `diverging`, `potential_energy` `(chains, draws)`; its `warnings` list the
     NUTS diagnostics (none are issued here)."""
-    z = np.asarray(z)
-    p = {k: np.asarray(v) * np.ones(z.shape[:2]) for k, v in unpack(z, names).items()}
+    z = np.asarray(z, dtype=np.float64)  # float32 draws without x64: one dtype for all
+    p = {k: np.asarray(v, dtype=np.float64) * np.ones(z.shape[:2])
+         for k, v in unpack(z, names).items()}
     if "m" not in names:  # the exponential shape: m = 2 is not a parameter
         del p["m"]
-    p["beta"] = np.asarray(beta)
+    p["beta"] = np.asarray(beta, dtype=np.float64)
     p["failure_time"] = p["onset"] + p["duration"]
     stats = summary(p, group_by_chain=True)
     stats = {n: {k: float(v) for k, v in stats[n].items()} for n in p}

@@ -608,3 +608,18 @@ def test_block_average_aligned_on_the_end_keeps_the_last_sample():
     assert ts[-1] == t[29]
     with pytest.raises(ValueError, match="align"):
         jb.block_average(x, t, 10, align="middle")
+
+
+def test_posterior_samples_share_one_float64_dtype_from_float32_draws():
+    # Without x64 NUTS draws float32; every sample of the posterior, beta included, and
+    # the RUL come back as float64 arrays (one dtype to compare and save).
+    from jaxbearing.prognosis._two_stage import summarise
+
+    names = jb.Propagation().names
+    rng = np.random.default_rng(0)
+    z = rng.normal(size=(2, 50, len(names))).astype(np.float32) + np.log(
+        [3000.0, 500.0, 1.0, 0.05, 0.5][: len(names)]).astype(np.float32)
+    beta = rng.normal(size=(2, 50)).astype(np.float32)
+    post = summarise(z, beta, np.zeros((2, 50), bool), rng.normal(size=(2, 50)), names, 2500.0)
+    assert {v.dtype for v in post.samples.values()} == {np.dtype(np.float64)}
+    assert post.rul.dtype == np.float64
