@@ -93,8 +93,11 @@ TRUNCATIONS = {"censored": None, "cut": (0.0, 1.0)}
 # The population fit's sampler (`jb.fit_population`): "gibbs", NUTS with the units'
 # propagation shares moved by Metropolis-within-Gibbs and chains from dispersed prior
 # draws (the library's default since 2026-12-25); "nuts", NUTS alone from the prior
-# median (the sampler before; its chains agreed with each other and missed a region
-# ~21 nats higher in the six learning bearings' posterior).
+# median (the sampler before). On the six learning bearings (RMS, exponential, seed 0)
+# the nuts chains agreed with each other (r-hat <= 1.004 on the hyper-parameters) but
+# placed Bearing3_1's share at 0.065 +- 0.012, where the gibbs chains find most of its
+# mass at 0.015 +- 0.028 (a rise within its last block); the model's log density, in the
+# same coordinates, averaged 511.2-511.9 over the nuts chains, 515.7-516.9 over gibbs's.
 SAMPLERS = {"gibbs": {"share_cells": 512, "init": "prior"},
             "nuts": {"share_cells": None, "init": "median"}}
 BANDS = 16  # 0.8 kHz bands of the spectral table (0-12.8 kHz), per channel
@@ -490,15 +493,15 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          indicators=INDICATORS, target_accept: float = 0.99,
          population_sampler: str = "gibbs") -> dict:
     jax.config.update("jax_enable_x64", True)
+    if population_sampler not in SAMPLERS:  # before any folder is made
+        raise ValueError(f"population_sampler must be one of {tuple(SAMPLERS)}, got "
+                         f"{population_sampler!r}")
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
     # "depth": the population fit's NUTS tree depth; "unit_depth": the unit fits'
     cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10, "fractions": FRACTIONS,
            "target_accept": target_accept, "population_sampler": population_sampler}
-    if population_sampler not in SAMPLERS:
-        raise ValueError(f"population_sampler must be one of {tuple(SAMPLERS)}, got "
-                         f"{population_sampler!r}")
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])

@@ -58,14 +58,21 @@ def ims_indicator(table, stop_h=None):
     return tb, h, float(t[keep][-1])
 
 
-def femto_prior(features, propagation, key, cfg):
-    """The FEMTO population predictive (unseen condition), in seconds."""
+def femto_module():
+    """experiments/femto_rul.py, loaded beside this script (its population fit and
+    SAMPLERS)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(
         "femto_rul", pathlib.Path(__file__).with_name("femto_rul.py"))
     femto = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(femto)
+    return femto
+
+
+def femto_prior(features, propagation, key, cfg):
+    """The FEMTO population predictive (unseen condition), in seconds."""
+    femto = femto_module()
     learning, _ = jb.femto_split(jb.load_femto_features(features))
     k1, k2 = jax.random.split(key)
     pop, notes = femto.fit_population(learning, propagation, k1, cfg)
@@ -89,13 +96,16 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
          quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99,
          population_sampler: str = "gibbs") -> dict:
     jax.config.update("jax_enable_x64", True)
+    samplers = tuple(femto_module().SAMPLERS)
+    if population_sampler not in samplers:  # before any folder is made
+        raise ValueError(f"population_sampler must be one of {samplers}, got "
+                         f"{population_sampler!r}")
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
     cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept,
            "population_sampler": population_sampler}
-    if population_sampler not in ("gibbs", "nuts"):
-        raise ValueError(f"population_sampler must be gibbs or nuts, got {population_sampler!r}")
+
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])
@@ -189,7 +199,8 @@ if __name__ == "__main__":
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 2 truncation points, 100 draws x 2 chains (overrides "
                         "--samples and --chains; also SMOKE_TEST=1)")
-    p.add_argument("--population-sampler", choices=("gibbs", "nuts"), default="gibbs",
+    p.add_argument("--population-sampler", choices=tuple(femto_module().SAMPLERS),
+                   default="gibbs",
                    help="the FEMTO population fit's sampler (femto_rul.py's SAMPLERS; nuts: "
                         "the README's IMS result of 2026-12-24)")
     a = p.parse_args()

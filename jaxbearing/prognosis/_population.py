@@ -39,6 +39,7 @@ it: a Normal summary of a heavier-tailed mixture, kept with its draws.
 
 import dataclasses
 import functools
+import numbers
 import warnings
 from collections.abc import Mapping
 
@@ -136,8 +137,12 @@ SHARE_LOGIT_RANGE = 12.0  # the share moves cover logit(f) in [-12, 12]: f in [6
 
 
 def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, smoothing):
-    r"""One Metropolis-within-Gibbs update of every unit's propagation share, exact for the
-    population density (a `numpyro.infer.HMCGibbs` update; NUTS moves the rest).
+    r"""One Metropolis-within-Gibbs update of every unit's propagation share (a
+    `numpyro.infer.HMCGibbs` update; NUTS moves the rest). It leaves the population
+    density restricted to $|\mathrm{logit} f| \le$ `SHARE_LOGIT_RANGE` invariant (the
+    mass cut off is negligible: the density at logit f = -12 lies e^-29 below the mode of
+    an abrupt failure sampled every 10 s); the units' shares are independent given the
+    rest, so each unit is updated on its own, all at once.
 
     Each unit's conditional density of $v = \mathrm{logit} f$ given the other latent
     values is evaluated at the centres of `cells` equal cells covering
@@ -145,8 +150,9 @@ def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, s
     those values (a cell drawn by its weight, then a point uniformly in it), independent
     of the current share, and accepted with the Metropolis-Hastings ratio. So a unit's
     share can jump between distant modes of its onset in one step, which NUTS, moving
-    continuously, does not do. A share outside the covered range (a start there) is
-    always moved into it. A random-walk Metropolis step of a quarter cell follows."""
+    continuously, does not do. A share outside the covered range (only a start can be) is
+    moved into it unconditionally: a one-off entry, after which the chain stays inside. A
+    random-walk Metropolis step of a quarter cell follows."""
     t, y, mask, ends, condition = data
     n = ends.shape[0]
     half = SHARE_LOGIT_RANGE
@@ -198,7 +204,9 @@ class Population:
       `condition_offset`); `lives`: each unit's life.
     - `summary` (hyperparameters), `divergences`, `warnings`; `chain_log_density`:
       each chain's mean log density, in the sampler's coordinates (chains more than 2
-      nats and six standard errors apart sit in different modes: a warning says so). With
+      nats and six standard errors apart sit in different modes: a warning says so). Not
+      comparable across samplers: with share moves the shares' logit Jacobian,
+      sum ln f(1 - f), is not in it (8 to 17 nats for FEMTO's six units). With
       the default dispersed starts and share moves, a mode of a unit's onset that one
       chain misses shows in its share's r-hat; with `init="median"` and
       `share_cells=None` a mode that all chains miss stays unseen.
@@ -293,18 +301,22 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     The sampler: NUTS for every latent value but the units' propagation shares, which
     `share_update` moves (Metropolis-within-Gibbs, `numpyro.infer.HMCGibbs`) with a
     proposal over `share_cells` cells of logit f in [-12, 12], so that a unit's onset can
-    jump between modes; `share_cells=None`: NUTS for all (the sampler before 2026-12-25,
-    whose chains could stay in different modes of one unit's onset). `init`: `"prior"`
+    jump between modes (a mode much narrower than a cell, 24 / `share_cells` in logit f,
+    is proposed into less often than its mass asks, and is then joined slowly);
+    `share_cells=None`: NUTS for all (the sampler before 2026-12-25, whose chains could
+    stay in different modes of one unit's onset, or all miss one). `init`: `"prior"`
     (each chain starts from its own prior draw: dispersed, so r-hat can see chains in
-    different modes) or `"median"` (every chain near the prior median, as before
-    2026-12-25)."""
+    different modes) or `"median"` (NUTS's sites start near the prior median, as before
+    2026-12-25; with share moves on, the shares still start from a prior draw)."""
     check_key("key", key)
     check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
                         num_warmup=num_warmup, num_chains=num_chains,
                         max_tree_depth=max_tree_depth)
     if share_cells is not None and (isinstance(share_cells, bool)
-                                    or not isinstance(share_cells, int) or share_cells < 2):
-        raise ValueError(f"share_cells must be an integer >= 2 or None, got {share_cells!r}")
+                                    or not isinstance(share_cells, numbers.Integral)
+                                    or share_cells < 32):
+        raise ValueError(f"share_cells must be an integer >= 32 or None, got {share_cells!r} "
+                         "(fewer cells miss modes narrower than a cell)")
     if init not in INITS:
         raise ValueError(f"init must be one of {tuple(INITS)}, got {init!r}")
     n = len(times)
