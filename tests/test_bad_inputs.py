@@ -615,26 +615,42 @@ def test_rul_says_when_most_paths_have_already_failed(files, capsys, monkeypatch
 
 
 def test_rul_counts_from_now_and_writes_its_json(files, capsys, monkeypatch, tmp_path):
-    # --now moves the present past the last measurement of crack.csv: the RUL
-    # draws are asked from that cycle, and --out writes the same object as --json prints.
+    # --now moves the present past the last measurement of crack.csv: the RUL draws are
+    # asked from that cycle, the unit is taken as running then (draws failed before it
+    # are dropped, said on stderr and in the JSON), and --out writes the same object as
+    # --json prints.
     seen = {}
 
     def rul_samples(samples, now, threshold, dsigma, **kw):
         seen["now"] = now
-        return np.full(100, 250.0)
+        return np.where(np.arange(100) < 30, 0.0, 250.0)  # 30 % failed before now
 
     monkeypatch.setattr(jb, "rul_samples", rul_samples)
     path = tmp_path / "new" / "rul.json"
     last = float(np.loadtxt(files / "crack.csv", delimiter=",", skiprows=1)[-1, 0])
-    rc, err, out = run_cli(capsys, "rul", "--csv", files / "crack.csv", "--threshold", "0.05",
-                           "--samples", "10", "--chains", "1", "--a0", "0.01", "--json",
-                           "--now", f"{last + 200:g}", "--out", path)
+    args = ["rul", "--csv", files / "crack.csv", "--threshold", "0.05", "--samples", "10",
+            "--chains", "1", "--a0", "0.01", "--json"]
+    rc, err, out = run_cli(capsys, *args, "--now", f"{last + 200:g}", "--out", path)
     assert rc == 0
     assert seen["now"] == last + 200
     printed = json.loads(out)
     assert printed["current_cycle"] == last + 200
+    assert printed["rul_conditional_on_running_at_now"] is True
+    assert printed["diagnostics"]["already_failed_fraction"] == 0.3
+    assert printed["rul_percentiles"] == {"5": 250.0, "50": 250.0, "95": 250.0}
+    assert any("30% of the posterior's paths reach --threshold 0.05 between" in e for e in err)
     assert json.loads(path.read_text()) == printed
-    assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold", "0.05",
-                                   "--now", f"{last - 1:g}"], "is before the last measurement")
+    # at the last row the same draws count as RUL 0 (the model cannot tell), unconditioned
+    rc, err, out = run_cli(capsys, *args)
+    assert json.loads(out)["rul_conditional_on_running_at_now"] is False
+    assert json.loads(out)["rul_percentiles"]["5"] == 0.0
+    for bad, phrase in ((f"{last - 1:g}", "is before the last measurement"),
+                        ("nan", "--now must be a finite cycle"),
+                        ("inf", "--now must be a finite cycle")):
+        assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold",
+                                       "0.05", "--now", bad], phrase)
     assert_one_line_error(capsys, ["rul", "--csv", files / "crack.csv", "--threshold", "0.05",
                                    "--out", tmp_path / "rul.txt"], "must end in .json")
+    monkeypatch.setattr(jb, "rul_samples", lambda *a, **k: np.zeros(100))
+    assert_one_line_error(capsys, args + ["--now", f"{last + 200:g}"],
+                          "every posterior path reaches --threshold 0.05 before --now")

@@ -20,7 +20,7 @@ def add_arguments(p):
     p.add_argument("--cycle-column", default="cycles",
                    help="column of load cycles, counted from the crack's start: the law "
                         "grows the crack from a0 at cycle 0, and the RUL counts from the "
-                        "last row (default: cycles)")
+                        "last row or --now (default: cycles)")
     p.add_argument("--value-column", default="crack_m",
                    help="column of crack size in m (default: crack_m; the Paris law's C "
                         "and the priors are in m)")
@@ -54,10 +54,13 @@ def add_arguments(p):
                    help="the latent crossing (the default; kept for scripts that pass it)")
     p.add_argument("--now", type=float, default=None, metavar="CYCLE",
                    help="count the RUL from this cycle, at or after the last measurement "
-                        "(default: the last measurement's cycle)")
+                        "(default: the last measurement's cycle); after it, the unit is "
+                        "taken as still running then: posterior paths that reach the "
+                        "threshold before --now are dropped (their share is in the JSON)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", type=pathlib.Path, default=None,
-                   help="also write the JSON object to this .json file")
+                   help="also write the JSON object to this .json file (missing folders "
+                        "are created)")
     p.add_argument("--progress", action="store_true",
                    help="show the sampler's progress bar even when stderr is not a terminal "
                         "(default: shown on a terminal)")
@@ -116,9 +119,12 @@ def run(args) -> int:
 
         prepare_output(args.out, suffixes=(".json",), what="--out")
     now = float(cycles[-1]) if args.now is None else args.now
-    if not (math.isfinite(now) and now >= cycles[-1]):
+    if not math.isfinite(now):
+        raise ValueError(f"--now must be a finite cycle, got {now:g}")
+    if now < cycles[-1]:
         raise ValueError(f"--now {now:g} is before the last measurement (cycle {cycles[-1]:g}): "
                          "the RUL counts from a cycle at or after it")
+    running = bool(now > cycles[-1])  # known to run at --now: paths failed before it dropped
     a0 = args.a0  # None: inferred
     if a0 is None and args.a0_prior >= crack.max():
         raise ValueError(f"--a0-prior {args.a0_prior:g} is at or above every measurement "
@@ -154,6 +160,13 @@ def run(args) -> int:
                                                  noise=noise))
     rul = jb.rul_samples(post.samples, now, args.threshold, args.dsigma, key=k_rul,
                          noise=args.noisy_path)
+    failed = float(np.mean(rul <= 0))  # paths past the threshold at `now`
+    if running:
+        if failed == 1.0:
+            raise ValueError(f"every posterior path reaches --threshold {args.threshold:g} "
+                             f"before --now {now:g}: by this model the unit cannot still run "
+                             f"then (last measurement at cycle {cycles[-1]:g})")
+        rul = rul[rul > 0]
     finite = rul[np.isfinite(rul)]
     if finite.size == 0:
         raise ValueError(f"no posterior path reaches --threshold {args.threshold:g} within "
@@ -164,6 +177,8 @@ def run(args) -> int:
         "rul_percentiles": jb.percentiles(finite),
         # Said, not implied: the percentiles are of the draws that fail within the grid.
         "rul_percentiles_conditional_on_failure": True,
+        # --now after the last row: the unit runs at --now, paths failed before it dropped
+        "rul_conditional_on_running_at_now": running,
         "rul_mean": float(np.mean(finite)),
         "current_cycle": now,
         "threshold": args.threshold, "dsigma": args.dsigma,
@@ -175,8 +190,9 @@ def run(args) -> int:
             "min_n_eff": min(v["n_eff"] for v in post.summary.values()),
             "warnings": post.warnings, "chains": args.chains, "samples_per_chain": args.samples,
             "never_failing_fraction": float(np.mean(~np.isfinite(rul))),
-            # paths already past the threshold at the last measurement (RUL 0)
-            "already_failed_fraction": float(np.mean(rul <= 0)),
+            # paths past the threshold at current_cycle: RUL 0 when it is the last row,
+            # dropped when --now lies after it
+            "already_failed_fraction": failed,
             "wall_s": post.seconds_with_compile,
         },
         "noise_in_prediction": bool(args.noisy_path),
@@ -192,9 +208,13 @@ def run(args) -> int:
         print(f"RUL at cycle {now:g}: median {p['50']:.0f} cycles (90 % interval "
               f"{p['5']:.0f}-{p['95']:.0f}); r_hat max {out['diagnostics']['max_r_hat']:.3f}, "
               f"{post.divergences} divergences")
-    failed = out["diagnostics"]["already_failed_fraction"]
     notes = list(post.warnings)
-    if failed > 0.5:
+    if running and failed > 0.05:
+        notes.append(f"{failed:.0%} of the posterior's paths reach --threshold "
+                     f"{args.threshold:g} between the last measurement (cycle "
+                     f"{cycles[-1]:g}) and --now {now:g}; they are dropped: the RUL is "
+                     "conditional on the unit running at --now")
+    elif not running and failed > 0.5:
         notes.append(f"{failed:.0%} of the posterior's paths have already crossed "
                      f"--threshold {args.threshold:g} at cycle {now:g} (RUL 0): the "
                      f"threshold lies within the measurements' noise of the last one "

@@ -307,7 +307,9 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     stay in different modes of one unit's onset, or all miss one). `init`: `"prior"`
     (each chain starts from its own prior draw: dispersed, so r-hat can see chains in
     different modes) or `"median"` (NUTS's sites start near the prior median, as before
-    2026-12-25; with share moves on, the shares still start from a prior draw)."""
+    2026-12-25; with share moves on, the shares still start from a prior draw).
+    `share_cells` must be >= 32. On a CPU a call takes about a minute even with few
+    draws: most of it compiles the sampler for the data's shape."""
     check_key("key", key)
     check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
                         num_warmup=num_warmup, num_chains=num_chains,
@@ -387,14 +389,19 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     stats = summary({k: grouped[k] for k in hyper}, group_by_chain=True)
     stats = {k: {q: float(v) for q, v in stats[k].items()} for k in hyper}
     divergences = int(np.sum(np.asarray(mcmc.get_extra_fields()[fields[0]])))
-    notes = nuts_notes(stats, 0)  # r-hat, effective samples (the divergences below)
+    # r-hat, effective samples (the divergences below); with one condition its spread
+    # sd_condition only scales the one offset, which the data cannot tell apart: its
+    # draws are the prior's, and their r-hat says nothing about the fit
+    checked = {k: v for k, v in stats.items() if len(labels) > 1 or k != "sd_condition"}
+    notes = nuts_notes(checked, 0)
     unit_stats = summary({"share": grouped["share"]}, group_by_chain=True)["share"]
     r_units = np.asarray(unit_stats["r_hat"])
     if np.max(r_units) > 1.01:  # a unit whose onset the chains place differently
         worst = int(np.argmax(r_units))
         name = units[worst] if units is not None else f"unit{worst}"
         notes.append(f"r_hat of {name}'s propagation share is {r_units[worst]:.4f} (> 1.01): "
-                     "the chains place its onset differently")
+                     "the chains place its onset differently (too few draws, or a second "
+                     "mode that persists with more)")
     if divergences:
         notes.append(f"{divergences} divergent transitions")
     # Chains whose mean log densities differ by more than 2 nats and by more than six
@@ -409,6 +416,10 @@ def fit_population(times, indicators, conditions, *, key, units=None,
         if spread > max(2.0, 6.0 * se):
             notes.append(f"chains' mean log densities differ by {spread:.1f} nats "
                          f"({spread / se:.0f} standard errors): a chain sits in another mode")
+    if notes:  # what to do, once
+        notes.append("more draws (num_warmup, num_samples) or chains settle notes of short "
+                     "chains; the chains' log densities and the units' shares per chain "
+                     "(samples['share']) show a mode")
     for note in notes:
         warnings.warn(f"NUTS diagnostics (population): {note}", RuntimeWarning,
                       stacklevel=2)
