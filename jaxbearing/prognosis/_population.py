@@ -105,7 +105,25 @@ def _unit_terms(f, z, t, ends, condition, *, shapes, smoothing):
     """The terms of the population density that involve the units' shares `f` `(units,)`,
     given every other latent value `z` (by site name): each unit's life-split factor
     `(units,)`, the mean and scale of its observations `(units, K)`, and its named
-    values (`onset`, `duration`, `rise`, `noise`, `m`)."""
+    values (`onset`, `duration`, `rise`, `noise`, `m`, `beta`)."""
+    split, v = _unit_values(f, z, ends, condition)
+    path = functools.partial(_path, shapes=shapes, smoothing=smoothing)
+    mean, u = jax.vmap(path)(t, condition, v["onset"], v["duration"], v["rise"], v["beta"],
+                             v["m"])
+    scale = v["noise"][:, None] * (1.0 + jnp.exp(z["log_kappa"]) * u)
+    return split, mean, scale, v
+
+
+def _path(t, condition, onset, duration, rise, beta, m, *, shapes, smoothing):
+    """`latent_path` of one unit (or one observation) under its condition's shape."""
+    branches = [lambda shape=shape: latent_path(
+        t, onset=onset, duration=duration, rise=rise, beta=beta, m=m, propagation=shape,
+        smoothing=smoothing) for shape in shapes]
+    return branches[0]() if len(shapes) == 1 else jax.lax.switch(condition, branches)
+
+
+def _unit_values(f, z, ends, condition):
+    """Each unit's life-split factor `(units,)` and named values from its share `f`."""
     n = ends.shape[0]
     delta, sd_c, eps = jnp.asarray(z["condition_offset"]), z["sd_condition"], z["eps"]
     duration = f * ends
@@ -119,17 +137,17 @@ def _unit_terms(f, z, t, ends, condition, *, shapes, smoothing):
     rise = jnp.exp(z["mu_rise"] + z["sd_rise"] * eps[:, 0])
     noise = jnp.exp(z["mu_noise"] + z["sd_noise"] * eps[:, 1])
     m = z["mu_m"] + z["sd_m"] * eps[:, 2] if "mu_m" in z else 2.0 * jnp.ones(n)
+    return split, {"onset": onset, "duration": duration, "rise": rise, "noise": noise, "m": m,
+                   "beta": jnp.asarray(z["beta"])}
 
-    def one(ti, ci, on, du, ri, be, mi):
-        branches = [lambda shape=shape: latent_path(
-            ti, onset=on, duration=du, rise=ri, beta=be, m=mi, propagation=shape,
-            smoothing=smoothing) for shape in shapes]
-        return branches[0]() if len(shapes) == 1 else jax.lax.switch(ci, branches)
 
-    mean, u = jax.vmap(one)(t, condition, onset, duration, rise, z["beta"], m)
-    scale = noise[:, None] * (1.0 + jnp.exp(z["log_kappa"]) * u)
-    values = {"onset": onset, "duration": duration, "rise": rise, "noise": noise, "m": m}
-    return split, mean, scale, values
+def flat_data(t, y, mask, ends, condition):
+    """The observations of padded histories `(units, K)` as one flat list, for
+    `share_update`: `(times, log values, unit index)` of the observed entries (no
+    padding to evaluate), then `ends` and `condition`."""
+    t, y, mask = (np.asarray(a) for a in (t, y, mask))
+    unit = np.nonzero(mask)[0]
+    return t[mask], y[mask], unit, np.asarray(ends), np.asarray(condition)
 
 
 INITS = {"prior": init_to_sample, "median": init_to_median(num_samples=15)}
@@ -153,17 +171,20 @@ def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, s
     continuously, does not do. A share outside the covered range (only a start can be) is
     moved into it unconditionally: a one-off entry, after which the chain stays inside. A
     random-walk Metropolis step of a quarter cell follows."""
-    t, y, mask, ends, condition = data
+    t, y, unit, ends, condition = data  # `flat_data`
     n = ends.shape[0]
+    path = jax.vmap(functools.partial(_path, shapes=shapes, smoothing=smoothing))
     half = SHARE_LOGIT_RANGE
     width = 2.0 * half / cells
     centres = -half + width * (jnp.arange(cells) + 0.5)
 
     def log_conditional(v):  # (units,) log density of each unit's logit share
-        f = jax.nn.sigmoid(v)
-        split, mean, scale, _ = _unit_terms(f, hmc_sites, t, ends, condition, shapes=shapes,
-                                            smoothing=smoothing)
-        obs = jnp.sum(jnp.where(mask, dist.StudentT(NU, mean, scale).log_prob(y), 0.0), axis=1)
+        split, p = _unit_values(jax.nn.sigmoid(v), hmc_sites, ends, condition)
+        mean, u = path(t, condition[unit], *(p[k][unit] for k in
+                                              ("onset", "duration", "rise", "beta", "m")))
+        scale = p["noise"][unit] * (1.0 + jnp.exp(hmc_sites["log_kappa"]) * u)
+        obs = jax.ops.segment_sum(dist.StudentT(NU, mean, scale).log_prob(y), unit,
+                                  num_segments=n)
         return split + obs + jax.nn.log_sigmoid(v) + jax.nn.log_sigmoid(-v)
 
     grid = jax.vmap(lambda c: log_conditional(jnp.full(n, c)))(centres)  # (cells, units)
@@ -369,8 +390,9 @@ def fit_population(times, indicators, conditions, *, key, units=None,
                   max_tree_depth=max_tree_depth, init_strategy=INITS[init])
     fields = ("diverging", "potential_energy")
     if share_cells is not None:
+        flat = tuple(jnp.asarray(a) for a in flat_data(t_pad, y_pad, mask, ends, cond))
         kernel = HMCGibbs(kernel, gibbs_fn=functools.partial(
-            share_update, data=data, cells=share_cells,
+            share_update, data=flat, cells=share_cells,
             shapes=_shapes(shapes, len(labels)), smoothing=smoothing), gibbs_sites=["share"])
         fields = ("hmc_state.diverging", "hmc_state.potential_energy")
     method = check_chain_method(chain_method)

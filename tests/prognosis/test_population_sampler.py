@@ -11,7 +11,7 @@ import pytest
 from numpyro.infer.util import log_density
 
 import jaxbearing as jb
-from jaxbearing.prognosis._population import SHARE_LOGIT_RANGE, share_update
+from jaxbearing.prognosis._population import SHARE_LOGIT_RANGE, flat_data, share_update
 
 
 LIFE = 10_000.0
@@ -67,8 +67,8 @@ def reference():
 def _chain(key, start, steps):
     """Onset draws `(steps, units)` of repeated updates from shares `start`."""
     update = jax.jit(lambda k, f: share_update(
-        k, {"share": f}, HMC_SITES, data=tuple(jnp.asarray(a) for a in DATA), cells=512,
-        shapes=(jb.Propagation(),), smoothing=50.0)["share"])
+        k, {"share": f}, HMC_SITES, data=tuple(jnp.asarray(a) for a in flat_data(*DATA)),
+        cells=512, shapes=(jb.Propagation(),), smoothing=50.0)["share"])
 
     def step(f, k):
         f = update(k, f)
