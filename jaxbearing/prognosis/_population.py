@@ -52,6 +52,7 @@ from numpyro.diagnostics import effective_sample_size, summary
 from numpyro.infer import MCMC, NUTS, HMCGibbs, init_to_median, init_to_sample
 
 from .._checks import check_chain_method, check_key, check_nuts_settings
+from ._grid_move import grid_independence_step, metropolis
 from ._paris_bayes import nuts_notes
 from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
 
@@ -162,21 +163,17 @@ def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, s
     an abrupt failure sampled every 10 s); the units' shares are independent given the
     rest, so each unit is updated on its own, all at once.
 
-    Each unit's conditional density of $v = \mathrm{logit} f$ given the other latent
-    values is evaluated at the centres of `cells` equal cells covering
-    $|v| \le$ `SHARE_LOGIT_RANGE`; the proposal is piecewise constant, proportional to
-    those values (a cell drawn by its weight, then a point uniformly in it), independent
-    of the current share, and accepted with the Metropolis-Hastings ratio. So a unit's
-    share can jump between distant modes of its onset in one step, which NUTS, moving
-    continuously, does not do. A share outside the covered range (only a start can be) is
-    moved into it unconditionally: a one-off entry, after which the chain stays inside. A
-    random-walk Metropolis step of a quarter cell follows."""
+    Each unit's $v = \mathrm{logit} f$ is proposed from its conditional density given
+    the other latent values, tabulated on `cells` equal cells of
+    $|v| \le$ `SHARE_LOGIT_RANGE` (`grid_independence_step`), so that a unit's share can
+    jump between distant modes of its onset in one step, which NUTS, moving continuously,
+    does not do. A share outside the covered range (only a start can be) is moved into it
+    unconditionally: a one-off entry, after which the chain stays inside. A random-walk
+    Metropolis step of a quarter cell follows."""
     t, y, unit, ends, condition = data  # `flat_data`
     n = ends.shape[0]
     path = jax.vmap(functools.partial(_path, shapes=shapes, smoothing=smoothing))
     half = SHARE_LOGIT_RANGE
-    width = 2.0 * half / cells
-    centres = -half + width * (jnp.arange(cells) + 0.5)
 
     def log_conditional(v):  # (units,) log density of each unit's logit share
         split, p = _unit_values(jax.nn.sigmoid(v), hmc_sites, ends, condition)
@@ -187,32 +184,17 @@ def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, s
                                   num_segments=n)
         return split + obs + jax.nn.log_sigmoid(v) + jax.nn.log_sigmoid(-v)
 
-    grid = jax.vmap(lambda c: log_conditional(jnp.full(n, c)))(centres)  # (cells, units)
-    grid = jnp.where(jnp.isnan(grid), -jnp.inf, grid)
-    log_p = grid - jax.scipy.special.logsumexp(grid, axis=0)
-    k_cell, k_pos, k_accept = jax.random.split(rng_key, 3)
-    cell = jax.random.categorical(k_cell, log_p.T)  # (units,)
-    v_new = centres[cell] + width * (jax.random.uniform(k_pos, (n,)) - 0.5)
-    f_old = gibbs_sites["share"]
-    v_old = jnp.log(f_old) - jnp.log1p(-f_old)
-    old_cell = jnp.clip(jnp.floor((v_old + half) / width).astype(int), 0, cells - 1)
-    units = jnp.arange(n)
-    log_ratio = (log_conditional(v_new) - log_conditional(v_old)
-                 + log_p[old_cell, units] - log_p[cell, units])
-    log_ratio = jnp.where(jnp.abs(v_old) <= half, log_ratio, jnp.inf)
-    v = _metropolis(k_accept, v_old, v_new, log_ratio)
+    v_old = jnp.log(gibbs_sites["share"]) - jnp.log1p(-gibbs_sites["share"])
+    v = grid_independence_step(rng_key, log_conditional, v_old, -half, half, cells,
+                               outside="enter")
     # Then a local random-walk step (a quarter cell): a peak narrower than a cell, which
     # the piecewise-constant proposal seldom leaves, still moves.
-    k_step, k_accept = jax.random.split(k_accept)
+    k_step, k_accept = jax.random.split(jax.random.split(rng_key, 3)[2])
+    width = 2.0 * half / cells
     v_step = v + 0.25 * width * jax.random.normal(k_step, (n,))
     log_ratio = jnp.where(jnp.abs(v_step) <= half,
                           log_conditional(v_step) - log_conditional(v), -jnp.inf)
-    return {"share": jax.nn.sigmoid(_metropolis(k_accept, v, v_step, log_ratio))}
-
-
-def _metropolis(key, old, new, log_ratio):
-    log_ratio = jnp.where(jnp.isnan(log_ratio), -jnp.inf, log_ratio)
-    return jnp.where(jnp.log(jax.random.uniform(key, old.shape)) < log_ratio, new, old)
+    return {"share": jax.nn.sigmoid(metropolis(k_accept, v, v_step, log_ratio))}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,6 +15,8 @@ NumPyro's `MCMC` runs one model on one data set; vmapping it over data sets is w
 lacks, and this file adds that (about 60 lines around NumPyro's own kernel).
 """
 
+import numbers
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -22,6 +24,7 @@ from numpyro.infer.hmc import hmc
 from numpyro.infer.util import log_density
 
 from .._checks import check_key, check_nuts_settings
+from ._grid_move import grid_independence_step
 from ._two_stage import (
     Propagation,
     TwoStagePosterior,
@@ -33,6 +36,9 @@ from ._two_stage import (
     summarise,
     unit_model,
 )
+
+
+ONSET_RANGE_SD = 6.0  # the onset move covers the prior's log onset +- 6 sd (2e-9 outside)
 
 
 def _pad(series, length):
@@ -47,7 +53,8 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
                         num_warmup: int = 1000, num_chains: int = 4, smoothing=None,
                         target_accept: float = 0.99, max_tree_depth: int = 10,
                         now_fraction: tuple[float, float] | None = None,
-                        chunk: int | None = None) -> list[TwoStagePosterior]:
+                        chunk: int | None = None,
+                        onset_cells: int | None = None) -> list[TwoStagePosterior]:
     """`run_two_stage` for many units at once.
 
     - `ts`, `hs`: sequences of each unit's times and indicator (lengths may differ).
@@ -64,6 +71,13 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
       `benchmarks/two_stage_batch.py`) a chunk of 1 took 1.1 s per unit, of 4 1.4 s, of
       16 2.1 s, against 9.9 s per unit for `run_two_stage`, which compiles for each. So
       the default is 1 on CPU, and every unit at once on an accelerator.
+
+    - `onset_cells`: after each NUTS transition, move the onset (`log_onset`) by an
+      independence Metropolis-Hastings step from its conditional density on that many
+      cells of the prior's mean +- `ONSET_RANGE_SD` standard deviations
+      (`grid_independence_step`), so that a chain can jump between an onset already
+      passed and one still ahead, which NUTS, moving continuously, seldom does. None
+      (default): NUTS alone, as before (the same draws, key for key).
 
     Chains start from independent prior draws, and every unit's keys are its own,
     whatever the chunk. Returns one `TwoStagePosterior` per unit, its `warnings` listing
@@ -129,6 +143,10 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
     chunk = min(int(chunk), n)
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
+    if onset_cells is not None and (isinstance(onset_cells, bool)
+                                    or not isinstance(onset_cells, numbers.Integral)
+                                    or onset_cells < 8):
+        raise ValueError(f"onset_cells must be an integer >= 8, or None, got {onset_cells!r}")
 
     names = propagation.names
     statics = {"names": names, "propagation": propagation, "now_fraction": now_fraction}
@@ -143,16 +161,41 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
 
     init_kernel, sample_kernel = hmc(potential_fn_gen=potential_fn_gen, algo="NUTS")
 
+    i_onset = names.index("log_onset")
+
+    def move_onset(key, state, args):
+        """The onset's grid move (`onset_cells`), the rest of the state held."""
+        potential = potential_fn_gen(*args)
+        mean, tril = args[3], args[4]
+        sd = jnp.sqrt(jnp.sum(tril[i_onset] ** 2))
+        z, beta = state.z["z"], state.z["beta"]
+
+        def log_conditional(v):
+            return -potential({"z": z.at[i_onset].set(v), "beta": beta})
+
+        v = grid_independence_step(key, log_conditional, z[i_onset],
+                                   mean[i_onset] - ONSET_RANGE_SD * sd,
+                                   mean[i_onset] + ONSET_RANGE_SD * sd, onset_cells)
+        new = {"z": z.at[i_onset].set(v), "beta": beta}
+        energy, grad = jax.value_and_grad(potential)(new)
+        return state._replace(z=new, z_grad=grad, potential_energy=energy)
+
     def chain(key, init, args):
+        if onset_cells is not None:  # the moves' keys apart; without them, as before
+            key, k_moves = jax.random.split(key)
         state = init_kernel(init, num_warmup, dense_mass=True,
                             target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
                             model_args=args, rng_key=key)
 
-        def step(state, _):
+        def step(state, k):
             state = sample_kernel(state, model_args=args)
+            if onset_cells is not None:
+                state = move_onset(k, state, args)
             return state, (state.z, state.diverging, state.potential_energy)
 
-        _, draws = jax.lax.scan(step, state, None, length=num_warmup + num_samples)
+        steps = num_warmup + num_samples
+        ks = None if onset_cells is None else jax.random.split(k_moves, steps)
+        _, draws = jax.lax.scan(step, state, ks, length=steps)
         return jax.tree.map(lambda a: a[num_warmup:], draws)
 
     run = jax.jit(jax.vmap(chain))
