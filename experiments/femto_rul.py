@@ -284,7 +284,7 @@ def predict(cases, key, cfg, *, column="h_rms_g", now_fraction=None):
             nows=[float(cases[i]["cols"]["t_elapsed_nominal_s"][-1]) for i in idx],
             num_samples=cfg["draws"], num_warmup=cfg["draws"], num_chains=cfg["chains"],
             now_fraction=now_fraction, target_accept=cfg.get("target_accept", 0.99),
-            max_tree_depth=cfg.get("unit_depth", 10))
+            max_tree_depth=cfg.get("unit_depth", 10), onset_cells=cfg.get("onset_cells"))
         for i, post in zip(idx, batch):
             posts[i] = post
     out = []
@@ -491,17 +491,19 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
          candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
          indicators=INDICATORS, target_accept: float = 0.99,
-         population_sampler: str = "gibbs") -> dict:
+         population_sampler: str = "gibbs", onset_cells: int | None = None) -> dict:
     jax.config.update("jax_enable_x64", True)
     if population_sampler not in SAMPLERS:  # before any folder is made
         raise ValueError(f"population_sampler must be one of {tuple(SAMPLERS)}, got "
                          f"{population_sampler!r}")
+    jb.prognosis.check_onset_cells(onset_cells)
     out = pathlib.Path(out)
     folder = out.parent
     folder.mkdir(parents=True, exist_ok=True)
     # "depth": the population fit's NUTS tree depth; "unit_depth": the unit fits'
     cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10, "fractions": FRACTIONS,
-           "target_accept": target_accept, "population_sampler": population_sampler}
+           "target_accept": target_accept, "population_sampler": population_sampler,
+           "onset_cells": onset_cells}
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])
@@ -789,11 +791,17 @@ if __name__ == "__main__":
                    help="the population fit's sampler: gibbs (default; shares moved by "
                         "Metropolis-within-Gibbs, dispersed starts) or nuts (NUTS alone "
                         "from the prior median: the README's FEMTO table of 2026-12-24)")
+    p.add_argument("--onset-cells", type=int, default=None,
+                   help="after each NUTS transition of a bearing's fit, move its onset by an "
+                        "independence step from its conditional on this many cells "
+                        "(jb.run_two_stage_batch's onset_cells, >= 8; e.g. 128): chains "
+                        "then cross between an onset passed and one ahead (default: NUTS "
+                        "alone)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
              protocol_run=not a.no_protocol, cut_row=not a.no_cut_row,
              indicators=tuple(a.indicators), target_accept=a.target_accept,
-             population_sampler=a.population_sampler)
+             population_sampler=a.population_sampler, onset_cells=a.onset_cells)
     print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them

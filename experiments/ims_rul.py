@@ -94,17 +94,18 @@ def rig_prior(femto: jb.TwoStagePrior, age: float) -> jb.TwoStagePrior:
 def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int = 0,
          draws: int = 500, chains: int = 4, propagation: str = "exponential",
          quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99,
-         population_sampler: str = "gibbs") -> dict:
+         population_sampler: str = "gibbs", onset_cells: int | None = None) -> dict:
     jax.config.update("jax_enable_x64", True)
     samplers = tuple(femto_module().SAMPLERS)
     if population_sampler not in samplers:  # before any folder is made
         raise ValueError(f"population_sampler must be one of {samplers}, got "
                          f"{population_sampler!r}")
+    jb.prognosis.check_onset_cells(onset_cells)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
     cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept,
-           "population_sampler": population_sampler}
+           "population_sampler": population_sampler, "onset_cells": onset_cells}
 
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
@@ -123,11 +124,17 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
         prior = rig_prior(femto, now)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
-            post = jb.run_two_stage(t, h, prior=prior, key=next(keys),
-                                    propagation=jb.Propagation(propagation), now=now,
-                                    num_samples=cfg["draws"], num_warmup=cfg["draws"],
-                                    num_chains=cfg["chains"], max_tree_depth=cfg["depth"],
-                                    target_accept=cfg["target_accept"])
+            fit = {"prior": prior, "key": next(keys), "propagation": jb.Propagation(propagation),
+                   "num_samples": cfg["draws"], "num_warmup": cfg["draws"],
+                   "num_chains": cfg["chains"], "max_tree_depth": cfg["depth"],
+                   "target_accept": cfg["target_accept"]}
+            if onset_cells is None:
+                post = jb.run_two_stage(t, h, now=now, **fit)
+            else:  # the onset move lives in the batch program (one unit here)
+                post = jb.run_two_stage_batch([t], [h], nows=[now], onset_cells=onset_cells,
+                                              **fit)[0]
+                for note in post.warnings:
+                    warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning)
         pct = jb.percentiles(post.rul)
         actual = end - now
         draws = prior.sample(next(keys), 20_000)
@@ -203,8 +210,13 @@ if __name__ == "__main__":
                    default="gibbs",
                    help="the FEMTO population fit's sampler (femto_rul.py's SAMPLERS; nuts: "
                         "the README's IMS result of 2026-12-24)")
+    p.add_argument("--onset-cells", type=int, default=None,
+                   help="move the bearing's onset by an independence step on this many "
+                        "cells after each NUTS transition (femto_rul.py's --onset-cells; "
+                        "default: NUTS alone)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
              chains=a.chains, propagation=a.propagation, quick=a.quick or SMOKE_TEST,
-             target_accept=a.target_accept, population_sampler=a.population_sampler)
+             target_accept=a.target_accept, population_sampler=a.population_sampler,
+             onset_cells=a.onset_cells)
     print(json.dumps({k: s[k] for k in ("phm_score", "rows")}, indent=2, default=float))

@@ -125,3 +125,12 @@ def check_nuts_settings(*, target_accept, num_samples, num_warmup, num_chains,
                          ("num_chains", num_chains, 1), ("max_tree_depth", max_tree_depth, 1)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
             raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+
+
+def check_cells(name: str, cells, minimum: int, why: str) -> None:
+    """A grid move's number of cells: None (no move) or an integer >= `minimum`; `why`
+    says what fewer would cost."""
+    if cells is not None and (isinstance(cells, bool)
+                              or not isinstance(cells, (int, np.integer)) or cells < minimum):
+        raise ValueError(f"{name} must be an integer >= {minimum} or None, got {cells!r} "
+                         f"({why})")

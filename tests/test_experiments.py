@@ -257,8 +257,11 @@ def test_femto_rul_shapes_without_a_map_share_one_batch_and_maps_get_their_own(m
     module = _load("femto_rul")
     calls = []
 
+    onset_cells = []
+
     def fake_batch(ts, hs, *, prior, key, propagation, nows, **kw):
         calls.append((len(ts), propagation, np.asarray(jax.random.key_data(key)).tolist()))
+        onset_cells.append(kw["onset_cells"])
         return [types.SimpleNamespace(rul=np.array([1.0, 2.0]), now=n, divergences=0,
                                       samples={"onset": np.array([0.0, 1.0])},
                                       chain_log_density=[0.0], warnings=[]) for n in nows]
@@ -266,13 +269,14 @@ def test_femto_rul_shapes_without_a_map_share_one_batch_and_maps_get_their_own(m
     monkeypatch.setattr(jb, "run_two_stage_batch", fake_batch)
     t = np.arange(1.0, 41.0) * 10.0
     cols = {"t_elapsed_nominal_s": t, "h_rms_g": np.linspace(1.0, 2.0, t.size)}
-    cfg = {"draws": 10, "chains": 1}
+    cfg = {"draws": 10, "chains": 1, "onset_cells": 64}
     key = jax.random.key(3)
     # Six populations' equal exponential shapes (distinct objects): one batch, the key.
     cases = [{"cols": cols, "prior": None, "propagation": jb.Propagation()} for _ in range(6)]
     assert len(module.predict(cases, key, cfg)) == 6
     assert len(calls) == 1 and calls[0][0] == 6
     assert calls[0][2] == np.asarray(jax.random.key_data(key)).tolist()
+    assert onset_cells == [64]  # the onset move as configured
     # Two maps: a batch each, in the cases' order, keys split from the one given.
     calls.clear()
     x = np.linspace(0.0, 3e-3, 7)
@@ -388,3 +392,12 @@ def test_rul_experiments_refuse_bad_nuts_settings_before_the_data(tmp_path, name
     with pytest.raises(ValueError, match=phrase):
         _load(name).main(out=tmp_path / "out.json" if name == "femto_rul" else tmp_path,
                          **paths, **bad)
+
+
+@pytest.mark.parametrize("name, data_arg", [("femto_rul", "features"), ("ims_rul", "ims")])
+def test_rul_experiments_refuse_bad_onset_cells_before_any_folder(tmp_path, name, data_arg):
+    out = tmp_path / "new"
+    with pytest.raises(ValueError, match="onset_cells must be an integer >= 8 or None"):
+        _load(name).main(out=out / "out.json" if name == "femto_rul" else out,
+                         **{data_arg: tmp_path / "missing.csv"}, onset_cells=4)
+    assert not out.exists()

@@ -62,4 +62,7 @@ from ._two_stage import (
     shape_key as shape_key,
     two_stage_model as two_stage_model,
 )
-from ._two_stage_batch import run_two_stage_batch as run_two_stage_batch
+from ._two_stage_batch import (
+    check_onset_cells as check_onset_cells,
+    run_two_stage_batch as run_two_stage_batch,
+)

@@ -39,7 +39,6 @@ it: a Normal summary of a heavier-tailed mixture, kept with its draws.
 
 import dataclasses
 import functools
-import numbers
 import warnings
 from collections.abc import Mapping
 
@@ -51,7 +50,7 @@ import numpyro.distributions as dist
 from numpyro.diagnostics import effective_sample_size, summary
 from numpyro.infer import MCMC, NUTS, HMCGibbs, init_to_median, init_to_sample
 
-from .._checks import check_chain_method, check_key, check_nuts_settings
+from .._checks import check_cells, check_chain_method, check_key, check_nuts_settings
 from ._grid_move import grid_independence_step, metropolis
 from ._paris_bayes import nuts_notes
 from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
@@ -317,11 +316,7 @@ def fit_population(times, indicators, conditions, *, key, units=None,
     check_nuts_settings(target_accept=target_accept, num_samples=num_samples,
                         num_warmup=num_warmup, num_chains=num_chains,
                         max_tree_depth=max_tree_depth)
-    if share_cells is not None and (isinstance(share_cells, bool)
-                                    or not isinstance(share_cells, numbers.Integral)
-                                    or share_cells < 32):
-        raise ValueError(f"share_cells must be an integer >= 32 or None, got {share_cells!r} "
-                         "(fewer cells miss modes narrower than a cell)")
+    check_cells("share_cells", share_cells, 32, "fewer cells miss modes narrower than a cell")
     if init not in INITS:
         raise ValueError(f"init must be one of {tuple(INITS)}, got {init!r}")
     n = len(times)

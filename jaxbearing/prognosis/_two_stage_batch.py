@@ -15,15 +15,13 @@ NumPyro's `MCMC` runs one model on one data set; vmapping it over data sets is w
 lacks, and this file adds that (about 60 lines around NumPyro's own kernel).
 """
 
-import numbers
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 from numpyro.infer.hmc import hmc
 from numpyro.infer.util import log_density
 
-from .._checks import check_key, check_nuts_settings
+from .._checks import check_cells, check_key, check_nuts_settings
 from ._grid_move import grid_independence_step
 from ._two_stage import (
     Propagation,
@@ -39,6 +37,11 @@ from ._two_stage import (
 
 
 ONSET_RANGE_SD = 6.0  # the onset move covers the prior's log onset +- 6 sd (2e-9 outside)
+
+
+def check_onset_cells(cells) -> None:
+    """`onset_cells`: None (no onset move) or an integer >= 8."""
+    check_cells("onset_cells", cells, 8, "fewer cells miss the onset's modes")
 
 
 def _pad(series, length):
@@ -143,10 +146,7 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
     chunk = min(int(chunk), n)
     if chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {chunk}")
-    if onset_cells is not None and (isinstance(onset_cells, bool)
-                                    or not isinstance(onset_cells, numbers.Integral)
-                                    or onset_cells < 8):
-        raise ValueError(f"onset_cells must be an integer >= 8, or None, got {onset_cells!r}")
+    check_onset_cells(onset_cells)
 
     names = propagation.names
     statics = {"names": names, "propagation": propagation, "now_fraction": now_fraction}

@@ -131,6 +131,6 @@ def test_onset_move_samples_the_units_posterior(quadrature):
 
 def test_onset_cells_is_checked():
     for bad in (True, 4, 64.0, "64"):
-        with pytest.raises(ValueError, match="onset_cells must be an integer >= 8"):
+        with pytest.raises(ValueError, match="onset_cells must be an integer >= 8 or None"):
             jb.run_two_stage_batch([T], [np.exp(Y)], prior=PRIOR, key=jax.random.key(0),
                                    onset_cells=bad)
