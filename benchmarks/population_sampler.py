@@ -38,6 +38,7 @@ def main(argv=None):
 
     import jaxbearing as jb
     from jaxbearing.prognosis._population import population_model
+    from jaxbearing.prognosis._two_stage import pad_histories
 
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "experiments"))
     import femto_rul
@@ -46,11 +47,8 @@ def main(argv=None):
     series = [femto_rul.indicator(c) for c in learning.values()]
     ts, hs = [t for t, _ in series], [h for _, h in series]
     conditions = [femto_rul.condition_of(c) for c in learning.values()]
-    k = max(t.size for t in ts)
     labels = tuple(dict.fromkeys(conditions))
-    model_args = (jnp.asarray(np.stack([np.pad(t, (0, k - t.size), mode="edge") for t in ts])),
-                  jnp.asarray(np.stack([np.pad(np.log(h), (0, k - h.size)) for h in hs])),
-                  jnp.asarray(np.stack([np.arange(k) < t.size for t in ts])),
+    model_args = (*(jnp.asarray(a) for a in pad_histories(series)),  # as fit_population
                   jnp.asarray([t[-1] for t in ts]),
                   jnp.asarray([labels.index(c) for c in conditions]), len(labels))
     model_kw = {"propagation": jb.Propagation(),

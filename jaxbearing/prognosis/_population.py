@@ -53,7 +53,14 @@ from numpyro.infer import MCMC, NUTS, HMCGibbs, init_to_median, init_to_sample
 from .._checks import check_cells, check_chain_method, check_key, check_nuts_settings
 from ._grid_move import grid_independence_step, metropolis
 from ._paris_bayes import nuts_notes
-from ._two_stage import NU, Propagation, TwoStagePrior, _check_series, latent_path
+from ._two_stage import (
+    NU,
+    Propagation,
+    TwoStagePrior,
+    _check_series,
+    latent_path,
+    pad_histories,
+)
 
 
 def population_model(t, y, mask, ends, condition, n_conditions, *,
@@ -335,10 +342,7 @@ def fit_population(times, indicators, conditions, *, key, units=None,
                           "as its failure; a unit that did not fail does not belong here",
                           UserWarning, stacklevel=2)
     labels = tuple(dict.fromkeys(conditions))
-    k_max = max(t.size for t, _ in series)
-    t_pad = np.stack([np.pad(t, (0, k_max - t.size), mode="edge") for t, _ in series])
-    y_pad = np.stack([np.pad(np.log(h), (0, k_max - h.size)) for _, h in series])
-    mask = np.stack([np.arange(k_max) < t.size for t, _ in series])
+    t_pad, y_pad, mask = pad_histories(series)
     ends = np.array([t[-1] for t, _ in series])
     if smoothing is None:
         smoothing = float(np.median(np.concatenate([np.diff(t) for t, _ in series]))) / 2

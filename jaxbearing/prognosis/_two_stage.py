@@ -253,6 +253,18 @@ def _check_series(t, h):
                                                        "observed)"))
 
 
+def pad_histories(series, length: int | None = None):
+    """Histories `[(t, h), ...]` padded to one `length` (default: the longest): times
+    `(units, length)` repeat each unit's last time, log values `ln h` are 0 where padded,
+    and `mask` marks the observations. The population fit and the batched unit fits
+    pass their models these."""
+    length = max(t.size for t, _ in series) if length is None else length
+    t = np.stack([np.pad(t, (0, length - t.size), mode="edge") for t, _ in series])
+    y = np.stack([np.pad(np.log(h), (0, length - h.size)) for _, h in series])
+    mask = np.stack([np.arange(length) < t.size for t, _ in series])
+    return t, y, mask
+
+
 def check_scales(t, h, now, prior, unit: str = "the unit") -> None:
     """Warn where the data and the prior seem to be in different units: a record 100x
     shorter or longer than the prior's median onset (times in hours against a prior in

@@ -30,6 +30,7 @@ from ._two_stage import (
     _check_series,
     check_now_fraction,
     check_scales,
+    pad_histories,
     resolve_propagation,
     summarise,
     unit_model,
@@ -42,13 +43,6 @@ ONSET_RANGE_SD = 6.0  # the onset move covers the prior's log onset +- 6 sd (2e-
 def check_onset_cells(cells) -> None:
     """`onset_cells`: None (no onset move) or an integer >= 8."""
     check_cells("onset_cells", cells, 8, "fewer cells miss the onset's modes")
-
-
-def _pad(series, length):
-    t = np.stack([np.concatenate([s, np.full(length - s.size, s[-1])]) for s, _ in series])
-    y = np.stack([np.concatenate([np.log(h), np.zeros(length - h.size)]) for _, h in series])
-    mask = np.stack([np.arange(length) < s.size for s, _ in series])
-    return t, y, mask
 
 
 def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None = None,
@@ -217,7 +211,7 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
         part = [min(i, n - 1) for i in range(start, start + chunk)]
         k = min(start + chunk, n) - start
         units = [series[i] for i in part]
-        t, y, mask = _pad(units, length)
+        t, y, mask = pad_histories(units, length)
         means = np.stack([priors[i].mean for i in part])
         trils = np.stack([np.linalg.cholesky(priors[i].cov) for i in part])
         betas = np.array([priors[i].beta for i in part], dtype=float)
