@@ -334,12 +334,15 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
 
 
 @pytest.mark.slow
-def test_ims_rul_smoke(tmp_path, monkeypatch, data_dir):
+@pytest.mark.parametrize("onset_cells", [None, 64])  # 64: through the batch's onset move
+def test_ims_rul_smoke(tmp_path, monkeypatch, data_dir, onset_cells):
     monkeypatch.setenv("SMOKE_TEST", "1")
     module = _load("ims_rul")
     result = module.main(ims=data_dir / "run_to_failure/ims_nasa_test2_features",
                          features=data_dir / "run_to_failure/femto_pronostia/features/"
-                         "femto_snapshot_features.csv", out=tmp_path, plot=True)
+                         "femto_snapshot_features.csv", out=tmp_path, plot=True,
+                         onset_cells=onset_cells)
+    assert result["settings"]["onset_cells"] == onset_cells
     rows = result["rows"]
     assert [r["fraction"] for r in rows] == [0.8, 0.95]
     for r in rows:  # the actual RUL is the time left to the end of the test

@@ -30,7 +30,8 @@ def grid_independence_step(key, log_conditional, v_old, lo: float, hi: float, ce
 
     A mode narrower than a cell is proposed into less often than its mass asks (its
     cell's weight is the density at the cell's centre): the chain still samples the
-    right density, with more rejections there.
+    right density, with more rejections there. Needs `lo < hi` and some cell of finite
+    density for every entry (else the weights are NaN and the move is meaningless).
     """
     if outside not in ("stay", "enter"):
         raise ValueError(f"outside must be 'stay' or 'enter', got {outside!r}")

@@ -12,7 +12,8 @@ step size and dense mass matrix; the chains are independent, so a unit's posteri
 the one `run_two_stage` samples (the padding is masked out exactly).
 
 NumPyro's `MCMC` runs one model on one data set; vmapping it over data sets is what it
-lacks, and this file adds that (about 60 lines around NumPyro's own kernel).
+lacks, and this file adds that (about 60 lines around NumPyro's own kernel), with
+an optional grid move of each unit's onset after every NUTS transition (`onset_cells`).
 """
 
 import jax

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 from numpyro.infer.util import log_density
+from scipy.stats import norm
 
 import jaxbearing as jb
 from jaxbearing.prognosis._grid_move import grid_independence_step
@@ -52,6 +53,14 @@ def test_grid_move_samples_each_entrys_mixture_from_either_mode():
             right = draws[draws[:, i] > 0, i]
             np.testing.assert_allclose(right.mean(), 4.0, atol=0.05)  # sd 0.5 / sqrt(>1800)
             np.testing.assert_allclose(right.std(), 0.5, rtol=0.08)
+            # The whole distribution (a proposal of cell centres only, or off by half a
+            # cell, keeps the masses and moments but not this): Kolmogorov-Smirnov
+            # distance to the exact mixture, 0.009-0.016 over keys 0-2.
+            x = np.sort(draws[:, i])
+            cdf = (LEFT[i] * norm.cdf((x + 4.0) / 0.5)
+                   + (1 - LEFT[i]) * norm.cdf((x - 4.0) / 0.5))
+            rank = np.arange(1, n + 1) / n
+            assert max(np.max(rank - cdf), np.max(cdf - rank + 1 / n)) < 0.03
 
 
 def test_grid_move_outside_the_range_stays_or_enters():
@@ -70,6 +79,7 @@ def test_grid_move_outside_the_range_stays_or_enters():
 # propagation) or not (the two blocks are Student-t noise). Quadrature puts 0.42 of the
 # mass on an onset already passed. The rise, noise, kappa and beta are held by a prior of
 # sd 1e-3, so the posterior is that of (onset, duration), which the quadrature covers.
+# The passed mode is about one cell of 128 wide (280 s at half maximum): the move's limit.
 T = np.arange(100.0, 10001.0, 100.0)
 Y = np.where(T > 9850.0, 0.35, 0.0)
 NAMES = jb.Propagation().names
@@ -117,10 +127,10 @@ def test_onset_move_samples_the_units_posterior(quadrature):
                                   smoothing=50.0, onset_cells=128)[0]
     onset = post.samples["onset"].reshape(4, -1)
     per_chain = (onset < T[-1]).mean(axis=1)
-    # 4000 draws that jump between the sides every few steps. Over seeds 0, 2, 3 (seed 1
-    # at 3000 draws a chain) the fraction came within 0.02 of the quadrature's, each
-    # chain's within 0.06, the medians within 7 % (onset passed: a wide duration) and
-    # 3 % (ahead); the bounds are about twice those.
+    # 4000 draws that jump between the sides every few steps (about 1640 effective: a
+    # standard error of 0.012). Over seeds 0-3 the fraction came within 0.025 of the
+    # quadrature's, the chains within 0.09 of each other, the medians within 10 % (onset
+    # passed: a wide duration) and 3 % (ahead); the bounds are about 1.5x those.
     assert abs(per_chain.mean() - passed) < 0.04, (per_chain, passed)
     assert np.ptp(per_chain) < 0.15, per_chain
     began = post.samples["onset"] < T[-1]
