@@ -195,8 +195,8 @@ def share_update(rng_key, gibbs_sites, hmc_sites, *, data, cells: int, shapes, s
                                outside="enter")
     # Then a local random-walk step (a quarter cell): a peak narrower than a cell, which
     # the piecewise-constant proposal seldom leaves, still moves.
-    # (the acceptance key of the step above, split: the draws of the sampler before the
-    # move had its own file, bit for bit)
+    # Its keys split the step above's acceptance key (the third of rng_key), as before
+    # the move moved to _grid_move: the draws stay bit for bit the same.
     k_step, k_accept = jax.random.split(jax.random.split(rng_key, 3)[2])
     width = 2.0 * half / cells
     v_step = v + 0.25 * width * jax.random.normal(k_step, (n,))
