@@ -158,19 +158,14 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
 
     i_onset = names.index("log_onset")
 
-    def move_onset(key, state, args):
-        """The onset's grid move (`onset_cells`), the rest of the state held."""
-        potential = potential_fn_gen(*args)
-        mean, tril = args[3], args[4]
-        sd = jnp.sqrt(jnp.sum(tril[i_onset] ** 2))
+    def move_onset(key, state, potential, lo, hi):
+        """The onset's grid move (`onset_cells`) over `[lo, hi]`, the rest held."""
         z, beta = state.z["z"], state.z["beta"]
 
         def log_conditional(v):
             return -potential({"z": z.at[i_onset].set(v), "beta": beta})
 
-        v = grid_independence_step(key, log_conditional, z[i_onset],
-                                   mean[i_onset] - ONSET_RANGE_SD * sd,
-                                   mean[i_onset] + ONSET_RANGE_SD * sd, onset_cells)
+        v = grid_independence_step(key, log_conditional, z[i_onset], lo, hi, onset_cells)
         new = {"z": z.at[i_onset].set(v), "beta": beta}
         energy, grad = jax.value_and_grad(potential)(new)
         return state._replace(z=new, z_grad=grad, potential_energy=energy)
@@ -178,6 +173,10 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
     def chain(key, init, args):
         if onset_cells is not None:  # the moves' keys apart; without them, as before
             key, k_moves = jax.random.split(key)
+            potential = potential_fn_gen(*args)
+            mean, tril = args[3], args[4]  # the prior's; the range is the chain's own
+            sd = jnp.sqrt(jnp.sum(tril[i_onset] ** 2))
+            lo, hi = mean[i_onset] - ONSET_RANGE_SD * sd, mean[i_onset] + ONSET_RANGE_SD * sd
         state = init_kernel(init, num_warmup, dense_mass=True,
                             target_accept_prob=target_accept, max_tree_depth=max_tree_depth,
                             model_args=args, rng_key=key)
@@ -185,7 +184,7 @@ def run_two_stage_batch(ts, hs, *, prior, key, propagation: Propagation | None =
         def step(state, k):
             state = sample_kernel(state, model_args=args)
             if onset_cells is not None:
-                state = move_onset(k, state, args)
+                state = move_onset(k, state, potential, lo, hi)
             return state, (state.z, state.diverging, state.potential_energy)
 
         steps = num_warmup + num_samples
