@@ -340,7 +340,8 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
                   num_chains: int = 4, smoothing: float | None = None,
                   target_accept: float = 0.99, max_tree_depth: int = 10,
                   progress: bool = False, chain_method: str = "vectorized",
-                  now_fraction: tuple[float, float] | None = None) -> TwoStagePosterior:
+                  now_fraction: tuple[float, float] | None = None,
+                  onset_cells: int | None = None) -> TwoStagePosterior:
     """NUTS posterior and RUL of one unit with indicator `h` (normalised to its healthy
     level, > 0) at times `t`. `propagation`: the shape of the rise (default: the one the
     prior was drawn for, else exponential). `now` (default `t[-1]`): the time the RUL
@@ -361,7 +362,11 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     the likelihood of a cut at `now` given the failure time, `1 / (T_f (hi - lo))` there,
     replaces the censoring (`alive` must be True). Without it such records are
     predicted late: the censoring alone treats `now` as independent of the life.
-    `(0, 1)`: a cut at a uniformly random point of the life."""
+    `(0, 1)`: a cut at a uniformly random point of the life.
+
+    `onset_cells`: after each NUTS transition, a grid move of the onset, as in
+    `run_two_stage_batch` (which then runs the unit: its chains are vectorised, with no
+    progress bar). None (default): NUTS alone."""
     t, h = _check_series(t, h)
     check_key("key", key)
     if not isinstance(prior, TwoStagePrior):
@@ -380,6 +385,21 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
         raise ValueError(f"smoothing must be finite and > 0, got {w}")
     now_fraction = check_now_fraction(now_fraction, alive)
     check_scales(t, h, now, prior)
+    if onset_cells is not None:
+        from ._two_stage_batch import run_two_stage_batch  # it imports this module
+
+        if progress or check_chain_method(chain_method) != "vectorized":
+            raise ValueError("onset_cells runs the chains vectorised, without a progress "
+                             "bar: pass progress=False and chain_method='vectorized'")
+        post = run_two_stage_batch([t], [h], prior=prior, key=key, propagation=propagation,
+                                   nows=now, alive=alive, num_samples=num_samples,
+                                   num_warmup=num_warmup, num_chains=num_chains,
+                                   smoothing=w, target_accept=target_accept,
+                                   max_tree_depth=max_tree_depth, now_fraction=now_fraction,
+                                   onset_cells=onset_cells)[0]
+        for note in post.warnings:
+            warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=2)
+        return post
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,

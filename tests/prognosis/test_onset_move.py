@@ -144,3 +144,18 @@ def test_onset_cells_is_checked():
         with pytest.raises(ValueError, match="onset_cells must be an integer >= 8 or None"):
             jb.run_two_stage_batch([T], [np.exp(Y)], prior=PRIOR, key=jax.random.key(0),
                                    onset_cells=bad)
+
+
+def test_run_two_stage_with_onset_cells_is_the_batch_program():
+    kw = {"prior": PRIOR, "key": jax.random.key(3), "num_samples": 40, "num_warmup": 40,
+          "num_chains": 2, "smoothing": 50.0, "onset_cells": 16}
+    # 40 draws: the diagnostics fail, and run_two_stage issues them (the batch lists them)
+    with pytest.warns(RuntimeWarning, match="NUTS diagnostics: "):
+        one = jb.run_two_stage(T, np.exp(Y), **kw)
+    batch = jb.run_two_stage_batch([T], [np.exp(Y)], **kw)[0]
+    assert one.warnings == batch.warnings and batch.warnings
+    np.testing.assert_array_equal(one.samples["onset"], batch.samples["onset"])
+    np.testing.assert_array_equal(one.rul, batch.rul)
+    for bad in ({"progress": True}, {"chain_method": "sequential"}):
+        with pytest.raises(ValueError, match="onset_cells runs the chains vectorised"):
+            jb.run_two_stage(T, np.exp(Y), **kw, **bad)
