@@ -351,9 +351,11 @@ def _protocol_scores(cases):
     point = np.array([c["rul_s"] for c in cases])
     score = jb.phm2012_score(actual, point)
     inside = np.mean([c["rul_5_s"] <= c["actual_rul_s"] <= c["rul_95_s"] for c in cases])
+    # the posterior median as the point, for comparison (the protocol chooses by `score`)
+    median = jb.phm2012_score(actual, np.array([c["rul_median_s"] for c in cases]))
     return {"cases": cases, "score": score["score"],
             "mape": float(np.mean(np.abs(score["percent_error"]))),
-            "coverage_5_95": float(inside)}
+            "coverage_5_95": float(inside), "score_median": median["score"]}
 
 
 def exponential_baseline(cols, level, cap, column="h_rms_g"):
@@ -645,10 +647,10 @@ def _table(path, results, details, scores, protocol, chosen, ranking, spectral, 
                      f"and truncation model ({chosen}) were fixed beforehand, not chosen.\n")
     else:
         lines += ["| propagation, truncation [on indicator] | cases | PHM score | MAPE (%) | "
-                  "5-95 % coverage |", "|---|---|---|---|---|"]
+                  "5-95 % coverage | PHM score of the median |", "|---|---|---|---|---|---|"]
         for c, p in protocol.items():
             lines.append(f"| {c} | {len(p['cases'])} | {p['score']:.3g} | {p['mape']:.0f} "
-                         f"| {p['coverage_5_95']:.2f} |")
+                         f"| {p['coverage_5_95']:.2f} | {p['score_median']:.3g} |")
         lines.append(f"\nChosen: {chosen} (the highest leave-one-out score).")
     lines += ["\n## 2. Test bearings (two-stage population model, "
               f"{chosen})\n",

@@ -6,6 +6,8 @@ import pathlib
 import numpy as np
 import pytest
 
+import jaxbearing as jb
+
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parents[1] / "experiments"
 
@@ -326,6 +328,9 @@ def test_femto_rul_smoke(tmp_path, monkeypatch, data_dir):
     assert chosen["score"] == max(p["score"] for p in result["protocol"].values())
     cases = chosen["cases"]
     assert all(c["actual_rul_s"] > 0 and c["bearing"] == "Bearing3_1" for c in cases)
+    # the median's score, beside the Bayes action's, from the same cases
+    assert chosen["score_median"] == jb.phm2012_score(
+        [c["actual_rul_s"] for c in cases], [c["rul_median_s"] for c in cases])["score"]
     # What the data show at truncation: the RUL's and the ranked indicators' last block
     # over their healthy maximum, for each test bearing (Bearing1_4's RMS has risen 6x).
     assert set(result["at_truncation"]) == {"Bearing1_4", "Bearing3_3"}

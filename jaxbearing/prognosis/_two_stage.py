@@ -384,8 +384,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     if not (np.isfinite(w) and w > 0):
         raise ValueError(f"smoothing must be finite and > 0, got {w}")
     now_fraction = check_now_fraction(now_fraction, alive)
-    check_scales(t, h, now, prior)
-    if onset_cells is not None:
+    if onset_cells is not None:  # the batch checks the scales (the same warnings)
         from ._two_stage_batch import run_two_stage_batch  # it imports this module
 
         if progress or check_chain_method(chain_method) != "vectorized":
@@ -400,6 +399,7 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
         for note in post.warnings:
             warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning, stacklevel=2)
         return post
+    check_scales(t, h, now, prior)
     kernel = NUTS(two_stage_model, target_accept_prob=target_accept, dense_mass=True,
                   max_tree_depth=max_tree_depth, init_strategy=init_to_sample)
     mcmc = MCMC(kernel, num_warmup=num_warmup, num_samples=num_samples,

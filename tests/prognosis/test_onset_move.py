@@ -147,15 +147,22 @@ def test_onset_cells_is_checked():
 
 
 def test_run_two_stage_with_onset_cells_is_the_batch_program():
+    # Every setting off its default, so that one not handed on changes the draws.
     kw = {"prior": PRIOR, "key": jax.random.key(3), "num_samples": 40, "num_warmup": 40,
-          "num_chains": 2, "smoothing": 50.0, "onset_cells": 16}
+          "num_chains": 2, "smoothing": 50.0, "onset_cells": 16, "target_accept": 0.95,
+          "max_tree_depth": 6, "now_fraction": (0.3, 0.95)}
+    now = T[-1] + 500.0
     # 40 draws: the diagnostics fail, and run_two_stage issues them (the batch lists them)
     with pytest.warns(RuntimeWarning, match="NUTS diagnostics: "):
-        one = jb.run_two_stage(T, np.exp(Y), **kw)
-    batch = jb.run_two_stage_batch([T], [np.exp(Y)], **kw)[0]
-    assert one.warnings == batch.warnings and batch.warnings
+        one = jb.run_two_stage(T, np.exp(Y), now=now, **kw)
+    batch = jb.run_two_stage_batch([T], [np.exp(Y)], nows=[now], **kw)[0]
+    assert one.now == now and one.warnings == batch.warnings and batch.warnings
     np.testing.assert_array_equal(one.samples["onset"], batch.samples["onset"])
     np.testing.assert_array_equal(one.rul, batch.rul)
+    for change in ({"target_accept": 0.9}, {"max_tree_depth": 5}, {"now_fraction": None},
+                   {"smoothing": 100.0}):  # each reaches the program: other draws
+        other = jb.run_two_stage_batch([T], [np.exp(Y)], nows=[now], **{**kw, **change})[0]
+        assert not np.array_equal(other.rul, batch.rul), change
     for bad in ({"progress": True}, {"chain_method": "sequential"}):
         with pytest.raises(ValueError, match="onset_cells runs the chains vectorised"):
             jb.run_two_stage(T, np.exp(Y), **kw, **bad)
