@@ -273,6 +273,62 @@ def test_padding_is_masked_out_of_the_batch_density_exactly():
     assert abs(float(density(params, (tp, yp, None))) - float(density(params, full))) > 1
 
 
+def test_unit_density_is_the_model_written_out_with_noise_growing_with_the_rise():
+    # The unit model's log density on a rising unit, at parameters with a large noise
+    # growth (kappa up to 3), against the model written out with scipy: the prior's
+    # multivariate Normal and beta's Normal, the Student-t observations with scale
+    # sigma (1 + kappa u), and the censoring or the cut's factor. Dropping kappa (or the
+    # cut's 1 / T_f, or the censoring) moves it by nats, far beyond the 1e-12 asserted.
+    import scipy.special
+    import scipy.stats
+    from numpyro.infer.util import log_density
+
+    from jaxbearing.prognosis._two_stage import NU, unit_model
+
+    w = 50.0
+    prior = _prior(5000.0, 1500.0, 1.3, 0.06)
+    t, h = _history(jax.random.key(1), 3000.0, 1000.0, 1.4, 0.06, stop=3900.0)
+    y, now = np.log(h), float(t[-1])
+    tril = np.linalg.cholesky(prior.cov)
+    rng = np.random.default_rng(0)
+
+    def reference(z, beta, now_fraction):
+        onset, duration, rise, noise, kappa = np.exp(z)
+        failure = onset + duration
+        u = np.minimum(w * np.logaddexp(0.0, (t - onset) / w) / duration, 1.0)
+        lp = (scipy.stats.multivariate_normal(prior.mean, prior.cov).logpdf(z)
+              + scipy.stats.norm(*prior.beta).logpdf(beta)
+              + scipy.stats.t.logpdf(y, NU, beta + rise * u, noise * (1 + kappa * u)).sum())
+        sig = scipy.special.log_expit
+        if now_fraction is None:
+            return lp + sig(10 * (failure - now) / w)
+        lo, hi = now_fraction
+        return (lp + sig(10 * (hi * failure - now) / w) + sig(10 * (now - lo * failure) / w)
+                - np.log(failure * (hi - lo)))
+
+    checked = 0
+    # the last point fails 5 s after now: the censoring's factor is -0.31 there
+    points = [np.log([3100.0, 1200.0, 1.5, 0.05, kappa]) + 0.05 * rng.standard_normal(5)
+              for kappa in (0.5, 3.0)] + [np.log([3000.0, now + 5.0 - 3000.0, 1.5, 0.05, 3.0])]
+    for z in points:
+        for now_fraction in (None, (0.3, 0.95)):
+            kw = {"names": prior.names, "propagation": jb.Propagation(), "smoothing": w,
+                  "alive_at": now, "now_fraction": now_fraction}
+            got = float(log_density(unit_model, (t, y, None, prior.mean, tril, *prior.beta),
+                                    kw, {"z": z, "beta": 0.01})[0])
+            expected = reference(z, 0.01, now_fraction)
+            assert got == pytest.approx(expected, rel=1e-12, abs=1e-9)
+            checked += 1
+    assert checked == 6
+    # The case can tell: at the last point the unit has risen (u up to 0.99), so the
+    # noise growth changes the observations' density by 9.8 nats (kappa 3 against 0).
+    onset, duration, rise, noise, _ = np.exp(z)
+    u = np.minimum(w * np.logaddexp(0.0, (t - onset) / w) / duration, 1.0)
+    obs = [scipy.stats.t.logpdf(y, NU, 0.01 + rise * u, noise * (1 + k * u)).sum()
+           for k in (3.0, 0.0)]
+    assert u.max() > 0.9 and abs(obs[0] - obs[1]) > 5.0
+
+
 def test_batch_input_is_checked_before_sampling(getkey):
     prior = _prior(5000.0, 1500.0, 1.3, 0.06)
     t, h = _history(getkey(), 1e9, 1000.0, 1.4, 0.06, stop=2000.0)
