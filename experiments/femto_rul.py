@@ -767,7 +767,8 @@ if __name__ == "__main__":
     p.add_argument("--no-previous", action="store_true",
                    help="skip the previous method's baseline row (it simulates the bearing)")
     p.add_argument("--no-protocol", action="store_true",
-                   help="skip the leave-one-bearing-out choice of the shape (about 45 min); "
+                   help="skip the leave-one-bearing-out choice of the shape (most of the "
+                        "run: about 100 of 118 min on 2 cores for two candidates); "
                         "the first candidate is used and the report says so")
     p.add_argument("--candidates", nargs="+", choices=CANDIDATES, default=list(CANDIDATES),
                    help="propagation shapes the protocol chooses from; paris-physics: the "
@@ -785,10 +786,10 @@ if __name__ == "__main__":
                         "candidate, 100 draws x 2 chains (overrides --samples, --chains and "
                         "--candidates; also SMOKE_TEST=1)")
     p.add_argument("--target-accept", type=float, default=0.99,
-                   help="NUTS target acceptance of the two-stage units (default 0.99, the "
-                        "README's run: no divergence on the 11 test bearings, 17 of 144 "
-                        "leave-one-out cases with some; at 0.9, 8 of 11 and most cases "
-                        "diverged, in 0.7x the time: 42 against 59 min)")
+                   help="NUTS target acceptance of the two-stage units (default 0.99: in "
+                        "the run of 2026-12-24 no divergence on the 11 test bearings and 17 "
+                        "of 144 leave-one-out cases with some; at 0.9, 8 of 11 and most "
+                        "cases diverged, in 0.7x the time: 42 against 59 min)")
     p.add_argument("--population-sampler", choices=tuple(SAMPLERS), default="gibbs",
                    help="the population fit's sampler: gibbs (default; shares moved by "
                         "Metropolis-within-Gibbs, dispersed starts) or nuts (NUTS alone "

@@ -229,8 +229,8 @@ def unit_model(t, y, mask, mean, scale_tril, beta_loc, beta_scale, *, names, pro
 class TwoStagePosterior:
     """NUTS posterior of one unit.
 
-    - `samples`: `onset`, `duration`, `rise`, `noise`, `m`, `kappa`, `beta`,
-      `failure_time` (time unit of the data), each `(chains * draws,)`.
+    - `samples`: `onset`, `duration`, `rise`, `noise`, `m` (Paris shape only), `kappa`,
+      `beta`, `failure_time` (time unit of the data), each `(chains * draws,)`.
     - `rul`: `failure_time - now`, clipped at 0 (every draw fails: unconditional).
     - `now`: the time the RUL counts from (the last observation unless given).
     - `summary`, `divergences`, `warnings`; `chain_log_density`: the mean log density of
@@ -353,7 +353,8 @@ def run_two_stage(t, h, *, prior: TwoStagePrior, key,
     diverged on 8 of the 11 FEMTO test bearings and on 152-162 of 200 synthetic
     histories in each coverage analysis; at 0.99 on none of the 11 and on 0-6 of 200
     (17 of 144 FEMTO leave-one-out cases still did), the FEMTO study taking 59 min
-    against 42. `chain_method`: `"vectorized"` (default),
+    against 42 (the run of 2026-12-24; in that of 2026-12-25, one transition of one test
+    bearing diverged). `chain_method`: `"vectorized"` (default),
     `"parallel"` (a chain per device) or `"sequential"`, as NumPyro runs them.
 
     `now_fraction` `(lo, hi)`: where `now` is not independent of the unit's life, because
