@@ -104,14 +104,17 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fractions = FRACTIONS
-    cfg = {"draws": draws, "chains": chains, "depth": 8, "target_accept": target_accept,
-           "population_sampler": population_sampler, "onset_cells": onset_cells}
+    # depth: the FEMTO population fit's tree depth; unit_depth: the bearing's fits, as
+    # femto_rul.py's (10, NumPyro's default; 8 before 2026-12-25)
+    cfg = {"draws": draws, "chains": chains, "depth": 8, "unit_depth": 10,
+           "target_accept": target_accept, "population_sampler": population_sampler,
+           "onset_cells": onset_cells}
 
     jb.prognosis.check_nuts_settings(target_accept=target_accept, num_samples=draws,
                                      num_warmup=draws, num_chains=chains,
                                      max_tree_depth=cfg["depth"])
     if quick:
-        cfg.update(draws=100, chains=2, depth=6)
+        cfg.update(draws=100, chains=2, depth=6, unit_depth=6)
         fractions = (0.8, 0.95)
     keys = iter(jax.random.split(jax.random.key(seed), 64))
     table = jb.load_ims_features(ims)
@@ -124,17 +127,13 @@ def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int 
         prior = rig_prior(femto, now)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", RuntimeWarning)
-            fit = {"prior": prior, "key": next(keys), "propagation": jb.Propagation(propagation),
-                   "num_samples": cfg["draws"], "num_warmup": cfg["draws"],
-                   "num_chains": cfg["chains"], "max_tree_depth": cfg["depth"],
-                   "target_accept": cfg["target_accept"]}
-            if onset_cells is None:
-                post = jb.run_two_stage(t, h, now=now, **fit)
-            else:  # the onset move lives in the batch program (one unit here)
-                post = jb.run_two_stage_batch([t], [h], nows=[now], onset_cells=onset_cells,
-                                              **fit)[0]
-                for note in post.warnings:
-                    warnings.warn(f"NUTS diagnostics: {note}", RuntimeWarning)
+            post = jb.run_two_stage(t, h, now=now, prior=prior, key=next(keys),
+                                    propagation=jb.Propagation(propagation),
+                                    num_samples=cfg["draws"], num_warmup=cfg["draws"],
+                                    num_chains=cfg["chains"],
+                                    max_tree_depth=cfg["unit_depth"],
+                                    target_accept=cfg["target_accept"],
+                                    onset_cells=onset_cells)
         pct = jb.percentiles(post.rul)
         actual = end - now
         draws = prior.sample(next(keys), 20_000)
