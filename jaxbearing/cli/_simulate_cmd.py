@@ -225,7 +225,8 @@ def run(args) -> int:
                                    args.rpm / 60.0, band=band, fault=kind,
                                    title=title, path=args.plot)
     rms_g = float(np.sqrt(np.mean(accel**2)) / jb.G)
-    print(f"wrote {args.out} ({accel.size} samples at {args.fs:g} Hz, RMS {rms_g:.3f} g)")
+    print(f"wrote {args.out} ({accel.size} samples at {args.fs:g} Hz, RMS {rms_g:.3f} g; "
+          f"stored in m/s^2)" + ("" if args.plot is None else f" and {args.plot}"))
     return 0
 
 
