@@ -85,7 +85,8 @@ def history(key, prior, design):
     return {"t": t, "h": np.exp(y), "now": now, "true_rul": life - now, "key": k5, **p}
 
 
-def run_design(design, prior, keys, histories, draws, chains, target_accept):
+def run_design(design, prior, keys, histories, draws, chains, target_accept,
+               onset_cells=None):
     units = []
     while len(units) < histories:
         h = history(next(keys), prior, "independent" if design == "independent"
@@ -97,7 +98,8 @@ def run_design(design, prior, keys, histories, draws, chains, target_accept):
         [h["t"] for h in units], [h["h"] for h in units], prior=prior,
         key=next(keys), nows=[h["now"] for h in units],
         num_samples=draws, num_warmup=draws, num_chains=chains, smoothing=STEP / 2,
-        now_fraction=FRACTION if design == "fraction" else None, target_accept=target_accept)
+        now_fraction=FRACTION if design == "fraction" else None, target_accept=target_accept,
+        onset_cells=onset_cells)
     rows = []
     for h, post in zip(units, posts):
         r = post.rul
@@ -125,8 +127,10 @@ def run_design(design, prior, keys, histories, draws, chains, target_accept):
 
 def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int = 0,
          out=pathlib.Path("out/rul_coverage"), quick: bool = SMOKE_TEST,
-         designs=DESIGNS, target_accept: float = 0.99) -> dict:
+         designs=DESIGNS, target_accept: float = 0.99,
+         onset_cells: int | None = None) -> dict:
     jax.config.update("jax_enable_x64", True)
+    jb.prognosis.check_onset_cells(onset_cells)  # before any folder is made
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if quick:
@@ -146,13 +150,13 @@ def main(*, histories: int = 200, draws: int = 300, chains: int = 4, seed: int =
                                      8 * histories))
         start = time.perf_counter()
         results[design] = run_design(design, prior, keys, histories, draws, chains,
-                                     target_accept)
+                                     target_accept, onset_cells)
         results[design]["seconds"] = time.perf_counter() - start
         write_text(out / "results.json", json.dumps(
             {"designs": results, "draws": draws, "chains": chains,
-             "target_accept": target_accept}, indent=2))
+             "target_accept": target_accept, "onset_cells": onset_cells}, indent=2))
     summary = {"designs": results, "draws": draws, "chains": chains,
-               "target_accept": target_accept,
+               "target_accept": target_accept, "onset_cells": onset_cells,
                "seconds": time.perf_counter() - t0}
     write_text(out / "results.json", json.dumps(summary, indent=2))
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
@@ -189,6 +193,9 @@ if __name__ == "__main__":
     p.add_argument("--target-accept", type=float, default=0.99,
                    help="NUTS target acceptance (default: %(default)s; at 0.9 most "
                         "histories diverged)")
+    p.add_argument("--onset-cells", type=int, default=None,
+                   help="the onset move of each history's fit (jb.run_two_stage_batch's "
+                        "onset_cells, >= 8, e.g. 128; default: NUTS alone)")
     p.add_argument("--quick", action="store_true",
                    help="smoke size: 6 histories of the first design, 100 draws x 2 chains "
                         "(overrides --histories, --samples, --chains and --designs; also "
@@ -196,7 +203,7 @@ if __name__ == "__main__":
     a = p.parse_args()
     s = main(histories=a.histories, draws=a.samples, chains=a.chains, seed=a.seed, out=a.out,
              quick=a.quick or SMOKE_TEST, designs=tuple(a.designs),
-             target_accept=a.target_accept)
+             target_accept=a.target_accept, onset_cells=a.onset_cells)
     print(json.dumps({d: {k: r[k] for k in ("histories", "interval_5_95", "interval_25_75",
                                             "with_divergences", "seconds")}
                       for d, r in s["designs"].items()}, indent=2))

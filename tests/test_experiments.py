@@ -402,10 +402,12 @@ def test_rul_experiments_refuse_bad_nuts_settings_before_the_data(tmp_path, name
                          **paths, **bad)
 
 
-@pytest.mark.parametrize("name, data_arg", [("femto_rul", "features"), ("ims_rul", "ims")])
+@pytest.mark.parametrize("name, data_arg", [("femto_rul", "features"), ("ims_rul", "ims"),
+                                            ("rul_coverage", None)])
 def test_rul_experiments_refuse_bad_onset_cells_before_any_folder(tmp_path, name, data_arg):
     out = tmp_path / "new"
+    paths = {data_arg: tmp_path / "missing.csv"} if data_arg else {}
     with pytest.raises(ValueError, match="onset_cells must be an integer >= 8 or None"):
         _load(name).main(out=out / "out.json" if name == "femto_rul" else out,
-                         **{data_arg: tmp_path / "missing.csv"}, onset_cells=4)
+                         **paths, onset_cells=4)
     assert not out.exists()
