@@ -25,7 +25,8 @@
 #    offsets of the onset and propagation times.
 # 3. A test bearing: NUTS on its own blocks up to truncation with the population
 #    predictive for its condition as prior (`jb.run_two_stage_batch`, every bearing in
-#    one program); RUL per draw = onset +
+#    one program; since 2026-12-25 each NUTS transition followed by a grid move of the
+#    onset, `--onset-cells`); RUL per draw = onset +
 #    propagation - now. A bearing that is still flat gets the time to onset plus the
 #    propagation time. `rul_s` is the Bayes action of the challenge's score.
 # 4. Protocol: the indicator (above), the propagation shape (exponential, Paris, or
@@ -83,6 +84,11 @@ SPECTRAL = ("h_band_00_08k", "h_band_40_48k", "h_band_96_104k", "h_spectral_entr
             "h_spectral_kurtosis_max", "h_env_bpfo_db", "h_env_bpfi_db", "v_band_96_104k")
 SPECTRAL_CSV = "femto_snapshot_spectral_features.csv"
 FRACTIONS = (0.5, 0.7, 0.9)  # truncation points of the leave-one-bearing-out protocol
+# The onset move of the bearings' fits (jb.run_two_stage_batch's onset_cells). Since
+# 2026-12-25 07:00 the default, on the leave-one-out alone: with it the protocol's best
+# candidate scored 0.185 (exponential, cut), without it 0.162 (Paris, cut), the same
+# population fits and keys; the test bearings were run after the choice.
+ONSET_CELLS = 128
 # "paris-physics": the Paris-law spall through each operating condition's simulated RMS
 # map (`jb.PhysicsLinkedIndicator`, calibrated to the population's level at failure);
 # for the RMS indicator only, the quantity the map simulates.
@@ -493,7 +499,8 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
          plot: bool = True, quick: bool = SMOKE_TEST, previous: bool = True,
          candidates=CANDIDATES, protocol_run: bool = True, cut_row: bool = True,
          indicators=INDICATORS, target_accept: float = 0.99,
-         population_sampler: str = "gibbs", onset_cells: int | None = None) -> dict:
+         population_sampler: str = "gibbs",
+         onset_cells: int | None = ONSET_CELLS) -> dict:
     jax.config.update("jax_enable_x64", True)
     if population_sampler not in SAMPLERS:  # before any folder is made
         raise ValueError(f"population_sampler must be one of {tuple(SAMPLERS)}, got "
@@ -794,17 +801,20 @@ if __name__ == "__main__":
                    help="the population fit's sampler: gibbs (default; shares moved by "
                         "Metropolis-within-Gibbs, dispersed starts) or nuts (NUTS alone "
                         "from the prior median: the README's FEMTO table of 2026-12-24)")
-    p.add_argument("--onset-cells", type=int, default=None,
+    p.add_argument("--onset-cells", type=int, default=ONSET_CELLS,
                    help="after each NUTS transition of a bearing's fit, move its onset by an "
                         "independence step from its conditional on this many cells "
-                        "(jb.run_two_stage_batch's onset_cells, >= 8; e.g. 128): chains "
-                        "then cross between an onset passed and one ahead (default: NUTS "
-                        "alone)")
+                        "(jb.run_two_stage_batch's onset_cells, >= 8): chains then cross "
+                        "between an onset passed and one ahead (default: %(default)s)")
+    p.add_argument("--no-onset-move", action="store_true",
+                   help="NUTS alone in the bearings' fits (the README's runs before "
+                        "2026-12-25 07:00)")
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,
              previous=not a.no_previous, candidates=tuple(a.candidates),
              protocol_run=not a.no_protocol, cut_row=not a.no_cut_row,
              indicators=tuple(a.indicators), target_accept=a.target_accept,
-             population_sampler=a.population_sampler, onset_cells=a.onset_cells)
+             population_sampler=a.population_sampler,
+             onset_cells=None if a.no_onset_move else a.onset_cells)
     print((a.out.parent / "summary.md").read_text())  # the tables, the protocol's among them

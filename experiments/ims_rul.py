@@ -47,6 +47,7 @@ IMS = DATA / "run_to_failure/ims_nasa_test2_features"
 FEMTO = DATA / "run_to_failure/femto_pronostia/features/femto_snapshot_features.csv"
 BLOCK = 6  # snapshots per indicator value (1 h)
 FRACTIONS = (0.6, 0.7, 0.8, 0.9, 0.95)
+ONSET_CELLS = 128  # the onset move of the fits, as femto_rul.py's (chosen there)
 
 
 def ims_indicator(table, stop_h=None):
@@ -94,7 +95,8 @@ def rig_prior(femto: jb.TwoStagePrior, age: float) -> jb.TwoStagePrior:
 def main(*, ims=IMS, features=FEMTO, out=pathlib.Path("out/ims_rul"), seed: int = 0,
          draws: int = 500, chains: int = 4, propagation: str = "exponential",
          quick: bool = SMOKE_TEST, plot: bool = True, target_accept: float = 0.99,
-         population_sampler: str = "gibbs", onset_cells: int | None = None) -> dict:
+         population_sampler: str = "gibbs",
+         onset_cells: int | None = ONSET_CELLS) -> dict:
     jax.config.update("jax_enable_x64", True)
     samplers = tuple(femto_module().SAMPLERS)
     if population_sampler not in samplers:  # before any folder is made
@@ -209,13 +211,17 @@ if __name__ == "__main__":
                    default="gibbs",
                    help="the FEMTO population fit's sampler (femto_rul.py's SAMPLERS; nuts: "
                         "the README's IMS result of 2026-12-24)")
-    p.add_argument("--onset-cells", type=int, default=None,
-                   help="move the bearing's onset by an independence step on this many "
-                        "cells after each NUTS transition (femto_rul.py's --onset-cells; "
-                        "default: NUTS alone)")
+    p.add_argument("--onset-cells", type=int, default=ONSET_CELLS,
+                   help="after each NUTS transition of a bearing's fit, move its onset by an "
+                        "independence step from its conditional on this many cells "
+                        "(jb.run_two_stage_batch's onset_cells, >= 8): chains then cross "
+                        "between an onset passed and one ahead (default: %(default)s)")
+    p.add_argument("--no-onset-move", action="store_true",
+                   help="NUTS alone in the bearings' fits (the README's runs before "
+                        "2026-12-25 07:00)")
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
              chains=a.chains, propagation=a.propagation, quick=a.quick or SMOKE_TEST,
              target_accept=a.target_accept, population_sampler=a.population_sampler,
-             onset_cells=a.onset_cells)
+             onset_cells=None if a.no_onset_move else a.onset_cells)
     print(json.dumps({k: s[k] for k in ("phm_score", "rows")}, indent=2, default=float))
