@@ -641,6 +641,18 @@ def main(*, features=DEFAULT_CSV, out=pathlib.Path("out/femto_rul/results.json")
     return {"results": results, **summary}
 
 
+def add_onset_options(p):
+    """`--onset-cells` and `--no-onset-move` (this script's and ims_rul.py's)."""
+    p.add_argument("--onset-cells", type=int, default=ONSET_CELLS,
+                   help="after each NUTS transition of a bearing's fit, move its onset by an "
+                        "independence step from its conditional on this many cells "
+                        "(jb.run_two_stage_batch's onset_cells, >= 8): chains then cross "
+                        "between an onset passed and one ahead (default: %(default)s)")
+    p.add_argument("--no-onset-move", action="store_true",
+                   help="NUTS alone in the bearings' fits (the README's runs before "
+                        "2026-12-25 07:00)")
+
+
 def _table(path, results, details, scores, protocol, chosen, ranking, spectral, shown,
            cfg, quick):
     lines = []
@@ -801,14 +813,7 @@ if __name__ == "__main__":
                    help="the population fit's sampler: gibbs (default; shares moved by "
                         "Metropolis-within-Gibbs, dispersed starts) or nuts (NUTS alone "
                         "from the prior median: the README's FEMTO table of 2026-12-24)")
-    p.add_argument("--onset-cells", type=int, default=ONSET_CELLS,
-                   help="after each NUTS transition of a bearing's fit, move its onset by an "
-                        "independence step from its conditional on this many cells "
-                        "(jb.run_two_stage_batch's onset_cells, >= 8): chains then cross "
-                        "between an onset passed and one ahead (default: %(default)s)")
-    p.add_argument("--no-onset-move", action="store_true",
-                   help="NUTS alone in the bearings' fits (the README's runs before "
-                        "2026-12-25 07:00)")
+    add_onset_options(p)
     a = p.parse_args()
     r = main(features=a.features, out=a.out, seed=a.seed, draws=a.samples, chains=a.chains,
              bearings=a.bearings, plot=not a.no_plot, quick=a.quick or SMOKE_TEST,

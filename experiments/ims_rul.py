@@ -211,14 +211,7 @@ if __name__ == "__main__":
                    default="gibbs",
                    help="the FEMTO population fit's sampler (femto_rul.py's SAMPLERS; nuts: "
                         "the README's IMS result of 2026-12-24)")
-    p.add_argument("--onset-cells", type=int, default=ONSET_CELLS,
-                   help="after each NUTS transition of a bearing's fit, move its onset by an "
-                        "independence step from its conditional on this many cells "
-                        "(jb.run_two_stage_batch's onset_cells, >= 8): chains then cross "
-                        "between an onset passed and one ahead (default: %(default)s)")
-    p.add_argument("--no-onset-move", action="store_true",
-                   help="NUTS alone in the bearings' fits (the README's runs before "
-                        "2026-12-25 07:00)")
+    femto_module().add_onset_options(p)
     a = p.parse_args()
     s = main(ims=a.ims, features=a.features, out=a.out, seed=a.seed, draws=a.samples,
              chains=a.chains, propagation=a.propagation, quick=a.quick or SMOKE_TEST,
